@@ -1,0 +1,47 @@
+"""The set-point controllers of the paper.
+
+Both are written as y_c = K1·u_c + w, where w is the stiffness term; the
+controller wave end solves the scattering equations against this form.
+Gains are per joint (the paper's diag(...)), N·m·s/rad and N·m/rad.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class StateController:
+    """Eq. (3): ẋc = uc, yc = K1·uc + K2·(xc − qd), forward Euler in xc.
+
+    Ports: ``stiffness()`` → w = K2·(xc − qd) (N·m) from the state at tick k;
+    ``advance(uc, dt)`` integrates xc over the period. State xc (rad).
+    """
+
+    def __init__(self, K1: np.ndarray, K2: np.ndarray, qd: np.ndarray, xc0: np.ndarray):
+        self.K1, self.K2, self.qd = K1, K2, qd
+        self.xc = np.array(xc0, dtype=float)
+        self.w = np.zeros_like(self.xc)
+
+    def stiffness(self) -> np.ndarray:
+        np.subtract(self.xc, self.qd, out=self.w)
+        self.w *= self.K2
+        return self.w
+
+    def advance(self, uc: np.ndarray, dt: float) -> None:
+        self.xc += uc * dt
+
+
+class PositionFeedbackController:
+    """Eq. (24): yc = K1·uc + K2·(q(t − T1(t)) − qd); no state.
+
+    Port: ``stiffness(q_delayed)`` → w = K2·(q(t − T1) − qd) (N·m).
+    """
+
+    def __init__(self, K1: np.ndarray, K2: np.ndarray, qd: np.ndarray):
+        self.K1, self.K2, self.qd = K1, K2, qd
+        self.w = np.zeros_like(qd)
+
+    def stiffness(self, q_delayed: np.ndarray) -> np.ndarray:
+        np.subtract(q_delayed, self.qd, out=self.w)
+        self.w *= self.K2
+        return self.w

@@ -1,0 +1,1 @@
+"""Network emulation: delay models and the release-time rule (DESIGN §3)."""

@@ -1,0 +1,181 @@
+"""Delay models T(t): the one-way delay seen by a receiver at time t (s).
+
+The delay is a function of the *receive* time, as in the paper: the value
+available at the receiver at time t was sent at t − T(t). Each model gives
+T at a time (``model(t)``), over an array of times (``model.over(ts)``), and
+the bounds the theorems need: ``max_delay`` (T_Mi) and ``max_rate``
+(the bound T̄_i of (19) on Ṫ_i).
+"""
+
+from __future__ import annotations
+
+import bisect
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+from wavebed.config import DelayConfig
+from wavebed.schema import ScenarioError
+
+
+class DelayModel(Protocol):
+    """T(t) in seconds, with its bounds."""
+
+    max_delay: float
+    min_delay: float
+    max_rate: float
+
+    def __call__(self, t: float) -> float: ...
+
+    def over(self, ts: np.ndarray) -> np.ndarray: ...
+
+
+@dataclass(frozen=True)
+class ConstantDelay:
+    """T(t) = value (Section III)."""
+
+    value: float
+
+    @property
+    def max_delay(self) -> float:
+        return self.value
+
+    @property
+    def min_delay(self) -> float:
+        return self.value
+
+    @property
+    def max_rate(self) -> float:
+        return 0.0
+
+    def __call__(self, t: float) -> float:
+        return self.value
+
+    def over(self, ts: np.ndarray) -> np.ndarray:
+        return np.full(np.shape(ts), self.value)
+
+
+@dataclass(frozen=True)
+class SinusoidDelay:
+    """T(t) = offset + amplitude·sin(2π·frequency·t + phase); eqs. (37), (38).
+
+    ``amplitude`` may be negative (the paper's T2 in (37) is 0.15 − 0.10 sin).
+    """
+
+    offset: float
+    amplitude: float
+    frequency: float
+    phase: float = 0.0
+
+    @property
+    def omega(self) -> float:
+        return 2.0 * math.pi * self.frequency
+
+    @property
+    def max_delay(self) -> float:
+        return self.offset + abs(self.amplitude)
+
+    @property
+    def min_delay(self) -> float:
+        return self.offset - abs(self.amplitude)
+
+    @property
+    def max_rate(self) -> float:
+        return abs(self.amplitude) * self.omega
+
+    def __call__(self, t: float) -> float:
+        return self.offset + self.amplitude * math.sin(self.omega * t + self.phase)
+
+    def over(self, ts: np.ndarray) -> np.ndarray:
+        return self.offset + self.amplitude * np.sin(self.omega * np.asarray(ts) + self.phase)
+
+
+class TraceDelay:
+    """Piecewise-linear T(t) through recorded (t, delay) points.
+
+    Before the first point the first delay holds; after the last, the last
+    delay holds, or with ``loop`` the trace repeats with period t_last.
+    """
+
+    def __init__(self, times: list[float], delays: list[float], loop: bool = False):
+        if len(times) < 1 or len(times) != len(delays):
+            raise ScenarioError("delay trace: needs at least one (t, delay) row")
+        if any(b <= a for a, b in zip(times, times[1:], strict=False)):
+            raise ScenarioError("delay trace: times must increase strictly")
+        if min(delays) < 0:
+            raise ScenarioError("delay trace: delays must be >= 0 s")
+        if loop and times[-1] <= 0:
+            raise ScenarioError("delay trace: a looped trace needs a last time > 0")
+        self.times, self.delays, self.loop = list(times), list(delays), loop
+        self.max_delay, self.min_delay = max(delays), min(delays)
+        slopes = [
+            (d1 - d0) / (t1 - t0)
+            for t0, t1, d0, d1 in zip(times, times[1:], delays, delays[1:], strict=False)
+        ]
+        self.max_rate = max([0.0, *slopes])
+
+    @classmethod
+    def from_csv(cls, path: str | Path, loop: bool = False) -> TraceDelay:
+        """Read ``t,delay`` rows (seconds); a header row is skipped."""
+        try:
+            with open(path, newline="") as f:
+                rows = [r for r in csv.reader(f) if r and not r[0].lstrip().startswith("#")]
+        except OSError as err:
+            raise ScenarioError(f"delay trace {path}: {err.strerror}") from None
+        if rows and not _is_number(rows[0][0]):
+            rows = rows[1:]
+        try:
+            times = [float(r[0]) for r in rows]
+            delays = [float(r[1]) for r in rows]
+        except (ValueError, IndexError):
+            raise ScenarioError(f"delay trace {path}: every row must be 't,delay'") from None
+        return cls(times, delays, loop)
+
+    def __call__(self, t: float) -> float:
+        if self.loop:
+            t = math.fmod(t, self.times[-1])
+        i = bisect.bisect_right(self.times, t)
+        if i == 0:
+            return self.delays[0]
+        if i == len(self.times):
+            return self.delays[-1]
+        t0, t1 = self.times[i - 1], self.times[i]
+        d0, d1 = self.delays[i - 1], self.delays[i]
+        return d0 + (d1 - d0) * (t - t0) / (t1 - t0)
+
+    def over(self, ts: np.ndarray) -> np.ndarray:
+        return np.array([self(float(t)) for t in np.asarray(ts).ravel()]).reshape(np.shape(ts))
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+# The paper's time-varying delays, Section V.
+PAPER_PRESETS = {
+    # (37): T1 = 0.15 + 0.10 sin(2π/3 t), T2 = 0.15 − 0.10 sin(2π/3 t)
+    ("paper37", "T1"): SinusoidDelay(0.15, 0.10, 1.0 / 3.0),
+    ("paper37", "T2"): SinusoidDelay(0.15, -0.10, 1.0 / 3.0),
+    # (38): T1 = 0.15 + 0.10 sin(5π/3 t), T2 = 0.23 − 0.19 sin(5π/3 t)
+    ("paper38", "T1"): SinusoidDelay(0.15, 0.10, 5.0 / 6.0),
+    ("paper38", "T2"): SinusoidDelay(0.23, -0.19, 5.0 / 6.0),
+}
+
+
+def make_delay(config: DelayConfig, channel: str) -> DelayModel:
+    """Build the delay model of one channel ("T1" or "T2") from its config."""
+    if config.kind == "constant":
+        return ConstantDelay(config.value)
+    if config.kind == "sinusoid":
+        return SinusoidDelay(config.offset, config.amplitude, config.frequency, config.phase)
+    if config.kind == "trace":
+        return TraceDelay.from_csv(config.file, config.loop)
+    return PAPER_PRESETS[(config.kind, channel)]

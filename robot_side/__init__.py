@@ -1,0 +1,1 @@
+"""The robot side: plant (Pinocchio), gravity compensation, robot wave end."""

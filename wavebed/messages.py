@@ -1,0 +1,26 @@
+"""What each architecture sends each tick, as flat float64 vectors.
+
+uplink (robot → controller, delay T1) and downlink (controller → robot,
+delay T2), for n joints:
+
+| architecture       | uplink            | downlink |
+|--------------------|-------------------|----------|
+| direct             | q̇ (n)             | yc (n)   |
+| scattering         | v1 (n)            | z2 (n)   |
+| scattering_gains   | v1 (n)            | z2 (n)   |
+| position_feedback  | v1 (n) then q (n) | z2 (n)   |
+"""
+
+from __future__ import annotations
+
+WAVE_ARCHITECTURES = ("scattering", "scattering_gains", "position_feedback")
+
+
+def uplink_width(architecture: str, n: int) -> int:
+    """Floats per robot → controller message."""
+    return 2 * n if architecture == "position_feedback" else n
+
+
+def downlink_width(architecture: str, n: int) -> int:
+    """Floats per controller → robot message."""
+    return n

@@ -1,0 +1,51 @@
+"""The receiver's playout buffer: newest released sample wins (DESIGN §3).
+
+Samples arrive stamped with their send tick and release tick, in any order.
+At tick t the buffer hands out the newest sample whose release tick ≤ t. A
+sample that is released but older than the one already in use is dropped
+(counted), so reordering never moves a signal backwards. Before anything
+has been released the output is zeros (signals are zero for t < 0).
+"""
+
+from __future__ import annotations
+
+import heapq
+
+import numpy as np
+
+
+class PlayoutBuffer:
+    """Ports: push(release_tick, send_tick, payload); take(t) → payload in use.
+
+    ``send_tick`` is the send tick of the payload in use (−1 before any).
+    """
+
+    def __init__(self, width: int):
+        self.value = np.zeros(width)
+        self.send_tick = -1
+        self.stale_dropped = 0
+        self._pending: list[tuple[int, int, np.ndarray]] = []
+
+    def push(self, release_tick: int, send_tick: int, payload: np.ndarray) -> None:
+        """Hold a sample until its release tick. The buffer keeps ``payload``."""
+        heapq.heappush(self._pending, (release_tick, send_tick, payload))
+
+    def take(self, tick: int) -> np.ndarray:
+        """The newest sample released at or before ``tick`` (held in place)."""
+        pending = self._pending
+        while pending and pending[0][0] <= tick:
+            _, send_tick, payload = heapq.heappop(pending)
+            if send_tick > self.send_tick:
+                self.value, self.send_tick = payload, send_tick
+            else:
+                self.stale_dropped += 1
+        return self.value
+
+    def effective_delay(self, tick: int, dt: float) -> float:
+        """Age of the sample in use, (tick − its send tick)·dt in s; NaN before any."""
+        return (tick - self.send_tick) * dt if self.send_tick >= 0 else float("nan")
+
+    @property
+    def pending(self) -> int:
+        """Samples received but not yet released."""
+        return len(self._pending)

@@ -1,0 +1,113 @@
+"""Typed building of frozen config dataclasses from plain TOML data.
+
+One mechanism for every config table: unknown keys and wrong types raise
+:class:`ScenarioError` naming the dotted key, never a traceback.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import tomllib
+import types
+import typing
+from typing import Any, TypeVar, Union
+
+T = TypeVar("T")
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be run; the message names the offending key."""
+
+
+def build(cls: type[T], data: Any, prefix: str = "") -> T:
+    """Construct dataclass ``cls`` from a mapping, checking keys and types."""
+    where = prefix.rstrip(".") or "scenario"
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{where}: expected a table, got {_show(data)}")
+    hints = typing.get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls)]  # type: ignore[arg-type]
+    for key in data:
+        if key not in names:
+            close = difflib.get_close_matches(key, names, n=1)
+            hint = f" (did you mean '{prefix}{close[0]}'?)" if close else ""
+            raise ScenarioError(f"{prefix}{key}: unknown key{hint}")
+    values = {key: _coerce(hints[key], value, prefix + key) for key, value in data.items()}
+    return cls(**values)
+
+
+def _coerce(hint: Any, value: Any, key: str) -> Any:
+    if dataclasses.is_dataclass(hint):
+        return build(hint, value, key + ".")
+    origin = typing.get_origin(hint)
+    if origin in (Union, types.UnionType):
+        return _coerce_union(typing.get_args(hint), value, key)
+    if origin is tuple:
+        return _coerce_vector(value, key)
+    if hint is float:
+        return _coerce_number(value, key)
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ScenarioError(f"{key}: expected a whole number, got {_show(value)}")
+        return value
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ScenarioError(f"{key}: expected true or false, got {_show(value)}")
+        return value
+    if hint is str:
+        if not isinstance(value, str):
+            raise ScenarioError(f"{key}: expected a string, got {_show(value)}")
+        return value
+    raise TypeError(f"unsupported config type {hint!r} for {key}")
+
+
+def _coerce_union(options: tuple[Any, ...], value: Any, key: str) -> Any:
+    if isinstance(value, list):
+        return _coerce_vector(value, key)
+    if float in options:
+        return _coerce_number(value, key, "a number or a list of numbers")
+    raise ScenarioError(f"{key}: unexpected value {_show(value)}")
+
+
+def _coerce_number(value: Any, key: str, expected: str = "a number") -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ScenarioError(f"{key}: expected {expected}, got {_show(value)}")
+    if math.isnan(value):
+        raise ScenarioError(f"{key}: expected {expected}, got nan")
+    return float(value)
+
+
+def _coerce_vector(value: Any, key: str) -> tuple[float, ...]:
+    if not isinstance(value, list):
+        raise ScenarioError(f"{key}: expected a list of numbers, got {_show(value)}")
+    return tuple(_coerce_number(v, f"{key}[{i}]") for i, v in enumerate(value))
+
+
+def _show(value: Any) -> str:
+    kind = {str: "string", bool: "boolean", dict: "table", list: "list"}.get(type(value))
+    return f"{kind} {value!r}" if kind else repr(value)
+
+
+def parse_override(item: str) -> tuple[str, Any]:
+    """Split ``KEY=VALUE``; VALUE is read as TOML, else as a bare string."""
+    key, sep, text = item.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise ScenarioError(f"--set {item!r}: expected KEY=VALUE, e.g. robot.damping=0.1")
+    try:
+        return key, tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return key, text.strip()
+
+
+def set_path(data: dict[str, Any], key: str, value: Any) -> None:
+    """Set a dotted key inside nested dicts, creating tables as needed."""
+    *parents, leaf = key.split(".")
+    node = data
+    for i, part in enumerate(parents):
+        child = node.setdefault(part, {})
+        if not isinstance(child, dict):
+            raise ScenarioError(f"{'.'.join(parents[: i + 1])}: is a value, not a table")
+        node = child
+    node[leaf] = value
