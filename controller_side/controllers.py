@@ -20,15 +20,12 @@ class StateController:
     def __init__(self, K1: np.ndarray, K2: np.ndarray, qd: np.ndarray, xc0: np.ndarray):
         self.K1, self.K2, self.qd = K1, K2, qd
         self.xc = np.array(xc0, dtype=float)
-        self.w = np.zeros_like(self.xc)
 
     def stiffness(self) -> np.ndarray:
-        np.subtract(self.xc, self.qd, out=self.w)
-        self.w *= self.K2
-        return self.w
+        return self.K2 * (self.xc - self.qd)
 
     def advance(self, uc: np.ndarray, dt: float) -> None:
-        self.xc += uc * dt
+        self.xc = self.xc + uc * dt
 
 
 class PositionFeedbackController:
@@ -39,9 +36,6 @@ class PositionFeedbackController:
 
     def __init__(self, K1: np.ndarray, K2: np.ndarray, qd: np.ndarray):
         self.K1, self.K2, self.qd = K1, K2, qd
-        self.w = np.zeros_like(qd)
 
     def stiffness(self, q_delayed: np.ndarray) -> np.ndarray:
-        np.subtract(q_delayed, self.qd, out=self.w)
-        self.w *= self.K2
-        return self.w
+        return self.K2 * (q_delayed - self.qd)

@@ -19,8 +19,9 @@ from wavebed.config import Scenario, joint_vector
 class ControllerSide:
     """Ports: in ``uplink`` (received vector); out ``downlink`` (sent vector).
 
-    Signals (tick-k values, updated in place): v2, uc, yc, z2, and xc (state
-    controllers) or q_fb (the received q(t − T1), position feedback).
+    After ``step(k, ...)``, ``signals`` holds the tick-k values named in
+    ``signal_names``: v2, uc, yc, z2, then xc (state controllers, the value
+    at t_k) or q_fb (the received q(t − T1), position feedback).
     """
 
     def __init__(self, scenario: Scenario, n: int):
@@ -36,43 +37,37 @@ class ControllerSide:
         self.state = StateController(K1, K2, qd, xc0)
         self.position = PositionFeedbackController(K1, K2, qd)
         self.wave = ControllerWaveEnd(c.b, K1)
-        self.v2, self.q_fb, self.xc = np.zeros(n), np.zeros(n), self.state.xc.copy()
-        self.downlink = np.zeros(n)
+        self.signal_names = ("v2", "uc", "yc", "z2", "q_fb" if self.feedback else "xc")
+        zero = np.zeros(n)
+        self.signals: tuple[np.ndarray, ...] = (zero,) * 4 + (self.state.xc,)
 
-    def signals(self) -> dict[str, np.ndarray]:
-        names = {"v2": self.v2, "uc": self.wave.uc, "yc": self.wave.yc, "z2": self.wave.z2}
-        if self.feedback:
-            names["q_fb"] = self.q_fb
-        else:
-            names["xc"] = self.xc
-        return names
+    def widths(self) -> dict[str, int]:
+        return dict.fromkeys(self.signal_names, self.n)
 
     def step(self, tick: int, uplink: np.ndarray) -> np.ndarray:
         """Controller output at tick k from the uplink sample in use."""
-        n, wave = self.n, self.wave
+        n = self.n
         if self.architecture == "direct":
             return self._direct(uplink)
-        np.multiply(uplink[:n], self.d1, out=self.v2)  # v2 = d1·v1(t − T1), (21)
+        v2 = uplink[:n] * self.d1 if self.d1 != 1.0 else uplink[:n]  # v2 = d1·v1(t − T1), (21)
         if self.feedback:
-            np.copyto(self.q_fb, uplink[n:])
-            wave.step(self.v2, self.position.stiffness(self.q_fb))
+            q_fb = uplink[n:]
+            uc, yc, z2 = self.wave.step(v2, self.position.stiffness(q_fb))
+            self.signals = (v2, uc, yc, z2, q_fb)
         else:
-            np.copyto(self.xc, self.state.xc)
-            wave.step(self.v2, self.state.stiffness())
-            self.state.advance(wave.uc, self.dt)
-        np.copyto(self.downlink, wave.z2)
-        return self.downlink
+            xc = self.state.xc
+            uc, yc, z2 = self.wave.step(v2, self.state.stiffness())
+            self.state.advance(uc, self.dt)
+            self.signals = (v2, uc, yc, z2, xc)
+        return z2
 
     def _direct(self, uplink: np.ndarray) -> np.ndarray:
         """uc = q̇(t − T1); yc = K1·uc + K2(xc − qd), sent as is (Sec. III)."""
-        wave, state = self.wave, self.state
-        np.copyto(self.xc, state.xc)
-        np.copyto(wave.uc, uplink)
-        np.multiply(wave.uc, state.K1, out=wave.yc)
-        wave.yc += state.stiffness()
-        state.advance(wave.uc, self.dt)
-        np.copyto(self.downlink, wave.yc)
-        return self.downlink
+        state, xc, uc = self.state, self.state.xc, uplink
+        yc = state.K1 * uc + state.stiffness()
+        state.advance(uc, self.dt)
+        self.signals = (np.zeros(self.n), uc, yc, np.zeros(self.n), xc)
+        return yc
 
 
 def _tuple(gain: float | tuple[float, ...]) -> tuple[float, ...]:

@@ -16,17 +16,11 @@ class ControllerWaveEnd:
     out uc (rad/s), yc (N·m), z2 (wave sent back)."""
 
     def __init__(self, b: float, K1: np.ndarray):
-        n = K1.shape[0]
         self.b, self.root, self.K1 = b, math.sqrt(2.0 * b), K1
         self.inv_gain = 1.0 / (K1 + b)
-        self.uc, self.yc, self.z2 = np.zeros(n), np.zeros(n), np.zeros(n)
 
-    def step(self, v2: np.ndarray, w: np.ndarray) -> None:
-        np.multiply(v2, self.root, out=self.uc)
-        self.uc -= w
-        self.uc *= self.inv_gain
-        np.multiply(self.uc, self.K1, out=self.yc)
-        self.yc += w
-        np.multiply(self.uc, -self.b, out=self.z2)
-        self.z2 += self.yc
-        self.z2 /= self.root
+    def step(self, v2: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(uc, yc, z2) for this tick."""
+        uc = (self.root * v2 - w) * self.inv_gain
+        yc = self.K1 * uc + w
+        return uc, yc, (yc - self.b * uc) / self.root

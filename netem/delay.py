@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import bisect
 import csv
+import itertools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,9 +26,14 @@ from wavebed.schema import ScenarioError
 class DelayModel(Protocol):
     """T(t) in seconds, with its bounds."""
 
-    max_delay: float
-    min_delay: float
-    max_rate: float
+    @property
+    def max_delay(self) -> float: ...
+
+    @property
+    def min_delay(self) -> float: ...
+
+    @property
+    def max_rate(self) -> float: ...
 
     def __call__(self, t: float) -> float: ...
 
@@ -104,7 +110,7 @@ class TraceDelay:
     def __init__(self, times: list[float], delays: list[float], loop: bool = False):
         if len(times) < 1 or len(times) != len(delays):
             raise ScenarioError("delay trace: needs at least one (t, delay) row")
-        if any(b <= a for a, b in zip(times, times[1:], strict=False)):
+        if any(b <= a for a, b in itertools.pairwise(times)):
             raise ScenarioError("delay trace: times must increase strictly")
         if min(delays) < 0:
             raise ScenarioError("delay trace: delays must be >= 0 s")

@@ -5,7 +5,8 @@
 τ is held constant over a control period dt (zero-order hold) and the state
 is advanced by ``substeps`` semi-implicit Euler steps of h = dt/substeps:
 a = ABA(q, q̇, τ − Bn·q̇); q̇ ← q̇ + a·h; q ← q ⊕ q̇·h.
-Ports: in τ (N·m, per joint); state q (rad), v = q̇ (rad/s).
+Ports: in τ (N·m, per joint); state q (rad), v = q̇ (rad/s). ``step``
+rebinds q and v to new arrays, so a caller may keep the old ones.
 """
 
 from __future__ import annotations
@@ -32,19 +33,16 @@ class Plant:
         self.damping = damping
         self.q = np.array(q0, dtype=float)
         self.v = np.array(v0, dtype=float)
-        self._tau = np.zeros(model.nv)
 
     def step(self, tau: np.ndarray) -> None:
         """Advance q, v by one control period under the held torque ``tau``."""
         model, data, h, bn = self.model, self.data, self.h, self.damping
-        q, v, net = self.q, self.v, self._tau
+        q, v = self.q, self.v
         for _ in range(self.substeps):
-            np.multiply(v, -bn, out=net)
-            net += tau
-            a = pin.aba(model, data, q, v, net)
-            v += a * h
+            a = pin.aba(model, data, q, v, tau - bn * v if bn else tau)
+            v = v + a * h
             q = pin.integrate(model, q, v * h)
-        self.q = q
+        self.q, self.v = q, v
 
     def kinetic_energy(self, q: np.ndarray, v: np.ndarray) -> float:
         """½ q̇ᵀM(q)q̇, J."""

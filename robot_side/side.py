@@ -16,21 +16,24 @@ import pinocchio as pin
 
 from robot_side.gravity import make_compensation
 from robot_side.plant import Plant
-from robot_side.wave_end import DirectRobotEnd, ExternalTorque, RobotWaveEnd
+from robot_side.wave_end import ExternalTorque, RobotWaveEnd
 from wavebed.config import Scenario, joint_vector
-from wavebed.messages import uplink_width
 
 
 class RobotSide:
     """Ports: in ``downlink`` (received vector); out ``uplink`` (sent vector).
 
-    Signals (tick-k values, updated in place): q, qdot, tau_s, tau_motor, z1, v1.
+    After ``step(k, ...)``, ``signals`` holds the tick-k values named in
+    ``SIGNALS``: q, qdot (state at t_k), tau_s, tau_motor, z1, v1.
     """
+
+    SIGNALS = ("q", "qdot", "tau_s", "tau_motor", "z1", "v1")
 
     def __init__(self, scenario: Scenario, model: pin.Model):
         cfg, n = scenario.robot, model.nv
         self.n, self.architecture = n, scenario.architecture
         self.direct = scenario.architecture == "direct"
+        self.feedback = scenario.architecture == "position_feedback"
         self.d2 = scenario.controller.d2 if scenario.architecture == "scattering_gains" else 1.0
         q0 = joint_vector(cfg.q0, n, "robot.q0")
         v0 = joint_vector(cfg.qdot0, n, "robot.qdot0")
@@ -44,46 +47,33 @@ class RobotSide:
             scenario.dt,
         )
         self.limit = cfg.torque_limit
-        self.wave = RobotWaveEnd(scenario.controller.b, n)
-        self.direct_end = DirectRobotEnd(n)
-        self.q, self.qdot = q0.copy(), v0.copy()
-        self.z1 = np.zeros(n)
-        self.tau_motor = np.zeros(n)
-        self.tau_s = self.direct_end.tau_s if self.direct else self.wave.tau_s
-        self.uplink = np.zeros(uplink_width(scenario.architecture, n))
+        self.wave = RobotWaveEnd(scenario.controller.b)
+        zero = np.zeros(n)
+        self.signals: tuple[np.ndarray, ...] = (q0, v0, zero, zero, zero, zero)
 
-    def signals(self) -> dict[str, np.ndarray]:
-        return {
-            "q": self.q,
-            "qdot": self.qdot,
-            "tau_s": self.tau_s,
-            "tau_motor": self.tau_motor,
-            "z1": self.z1,
-            "v1": self.wave.v1,
-        }
+    def widths(self) -> dict[str, int]:
+        return dict.fromkeys(self.SIGNALS, self.n)
 
     def step(self, tick: int, downlink: np.ndarray) -> np.ndarray:
         """Compute τs and the uplink from the state at tick k, then advance."""
-        n, plant = self.n, self.plant
-        np.copyto(self.q, plant.q)
-        np.copyto(self.qdot, plant.v)
+        plant = self.plant
+        q, qdot = plant.q, plant.v  # the plant rebinds these on step
         if self.direct:
-            self.direct_end.step(downlink)
-            np.copyto(self.uplink, self.qdot)
+            z1 = v1 = np.zeros(self.n)
+            tau_s, uplink = downlink, qdot  # τs(t) = yc(t − T2), Sec. III
         else:
-            np.multiply(downlink, self.d2, out=self.z1)  # z1 = d2·z2(t − T2), (21)
-            self.wave.step(self.z1, self.qdot)
-            self.uplink[:n] = self.wave.v1
-            if self.uplink.shape[0] > n:
-                self.uplink[n:] = self.q  # position feedback sends q, Fig. 5
-        np.subtract(self.compensation(self.q), self.tau_s, out=self.tau_motor)
+            z1 = downlink * self.d2 if self.d2 != 1.0 else downlink  # (21)
+            tau_s, v1 = self.wave.step(z1, qdot)
+            uplink = np.concatenate((v1, q)) if self.feedback else v1  # Fig. 5
+        tau_motor = self.compensation(q) - tau_s
         if self.limit < math.inf:
-            np.clip(self.tau_motor, -self.limit, self.limit, out=self.tau_motor)
-        if self.external.active:
-            plant.step(self.tau_motor + self.external.at(tick))
+            tau_motor = np.clip(tau_motor, -self.limit, self.limit)
+        if self.external.applies(tick):
+            plant.step(tau_motor + self.external.push)
         else:
-            plant.step(self.tau_motor)
-        return self.uplink
+            plant.step(tau_motor)
+        self.signals = (q, qdot, tau_s, tau_motor, z1, v1)
+        return uplink
 
     def diverged(self, limit: float) -> bool:
         """True once |q|∞ exceeds ``limit`` or the state is not finite."""

@@ -34,7 +34,10 @@ def storage_terms(scenario: Scenario, model: pin.Model, sig: dict[str, np.ndarra
     qd = joint_vector(c.qd, n, "controller.qd")
     data = model.createData()
     kinetic = np.array(
-        [pin.computeKineticEnergy(model, data, q, v) for q, v in zip(sig["q"], sig["qdot"])]
+        [
+            pin.computeKineticEnergy(model, data, q, v)
+            for q, v in zip(sig["q"], sig["qdot"], strict=False)
+        ]
     )
     spring_state = sig["q"] if scenario.architecture == "position_feedback" else sig["xc"]
     spring = 0.5 * np.sum(K2 * np.square(spring_state - qd), axis=1)
@@ -67,9 +70,7 @@ def in_flight_energy(scenario: Scenario, sent: np.ndarray, channel: str) -> np.n
 
 def requested_delays(scenario: Scenario, t: np.ndarray) -> dict[str, np.ndarray]:
     """T1(t), T2(t) as the scenario asks for them (s)."""
-    return {
-        ch: make_delay(getattr(scenario.delay, ch), ch).over(t) for ch in ("T1", "T2")
-    }
+    return {ch: make_delay(getattr(scenario.delay, ch), ch).over(t) for ch in ("T1", "T2")}
 
 
 def verdict(scenario: Scenario, sig: dict[str, np.ndarray], diverged: bool) -> dict:

@@ -86,8 +86,7 @@ def conditions(scenario: Scenario, n: int) -> dict[str, Condition]:
     out["K2 bound"] = Condition(
         "K2 < (K1 + Bn)/T_M",
         bool(np.all(K2 < bound)),
-        f"K2 = {_fmt(K2)}, (K1 + Bn)/T_M = {_fmt(bound)} with Bn = {bn:g}, "
-        f"T_M = {d['T_M']:.4g} s",
+        f"K2 = {_fmt(K2)}, (K1 + Bn)/T_M = {_fmt(bound)} with Bn = {bn:g}, T_M = {d['T_M']:.4g} s",
     )
     return out
 
@@ -96,7 +95,9 @@ def guarantees(scenario: Scenario, n: int) -> list[Guarantee]:
     """Which of the paper's claims apply to this scenario."""
     cond, arch = conditions(scenario, n), scenario.architecture
     if arch == "direct":
-        return [Guarantee("none: direct transmission has no delay-independent guarantee", False, ())]
+        return [
+            Guarantee("none: direct transmission has no delay-independent guarantee", False, ())
+        ]
     if arch == "scattering":
         base = (cond["K1 = b"], cond["constant delays"])
         return [
@@ -109,7 +110,11 @@ def guarantees(scenario: Scenario, n: int) -> list[Guarantee]:
         ]
     if arch == "scattering_gains":
         gains = (cond["(20) d1"], cond["(20) d2"])
-        return [Guarantee("Thm 2: passive; qdot and xc - qd bounded (no regulation)", _all(gains), gains)]
+        return [
+            Guarantee(
+                "Thm 2: passive; qdot and xc - qd bounded (no regulation)", _all(gains), gains
+            )
+        ]
     pf = (cond["K1 = b"], cond["K2 bound"])
     name = "Cor. 1" if scenario.robot.damping > 0 else "Thm 3"
     return [Guarantee(f"{name}: bounded; qdot -> 0 and q -> qd", _all(pf), pf)]

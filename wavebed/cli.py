@@ -1,7 +1,7 @@
 """The ``wavebed`` command line.
 
-    wavebed sim SCENARIO.toml [--out DIR] [--set KEY=VALUE ...]
-    wavebed check SCENARIO.toml [--set KEY=VALUE ...]
+wavebed sim SCENARIO.toml [--out DIR] [--set KEY=VALUE ...]
+wavebed check SCENARIO.toml [--set KEY=VALUE ...]
 """
 
 from __future__ import annotations
@@ -37,9 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
         "and figure.png to the output directory.",
     )
     _scenario_args(sim)
-    sim.add_argument(
-        "--out", type=Path, help="result directory (default: results/<scenario name>)"
-    )
+    sim.add_argument("--out", type=Path, help="result directory (default: results/<scenario name>)")
     sim.add_argument("--no-figure", action="store_true", help="skip figure.png")
     sim.add_argument("--quiet", action="store_true", help="print nothing but errors")
     check = sub.add_parser(

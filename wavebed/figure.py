@@ -9,10 +9,10 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from wavebed.config import Scenario, joint_vector  # noqa: E402
+from wavebed.config import Scenario, joint_vector
 
 
 def paper_figure(scenario: Scenario, sig: dict[str, np.ndarray], summary: dict[str, Any]) -> bytes:

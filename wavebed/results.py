@@ -65,7 +65,7 @@ def write_run(out: Path, scenario: Scenario, raw: RawRun, figure: bool = True) -
     sig = complete_signals(scenario, raw)
     summary = summarize(scenario, raw, sig)
     buffer = io.BytesIO()
-    np.savez(buffer, **sig)
+    np.savez(buffer, allow_pickle=False, **sig)
     atomic_write(out / "signals.npz", buffer.getvalue())
     if figure:
         from wavebed.figure import paper_figure

@@ -38,7 +38,7 @@ def build(cls: type[T], data: Any, prefix: str = "") -> T:
 
 
 def _coerce(hint: Any, value: Any, key: str) -> Any:
-    if dataclasses.is_dataclass(hint):
+    if isinstance(hint, type) and dataclasses.is_dataclass(hint):
         return build(hint, value, key + ".")
     origin = typing.get_origin(hint)
     if origin in (Union, types.UnionType):

@@ -1,4 +1,4 @@
-"""Per-tick signal logs, preallocated, filled from arrays updated in place."""
+"""Per-tick signal logs, preallocated: ``write(k, *values)`` fills row k."""
 
 from __future__ import annotations
 
@@ -6,28 +6,18 @@ import numpy as np
 
 
 class SignalLog:
-    """Copies each source array into row k of its log on ``write(k)``.
+    """Named columns of shape (steps, width); width 0 means a scalar signal."""
 
-    ``sources`` maps a signal name to an array the owning block updates in
-    place every tick; the log never allocates per tick.
-    """
-
-    def __init__(self, steps: int, sources: dict[str, np.ndarray]):
-        self._pairs = [
-            (np.full((steps, *np.shape(src)), np.nan), src) for src in sources.values()
-        ]
-        self.names = list(sources)
+    def __init__(self, steps: int, widths: dict[str, int]):
+        self.names = list(widths)
+        self.columns = [np.full((steps, w) if w else steps, np.nan) for w in widths.values()]
         self.rows = 0
 
-    def write(self, k: int) -> None:
-        for log, src in self._pairs:
-            log[k] = src
+    def write(self, k: int, *values) -> None:
+        for column, value in zip(self.columns, values):  # noqa: B905 (hot path)
+            column[k] = value
         self.rows = k + 1
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The rows written so far, one array per signal (1-wide ones flattened)."""
-        out = {}
-        for name, (log, _) in zip(self.names, self._pairs, strict=True):
-            rows = log[: self.rows]
-            out[name] = rows[:, 0] if rows.ndim == 2 and rows.shape[1] == 1 else rows
-        return out
+        """The rows written so far, one array per signal."""
+        return {n: c[: self.rows] for n, c in zip(self.names, self.columns, strict=True)}

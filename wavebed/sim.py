@@ -47,11 +47,10 @@ def simulate(scenario: Scenario, progress=None) -> RawRun:
     robot, controller = RobotSide(scenario, model), ControllerSide(scenario, n)
     uplink = Channel(make_delay(scenario.delay.T1, "T1"), dt, uplink_width(arch, n))
     downlink = Channel(make_delay(scenario.delay.T2, "T2"), dt, downlink_width(arch, n))
-    ages = np.zeros(2)
     steps = scenario.steps
-    robot_log = SignalLog(steps, robot.signals())
-    controller_log = SignalLog(steps, controller.signals())
-    age_log = SignalLog(steps, {"ages": ages})
+    robot_log = SignalLog(steps, robot.widths())
+    controller_log = SignalLog(steps, controller.widths())
+    used = np.zeros((steps, 2), dtype=np.int64)  # send tick of the sample in use
     limit = scenario.evaluation.divergence_limit
     ended_by = "finished"
     start = time.perf_counter()
@@ -59,11 +58,10 @@ def simulate(scenario: Scenario, progress=None) -> RawRun:
         for k in range(steps):
             uplink.send(k, robot.step(k, downlink.receive(k)))
             downlink.send(k, controller.step(k, uplink.receive(k)))
-            ages[0] = k - uplink.buffer.send_tick
-            ages[1] = k - downlink.buffer.send_tick
-            robot_log.write(k)
-            controller_log.write(k)
-            age_log.write(k)
+            robot_log.write(k, *robot.signals)
+            controller_log.write(k, *controller.signals)
+            used[k, 0] = uplink.buffer.send_tick
+            used[k, 1] = downlink.buffer.send_tick
             if k % DIVERGENCE_CHECK_TICKS == 0 and robot.diverged(limit):
                 ended_by = "diverged"
                 break
@@ -72,17 +70,16 @@ def simulate(scenario: Scenario, progress=None) -> RawRun:
     except KeyboardInterrupt:
         ended_by = "interrupted"
     wall = time.perf_counter() - start
-    rows = min(robot_log.rows, controller_log.rows, age_log.rows)
+    rows = min(robot_log.rows, controller_log.rows)
     signals = {
         name: values[:rows]
         for name, values in {**robot_log.arrays(), **controller_log.arrays()}.items()
     }
-    signals["T1_effective"], signals["T2_effective"] = _ages_to_delays(age_log, dt, rows)
+    signals["T1_effective"] = _effective_delay(used[:rows, 0], dt)
+    signals["T2_effective"] = _effective_delay(used[:rows, 1], dt)
     return RawRun(signals, rows, ended_by == "diverged", wall, ended_by, model)
 
 
-def _ages_to_delays(log: SignalLog, dt: float, rows: int) -> tuple[np.ndarray, np.ndarray]:
-    """Effective delays (s) from receiver ages; NaN while nothing had arrived."""
-    ages = log.arrays()["ages"][:rows]
-    ages = np.where(ages > np.arange(rows)[:, None], np.nan, ages)
-    return ages[:, 0] * dt, ages[:, 1] * dt
+def _effective_delay(sent: np.ndarray, dt: float) -> np.ndarray:
+    """(tick − send tick of the sample in use)·dt, s; NaN while nothing had arrived."""
+    return np.where(sent < 0, np.nan, (np.arange(sent.shape[0]) - sent) * dt)
