@@ -23,7 +23,9 @@ class Channel:
         self.dt = dt
 
     def send(self, tick: int, payload: np.ndarray) -> None:
-        self.buffer.push(self.schedule.release_tick(tick), tick, payload.copy())
+        """Hand ``payload`` over: the sender must not change it afterwards
+        (the blocks return a fresh array every tick)."""
+        self.buffer.push(self.schedule.release_tick(tick), tick, payload)
 
     def receive(self, tick: int) -> np.ndarray:
         return self.buffer.take(tick)

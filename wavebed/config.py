@@ -81,7 +81,10 @@ class RobotConfig:
 
     urdf: ``omni`` (shipped PHANToM Omni), a robot of example-robot-data by
     name (``panda``, ``ur5``, ...), or a path to a URDF file.
-    damping: Bn, N·m·s/rad. substeps: physics steps per control period.
+    damping: Bn, N·m·s/rad. substeps: physics steps per control period
+    (1 by default: semi-implicit Euler at dt = 1 ms resolves the Omni's
+    fastest closed-loop mode, ω ≈ 25 rad/s, with ω·h = 0.025; raise it for
+    stiffer robots or a longer dt).
     gravity_compensation: ``exact`` (from the model), ``paper36`` (eq. (36),
     Omni only) or ``none``. torque_limit: |motor torque| bound per joint, N·m.
     """
@@ -90,7 +93,7 @@ class RobotConfig:
     q0: Vector = ()
     qdot0: Vector = ()
     damping: float = 0.0
-    substeps: int = 2
+    substeps: int = 1
     gravity_compensation: str = "exact"
     paper36: Paper36Config = field(default_factory=Paper36Config)
     torque_limit: float = math.inf

@@ -1,8 +1,16 @@
-"""Per-tick signal logs, preallocated: ``write(k, *values)`` fills row k."""
+"""Per-tick signal logs.
+
+``write(k, *values)`` keeps references to the tick's arrays (the blocks hand
+out fresh arrays every tick and never change them afterwards) and copies
+them into preallocated columns a chunk at a time: one ``np.stack`` per
+signal per chunk instead of one row copy per signal per tick.
+"""
 
 from __future__ import annotations
 
 import numpy as np
+
+CHUNK = 1024
 
 
 class SignalLog:
@@ -12,12 +20,29 @@ class SignalLog:
         self.names = list(widths)
         self.columns = [np.full((steps, w) if w else steps, np.nan) for w in widths.values()]
         self.rows = 0
+        self._pending: list[tuple] = []
+        self._flushed = 0
 
     def write(self, k: int, *values) -> None:
-        for column, value in zip(self.columns, values):  # noqa: B905 (hot path)
-            column[k] = value
+        """Record the values of tick k (ticks are written in order from 0)."""
+        pending = self._pending
+        pending.append(values)
         self.rows = k + 1
+        if len(pending) >= CHUNK:
+            self.flush()
+
+    def flush(self) -> None:
+        """Copy the pending rows into the columns."""
+        pending, start = self._pending, self._flushed
+        if not pending:
+            return
+        stop = start + len(pending)
+        for i, column in enumerate(self.columns):
+            column[start:stop] = [row[i] for row in pending]
+        self._flushed = stop
+        pending.clear()
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The rows written so far, one array per signal."""
+        self.flush()
         return {n: c[: self.rows] for n, c in zip(self.names, self.columns, strict=True)}

@@ -54,14 +54,14 @@ def simulate(scenario: Scenario, progress=None) -> RawRun:
     limit = scenario.evaluation.divergence_limit
     ended_by = "finished"
     start = time.perf_counter()
+    up_buffer, down_buffer = uplink.buffer, downlink.buffer
     try:
         for k in range(steps):
-            uplink.send(k, robot.step(k, downlink.receive(k)))
-            downlink.send(k, controller.step(k, uplink.receive(k)))
+            uplink.send(k, robot.step(k, down_buffer.take(k)))
+            downlink.send(k, controller.step(k, up_buffer.take(k)))
             robot_log.write(k, *robot.signals)
             controller_log.write(k, *controller.signals)
-            used[k, 0] = uplink.buffer.send_tick
-            used[k, 1] = downlink.buffer.send_tick
+            used[k] = up_buffer.send_tick, down_buffer.send_tick
             if k % DIVERGENCE_CHECK_TICKS == 0 and robot.diverged(limit):
                 ended_by = "diverged"
                 break

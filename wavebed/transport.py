@@ -1,0 +1,106 @@
+"""The transport the nodes talk through: publish bytes on a key, receive them.
+
+A node needs four things from a transport and nothing more: ``publish(key,
+data)``, ``subscribe(key)`` giving a :class:`Subscription` it polls with
+``try_recv()`` (real-time ticks) or waits on with ``recv(timeout)`` (virtual
+time), and ``close()``. Backends:
+
+- :class:`wavebed.transport_zenoh.ZenohTransport`: Eclipse Zenoh peer with
+  explicit endpoints (DESIGN §5), the one the split modes use.
+- :class:`wavebed.transport_udp.UdpTransport`: plain UDP sockets, the
+  latency baseline.
+
+Key expressions carry the run (DESIGN §5): ``key(run, "robot", "out")`` is
+``wavebed/<run>/robot/out``; :func:`channel_key` gives the standard key of
+each :class:`~wavebed.wire.Channel`.
+"""
+
+from __future__ import annotations
+
+from types import TracebackType
+from typing import Protocol, Self
+
+from wavebed.wire import Channel, run_hex
+
+ROOT = "wavebed"
+CHANNEL_PARTS: dict[Channel, tuple[str, ...]] = {
+    Channel.ROBOT_OUT: ("robot", "out"),
+    Channel.CONTROLLER_IN: ("controller", "in"),
+    Channel.CONTROLLER_OUT: ("controller", "out"),
+    Channel.ROBOT_IN: ("robot", "in"),
+    Channel.CONTROL: ("control",),
+}
+_FORBIDDEN = set("/*$?#")
+
+
+class TransportClosed(ConnectionError):
+    """The transport or subscription was closed while (or before) receiving."""
+
+
+class Subscription(Protocol):
+    """Messages published on one key, in arrival order."""
+
+    key: str
+
+    def recv(self, timeout: float | None = None) -> bytes | None:
+        """The next message; wait at most ``timeout`` s (None: forever).
+
+        Returns None on timeout; raises TransportClosed once closed.
+        """
+        ...
+
+    def try_recv(self) -> bytes | None:
+        """The next message if one is waiting, else None (never blocks)."""
+        ...
+
+    def close(self) -> None:
+        """Stop receiving; idempotent."""
+        ...
+
+
+class Transport(Protocol):
+    """Publish/subscribe of opaque byte messages; a context manager.
+
+    Backends inherit from this class to get ``with`` support; ``close()``
+    releases every socket/session and every subscription made from it.
+    """
+
+    def publish(self, key: str, data: bytes) -> None:
+        """Send ``data`` to every subscriber of ``key`` (no wildcards)."""
+        ...
+
+    def subscribe(self, key: str) -> Subscription:
+        """Start receiving what is published on ``key``."""
+        ...
+
+    def close(self) -> None:
+        """Release everything; idempotent."""
+        ...
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+
+def key(run: str | int, *parts: str) -> str:
+    """``wavebed/<run>/<part>/...``; an int run id is written as 16 hex digits.
+
+    A run name or part must be one non-empty key chunk: no ``/ * $ ? #``.
+    """
+    run_chunk = run_hex(run) if isinstance(run, int) else run
+    for chunk in (run_chunk, *parts):
+        if not chunk or _FORBIDDEN & set(chunk):
+            raise ValueError(f"not a key chunk: {chunk!r} (non-empty, none of '/*$?#')")
+    return "/".join((ROOT, run_chunk, *parts))
+
+
+def channel_key(run: str | int, channel: Channel) -> str:
+    """The standard key of a channel, e.g. ``wavebed/<run>/robot/out`` for ROBOT_OUT."""
+    return key(run, *CHANNEL_PARTS[channel])
