@@ -13,6 +13,8 @@ from pathlib import Path
 
 from wavebed.schema import ScenarioError
 
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+
 EPILOG = """\
 examples:
   wavebed sim scenarios/paper_fig6.toml
@@ -40,6 +42,19 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--out", type=Path, help="result directory (default: results/<scenario name>)")
     sim.add_argument("--no-figure", action="store_true", help="skip figure.png")
     sim.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    run = sub.add_parser(
+        "run",
+        help="run a scenario as three processes (robot, controller, netem) over Zenoh",
+        description="Start the netem proxy, the robot and the controller as separate "
+        "processes talking only through Zenoh, wait for them, and write the same result "
+        "files as `sim` plus each process's log.",
+    )
+    _scenario_args(run)
+    _node_args(run, endpoints=False)
+    for role, text in NODE_HELP.items():
+        node = sub.add_parser(role, help=text, description=text)
+        _scenario_args(node)
+        _node_args(node, endpoints=True)
     check = sub.add_parser(
         "check",
         help="evaluate the theorems' conditions for a scenario",
@@ -62,11 +77,83 @@ def _scenario_args(parser: argparse.ArgumentParser) -> None:
     )
 
 
+NODE_HELP = {
+    "robot": "run the robot side alone (connects to the netem proxy)",
+    "controller": "run the controller side alone (connects to the netem proxy)",
+    "netem": "run the netem proxy alone (robot and controller connect to it)",
+}
+
+
+def _node_args(parser: argparse.ArgumentParser, endpoints: bool) -> None:
+    parser.add_argument(
+        "--mode",
+        choices=("virtual", "realtime"),
+        default="virtual",
+        help="virtual: deterministic, as fast as possible (default); realtime: 1 tick per dt "
+        "of wall clock",
+    )
+    parser.add_argument(
+        "--run", help="run name shared by the three processes (default: the scenario name)"
+    )
+    parser.add_argument(
+        "--out", type=Path, help="result directory (default: results/<scenario name>)"
+    )
+    parser.add_argument(
+        "--zenoh-config", help="a Zenoh json5 config file applied first (TLS, auth, ACL)"
+    )
+    parser.add_argument(
+        "--peer-timeout", type=float, default=30.0, help="s to wait for the peers (default 30)"
+    )
+    parser.add_argument(
+        "--margin",
+        type=float,
+        default=0.005,
+        help="real time: s before its release tick that netem forwards a packet (default 0.005)",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no status lines")
+    if endpoints:
+        parser.add_argument(
+            "--listen", action="append", default=[], help="Zenoh endpoint to listen on"
+        )
+        parser.add_argument(
+            "--connect",
+            action="append",
+            default=[],
+            help=f"Zenoh endpoint to connect to (robot/controller default {DEFAULT_ENDPOINT})",
+        )
+
+
+def _node_options(args: argparse.Namespace, scenario, default_run: str):
+    from wavebed.node import NodeOptions
+
+    listen = tuple(getattr(args, "listen", ()) or ())
+    connect = tuple(getattr(args, "connect", ()) or ())
+    if args.command == "netem" and not listen:
+        listen = (DEFAULT_ENDPOINT,)
+    if args.command in ("robot", "controller") and not connect:
+        connect = (DEFAULT_ENDPOINT,)
+    return NodeOptions(
+        mode=args.mode,
+        run=args.run or default_run,
+        listen=listen,
+        connect=connect,
+        zenoh_config=args.zenoh_config,
+        out=args.out or Path("results") / scenario.name,
+        peer_timeout=args.peer_timeout,
+        margin=args.margin,
+        status=not args.quiet,
+    )
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         if args.command == "sim":
             return _sim(args)
+        if args.command == "run":
+            return _run(args)
+        if args.command in NODE_HELP:
+            return _node(args)
         return _check(args)
     except ScenarioError as err:
         print(f"wavebed: error: {err}", file=sys.stderr)
@@ -89,6 +176,31 @@ def _sim(args: argparse.Namespace) -> int:
         print(human_summary(summary))
         print(f"  results in {out}/")
     return 130 if raw.ended_by == "interrupted" else 0
+
+
+def _run(args: argparse.Namespace) -> int:
+    from wavebed.config import load_scenario
+    from wavebed.launch import default_run_name, run_split
+    from wavebed.results import human_summary
+
+    scenario = load_scenario(args.scenario, args.overrides)
+    options = _node_options(args, scenario, default_run_name(scenario))
+    code = run_split(args.scenario, args.overrides, options)
+    summary_path = options.out / "summary.json"
+    if summary_path.exists() and not args.quiet:
+        import json
+
+        print(human_summary(json.loads(summary_path.read_text())))
+        print(f"  results in {options.out}/")
+    return code
+
+
+def _node(args: argparse.Namespace) -> int:
+    from wavebed.config import load_scenario
+    from wavebed.launch import run_node
+
+    scenario = load_scenario(args.scenario, args.overrides)
+    return run_node(args.command, scenario, _node_options(args, scenario, scenario.name))
 
 
 def _progress(tick: int, steps: int) -> None:

@@ -59,11 +59,20 @@ def summarize(scenario: Scenario, raw: RawRun, sig: dict[str, np.ndarray]) -> di
     return summary
 
 
-def write_run(out: Path, scenario: Scenario, raw: RawRun, figure: bool = True) -> dict[str, Any]:
-    """Analyse a raw run and write its result directory; return the summary."""
+def write_run(
+    out: Path,
+    scenario: Scenario,
+    raw: RawRun,
+    figure: bool = True,
+    extra: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Analyse a raw run and write its result directory; return the summary.
+
+    ``extra`` is merged into the summary (e.g. the split run's per-process reports).
+    """
     out.mkdir(parents=True, exist_ok=True)
     sig = complete_signals(scenario, raw)
-    summary = summarize(scenario, raw, sig)
+    summary = {**summarize(scenario, raw, sig), **(extra or {})}
     buffer = io.BytesIO()
     np.savez(buffer, allow_pickle=False, **sig)
     atomic_write(out / "signals.npz", buffer.getvalue())

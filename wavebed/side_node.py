@@ -1,0 +1,240 @@
+"""The node shell around a side block (robot or controller).
+
+It feeds the block from the transport, steps it on a clock, logs its
+signals and writes ``<out>/<role>.npz`` and ``<out>/<role>.json``. The block
+is the same object the in-process runner steps (``RobotSide`` /
+``ControllerSide``), and the receiver is the same ``PlayoutBuffer``.
+
+Virtual time (DESIGN §4, conservative synchronisation): the proxy sends a
+HORIZON h with every batch — no frame released at or before h will come
+later — so the side computes every tick k ≤ h at once and publishes the
+batch of its outputs. Real time: tick k starts at epoch + k·dt; the inbox is
+drained before each tick; a frame whose release tick has already passed is
+counted late.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from wavebed import wire
+from wavebed.clock import TickClock
+from wavebed.config import Scenario
+from wavebed.node import IN_CHANNEL, OUT_CHANNEL, NodeOptions, Start, Stop, outbox, say
+from wavebed.playout import PlayoutBuffer
+from wavebed.results import atomic_write
+from wavebed.signals import SignalLog
+from wavebed.wire import Channel, Flag, Frame
+
+MAX_BATCH = 1000  # frames per message in virtual time
+NO_HORIZON = 1 << 62
+DIVERGENCE_CHECK_TICKS = 10  # as in wavebed.sim
+LATE_TICK_S = 0.5e-3  # a tick more than 0.5 ms behind its deadline is "late"
+
+
+@dataclass
+class SideStats:
+    """Counters a side reports in ``<role>.json``."""
+
+    received: int = 0
+    late: int = 0
+    rejected: wire.RejectCounter = field(default_factory=wire.RejectCounter)
+    peer_end: int | None = None
+    peer_diverged: bool = False
+
+
+class SideNode:
+    """Runs one side block against the proxy; ``run()`` returns how it ended."""
+
+    def __init__(
+        self, role: str, block, scenario: Scenario, options: NodeOptions, in_width: int, status=None
+    ):
+        self.role, self.block, self.scenario, self.options = role, block, scenario, options
+        self.status = status or (lambda: "")
+        self.run_id = options.run_id
+        self.in_channel, self.out_channel = IN_CHANNEL[role], OUT_CHANNEL[role]
+        self.buffer = PlayoutBuffer(in_width)
+        self.in_width = in_width
+        steps = scenario.steps
+        self.log = SignalLog(steps, block.widths())
+        self.used = np.full(steps, -1, dtype=np.int64)
+        self.lateness = np.full(steps, np.nan)
+        self.stats = SideStats()
+        self.stop_at = steps
+        self.horizon = -1
+        self.ended_by = "finished"
+        self.wall_time_s = 0.0
+        self.check_divergence = hasattr(block, "diverged")
+
+    # -- receiving ---------------------------------------------------------
+    def absorb(self, data: bytes, tick: int) -> None:
+        """Take one message apart: samples to the buffer, horizons and ENDs noted."""
+        for frame in wire.decode_batch(data, self.run_id, None, self.stats.rejected):
+            if frame.flags & Flag.END_OF_RUN:
+                self.stats.peer_end = frame.send_tick
+                self.stats.peer_diverged = bool(frame.flags & Flag.DIVERGED)
+                self.stop_at = min(self.stop_at, frame.send_tick + 1)
+                self.horizon = NO_HORIZON
+            elif frame.flags & Flag.HORIZON:
+                self.horizon = max(self.horizon, frame.release_tick)
+            elif frame.channel == self.in_channel:
+                self._take_sample(frame, tick)
+            elif frame.channel != Channel.CONTROL:
+                self.stats.rejected.add(wire.Reason.CHANNEL)
+
+    def _take_sample(self, frame: Frame, tick: int) -> None:
+        if frame.payload.size != self.in_width:
+            self.stats.rejected.add(wire.Reason.LENGTH)
+            return
+        self.stats.received += 1
+        if frame.release_tick < tick:
+            self.stats.late += 1
+        self.buffer.push(frame.release_tick, frame.send_tick, frame.payload)
+
+    # -- one tick ----------------------------------------------------------
+    def tick(self, k: int) -> np.ndarray:
+        """Step the block at tick k and log it; returns the outgoing sample."""
+        out = self.block.step(k, self.buffer.take(k))
+        self.log.write(k, *self.block.signals)
+        self.used[k] = self.buffer.send_tick
+        if (
+            self.check_divergence
+            and k % DIVERGENCE_CHECK_TICKS == 0
+            and self.block.diverged(self.scenario.evaluation.divergence_limit)
+        ):
+            self.ended_by = "diverged"
+            self.stop_at = k + 1
+        return out
+
+    def frame(self, k: int, out: np.ndarray) -> Frame:
+        return Frame(channel=self.out_channel, run=self.run_id, seq=k, send_tick=k, payload=out)
+
+    def end_frame(self) -> Frame:
+        flags = Flag.END_OF_RUN | (Flag.DIVERGED if self.ended_by == "diverged" else Flag.NONE)
+        return Frame(
+            channel=self.out_channel,
+            flags=flags,
+            run=self.run_id,
+            seq=self.stop_at,
+            send_tick=self.log.rows - 1,
+        )
+
+    # -- the two loops -----------------------------------------------------
+    def run_virtual(self, transport, subscription, start: Start) -> None:
+        """Compute every tick up to the horizon, publish the batch, wait for more."""
+        self.horizon = start.horizon
+        key = outbox(self.options.run, self.role)
+        k = 0
+        while k < self.stop_at:
+            while self.horizon < k and k < self.stop_at:
+                data = subscription.recv(timeout=self.options.peer_timeout)
+                if data is None:
+                    raise Stop(f"no message from the proxy for {self.options.peer_timeout:g} s")
+                self.absorb(data, k)
+            batch: list[Frame] = []
+            while k <= min(self.horizon, self.stop_at - 1) and len(batch) < MAX_BATCH:
+                batch.append(self.frame(k, self.tick(k)))
+                k += 1
+            if batch:
+                transport.publish(key, wire.encode_batch(batch))
+
+    def run_realtime(self, transport, subscription, start: Start) -> None:
+        """Tick k at epoch + k·dt: drain the inbox, step, publish at once."""
+        clock = TickClock(start.epoch, self.scenario.dt)
+        key = outbox(self.options.run, self.role)
+        k = 0
+        while k < self.stop_at:
+            self.lateness[k] = clock.wait(k)
+            while (data := subscription.try_recv()) is not None:
+                self.absorb(data, k)
+            if k >= self.stop_at:
+                break
+            out = self.tick(k)
+            transport.publish(key, wire.encode(self.frame(k, out)))
+            if self.options.status and k % 1000 == 0 and k:
+                say(self.status_line(k))
+            k += 1
+
+    def run(self, transport, subscription, start: Start) -> None:
+        """Run in the configured mode; Ctrl-C/SIGTERM end it with results kept."""
+        began = time.perf_counter()
+        try:
+            if self.options.mode == "realtime":
+                self.run_realtime(transport, subscription, start)
+            else:
+                self.run_virtual(transport, subscription, start)
+        except (KeyboardInterrupt, Stop) as why:
+            self.ended_by = "peer lost" if "no message" in str(why) else "interrupted"
+        finally:
+            self.wall_time_s = time.perf_counter() - began
+            self.stop_at = min(self.stop_at, self.log.rows)
+            try:
+                transport.publish(outbox(self.options.run, self.role), wire.encode(self.end_frame()))
+            except Exception:  # the transport may already be gone; results still count
+                pass
+
+    # -- reporting ---------------------------------------------------------
+    def status_line(self, k: int) -> str:
+        t = k * self.scenario.dt
+        age = (k - self.buffer.send_tick) * self.scenario.dt if self.buffer.send_tick >= 0 else None
+        delay = "n/a" if age is None else f"{age * 1e3:.0f} ms"
+        extra = self.status()
+        return (
+            f"{self.role} t={t:6.2f} s {extra} delay in use {delay} "
+            f"rx {self.stats.received} late {self.stats.late}"
+        )
+
+    def save(self) -> dict[str, Any]:
+        """Write ``<role>.npz`` (signals) and ``<role>.json`` (stats) atomically."""
+        import io
+
+        out = self.options.out
+        out.mkdir(parents=True, exist_ok=True)
+        rows = min(self.log.rows, self.stop_at)
+        arrays = {name: values[:rows] for name, values in self.log.arrays().items()}
+        arrays["used_send_tick"] = self.used[:rows]
+        buffer = io.BytesIO()
+        np.savez(buffer, allow_pickle=False, **arrays)
+        atomic_write(out / f"{self.role}.npz", buffer.getvalue())
+        report = self.report(rows)
+        atomic_write(out / f"{self.role}.json", json.dumps(report, indent=2).encode())
+        return report
+
+    def report(self, rows: int) -> dict[str, Any]:
+        report: dict[str, Any] = {
+            "role": self.role,
+            "run": self.options.run,
+            "mode": self.options.mode,
+            "ended_by": self.ended_by,
+            "ticks": rows,
+            "wall_time_s": self.wall_time_s,
+            "packets_received": self.stats.received,
+            "packets_late": self.stats.late,
+            "packets_rejected": dict(self.stats.rejected),
+            "stale_dropped": self.buffer.stale_dropped,
+            "peer_end_tick": self.stats.peer_end,
+        }
+        if self.options.mode == "realtime":
+            report["timing"] = timing_report(self.lateness[:rows], self.scenario.dt)
+        return report
+
+
+def timing_report(lateness: np.ndarray, dt: float) -> dict[str, Any]:
+    """Tick lateness statistics (µs) and counts of late ticks and deadline misses."""
+    late = lateness[np.isfinite(lateness)]
+    if late.size == 0:
+        return {"ticks": 0}
+    us = late * 1e6
+    return {
+        "ticks": int(late.size),
+        "lateness_p50_us": float(np.percentile(us, 50)),
+        "lateness_p99_us": float(np.percentile(us, 99)),
+        "lateness_max_us": float(np.max(us)),
+        "within_0.5ms_fraction": float(np.mean(late <= LATE_TICK_S)),
+        "deadline_misses": int(np.sum(late > dt)),
+    }
