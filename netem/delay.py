@@ -112,6 +112,8 @@ class TraceDelay:
             raise ScenarioError("delay trace: needs at least one (t, delay) row")
         if any(b <= a for a, b in itertools.pairwise(times)):
             raise ScenarioError("delay trace: times must increase strictly")
+        if not all(math.isfinite(x) for x in (*times, *delays)):
+            raise ScenarioError("delay trace: times and delays must be finite numbers")
         if min(delays) < 0:
             raise ScenarioError("delay trace: delays must be >= 0 s")
         if loop and times[-1] <= 0:
@@ -122,7 +124,10 @@ class TraceDelay:
             (d1 - d0) / (t1 - t0)
             for t0, t1, d0, d1 in zip(times, times[1:], delays, delays[1:], strict=False)
         ]
-        self.max_rate = max([0.0, *slopes])
+        # A looped trace jumps from the last delay back to the first at each
+        # wrap; a jump up is an unbounded rate (it breaks (19)).
+        wraps_up = loop and delays[0] > delays[-1]
+        self.max_rate = math.inf if wraps_up else max([0.0, *slopes])
 
     @classmethod
     def from_csv(cls, path: str | Path, loop: bool = False) -> TraceDelay:

@@ -39,10 +39,12 @@ def _gain(value: float | tuple[float, ...], n: int, key: str) -> np.ndarray:
 
 
 def delay_bounds(scenario: Scenario) -> dict[str, float]:
-    """max T_i, max Ṫ_i and T_M = max(T1 + T2) over [0, t_end]."""
+    """min and max T_i, max Ṫ_i and T_M = max(T1 + T2) over [0, t_end]."""
     t = np.arange(scenario.steps + 1) * scenario.dt
     t1, t2 = make_delay(scenario.delay.T1, "T1"), make_delay(scenario.delay.T2, "T2")
     return {
+        "T1_min": t1.min_delay,
+        "T2_min": t2.min_delay,
         "T1_max": t1.max_delay,
         "T2_max": t2.max_delay,
         "T1_rate": t1.max_rate,
@@ -66,8 +68,14 @@ def conditions(scenario: Scenario, n: int) -> dict[str, Condition]:
         ),
         "constant delays": Condition(
             "constant delays",
-            d["T1_rate"] == 0 and d["T2_rate"] == 0,
-            f"max|dT1/dt| = {d['T1_rate']:.4g}, max|dT2/dt| = {d['T2_rate']:.4g}",
+            # a falling trace has max Ṫ = 0 too: constant means min T = max T
+            d["T1_rate"] == 0
+            and d["T2_rate"] == 0
+            and d["T1_min"] == d["T1_max"]
+            and d["T2_min"] == d["T2_max"],
+            f"max|dT1/dt| = {d['T1_rate']:.4g}, max|dT2/dt| = {d['T2_rate']:.4g}, "
+            f"T1 in [{d['T1_min']:.4g}, {d['T1_max']:.4g}] s, "
+            f"T2 in [{d['T2_min']:.4g}, {d['T2_max']:.4g}] s",
         ),
         "xc(0) = q(0)": Condition(
             "xc(0) = q(0)",

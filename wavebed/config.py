@@ -206,8 +206,8 @@ def _resolve_paths(data: dict[str, Any], base: Path) -> None:
 def validate(s: Scenario) -> Scenario:
     """Check the values that the types alone do not; raise ScenarioError."""
     _require(s.architecture in ARCHITECTURES, "architecture", f"one of {ARCHITECTURES}")
-    _require(s.dt > 0, "dt", "> 0 s")
-    _require(s.t_end > 0, "t_end", "> 0 s")
+    _require(math.isfinite(s.dt) and s.dt > 0, "dt", "a finite number > 0 s")
+    _require(math.isfinite(s.t_end) and s.t_end > 0, "t_end", "a finite number > 0 s")
     _require(s.robot.substeps >= 1, "robot.substeps", ">= 1")
     _require(s.robot.damping >= 0, "robot.damping", ">= 0 N·m·s/rad")
     _require(s.robot.torque_limit > 0, "robot.torque_limit", "> 0 N·m")
@@ -232,6 +232,8 @@ def validate(s: Scenario) -> Scenario:
 
 def _validate_delay(d: DelayConfig, key: str) -> None:
     _require(d.kind in DELAY_KINDS, f"{key}.kind", f"one of {DELAY_KINDS}")
+    for name in ("value", "offset", "amplitude", "frequency", "phase"):
+        _require(math.isfinite(getattr(d, name)), f"{key}.{name}", "a finite number")
     if d.kind == "constant":
         _require(d.value >= 0, f"{key}.value", ">= 0 s (a delay cannot be negative)")
     elif d.kind == "sinusoid":

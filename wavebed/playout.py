@@ -24,17 +24,19 @@ class PlayoutBuffer:
         self.value = np.zeros(width)
         self.send_tick = -1
         self.stale_dropped = 0
-        self._pending: list[tuple[int, int, np.ndarray]] = []
+        self._pending: list[tuple[int, int, int, np.ndarray]] = []
+        self._pushed = 0  # tie-breaker: a duplicate (release, send) never compares payloads
 
     def push(self, release_tick: int, send_tick: int, payload: np.ndarray) -> None:
         """Hold a sample until its release tick. The buffer keeps ``payload``."""
-        heapq.heappush(self._pending, (release_tick, send_tick, payload))
+        heapq.heappush(self._pending, (release_tick, send_tick, self._pushed, payload))
+        self._pushed += 1
 
     def take(self, tick: int) -> np.ndarray:
         """The newest sample released at or before ``tick`` (held in place)."""
         pending = self._pending
         while pending and pending[0][0] <= tick:
-            _, send_tick, payload = heapq.heappop(pending)
+            _, send_tick, _, payload = heapq.heappop(pending)
             if send_tick > self.send_tick:
                 self.value, self.send_tick = payload, send_tick
             else:
