@@ -151,7 +151,9 @@ class Proxy:
                 last = max(f.send_tick for f in frames)
                 horizon = self.directions[source].schedule.release_tick(last + 1) - 1
                 frames.append(self.horizon_frame(source, horizon))
-                transport.publish(inbox(self.options.run, OTHER[source]), wire.encode_batch(frames))
+                target = inbox(self.options.run, OTHER[source])
+                for message in wire.encode_batches(frames, transport.max_message):
+                    transport.publish(target, message)
 
     def relay(self, source: str, frame: Frame) -> Frame:
         """The frame for the other side: stamped, or an END passed on."""

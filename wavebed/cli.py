@@ -113,6 +113,11 @@ def _node_args(parser: argparse.ArgumentParser, endpoints: bool) -> None:
     parser.add_argument("--quiet", action="store_true", help="no status lines")
     if endpoints:
         parser.add_argument(
+            "--no-merge",
+            action="store_true",
+            help="do not write the merged results when both sides are done (wavebed run merges)",
+        )
+        parser.add_argument(
             "--listen", action="append", default=[], help="Zenoh endpoint to listen on"
         )
         parser.add_argument(
@@ -142,6 +147,7 @@ def _node_options(args: argparse.Namespace, scenario, default_run: str):
         peer_timeout=args.peer_timeout,
         margin=args.margin,
         status=not args.quiet,
+        merge=not getattr(args, "no_merge", False),
     )
 
 

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from wavebed.config import Scenario
+from wavebed.config import Scenario, load_scenario
 from wavebed.node import NodeOptions, PeerTimeout, install_stop_handlers, say
 from wavebed.schema import ScenarioError
 
@@ -54,7 +54,8 @@ def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
         node.run(transport, subscription, start)
         report = node.save()
         say(f"{role}: {report['ended_by']} after {report['ticks']} ticks")
-    merge_if_complete(options.out, scenario)
+    if options.merge:
+        merge_if_complete(options.out, scenario)
     return {"interrupted": 130, "peer lost": 1}.get(node.ended_by, 0)
 
 
@@ -140,6 +141,7 @@ def run_split(scenario_path: Path, overrides: list[str], options: NodeOptions) -
         for role, extra in roles.items():
             log = open(out / f"{role}.log", "w")  # noqa: SIM115 (closed with the child)
             cmd = [sys.executable, "-m", "wavebed.cli", role, *common, *extra]
+            cmd.append("--no-merge")
             if not options.status:
                 cmd.append("--quiet")
             children[role] = (subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), log)
@@ -151,7 +153,8 @@ def run_split(scenario_path: Path, overrides: list[str], options: NodeOptions) -
     finally:
         for _, log in children.values():
             log.close()
-    if (out / "robot.npz").exists() and (out / "controller.npz").exists():
+    scenario = load_scenario(scenario_path, overrides)
+    if merge_if_complete(out, scenario) is not None:
         return _finish(out, codes)
     say(f"wavebed run: no results; see the logs in {out}/ ({_codes_text(codes)})")
     return 1

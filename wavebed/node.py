@@ -50,6 +50,8 @@ class NodeOptions:
     messages). margin: real time, how long before its release tick the proxy
     forwards a packet (the playout margin, s). start_delay: real time, epoch
     = START + start_delay. status: print a status line once a second.
+    merge: when both sides' parts are in ``out``, the side that ends last
+    writes the merged result (two-terminal runs; ``wavebed run`` merges itself).
     """
 
     mode: str = "virtual"
@@ -62,6 +64,7 @@ class NodeOptions:
     margin: float = 0.005
     start_delay: float = 0.5
     status: bool = True
+    merge: bool = True  # a side merges both parts into the run's results when it ends last
 
     @property
     def run_id(self) -> int:

@@ -140,8 +140,8 @@ class SideNode:
             while k <= min(self.horizon, self.stop_at - 1) and len(batch) < MAX_BATCH:
                 batch.append(self.frame(k, self.tick(k)))
                 k += 1
-            if batch:
-                transport.publish(key, wire.encode_batch(batch))
+            for message in wire.encode_batches(batch, transport.max_message):
+                transport.publish(key, message)
 
     def run_realtime(self, transport, subscription, start: Start) -> None:
         """Tick k at epoch + k·dt: drain the inbox, step, publish at once."""

@@ -17,6 +17,7 @@ each :class:`~wavebed.wire.Channel`.
 
 from __future__ import annotations
 
+import socket
 from types import TracebackType
 from typing import Protocol, Self
 
@@ -63,7 +64,10 @@ class Transport(Protocol):
 
     Backends inherit from this class to get ``with`` support; ``close()``
     releases every socket/session and every subscription made from it.
+    ``max_message`` is the largest message ``publish`` accepts, bytes.
     """
+
+    max_message: int
 
     def publish(self, key: str, data: bytes) -> None:
         """Send ``data`` to every subscriber of ``key`` (no wildcards)."""
@@ -104,3 +108,16 @@ def key(run: str | int, *parts: str) -> str:
 def channel_key(run: str | int, channel: Channel) -> str:
     """The standard key of a channel, e.g. ``wavebed/<run>/robot/out`` for ROBOT_OUT."""
     return key(run, *CHANNEL_PARTS[channel])
+
+
+def free_port(kind: str = "tcp", host: str = "127.0.0.1") -> int:
+    """A port the OS reports free now (bind to port 0); ``kind`` is tcp or udp.
+
+    Another process may take it before you bind it: fine for tests and benches.
+    """
+    if kind not in ("tcp", "udp"):
+        raise ValueError(f"kind must be 'tcp' or 'udp', got {kind!r}")
+    sock_type = socket.SOCK_STREAM if kind == "tcp" else socket.SOCK_DGRAM
+    with socket.socket(socket.AF_INET, sock_type) as sock:
+        sock.bind((host, 0))
+        return int(sock.getsockname()[1])

@@ -41,7 +41,8 @@ Batches (virtual-time mode, DESIGN §4): a batch is the frames concatenated
 frames and counts the bad ones: a frame whose header is intact but whose run,
 channel or payload is bad is skipped alone; a broken header (short, magic,
 version, length) loses the frame boundaries, so the rest of the message is
-rejected once with that reason.
+rejected once with that reason. :func:`encode_batches` splits a long run of
+frames into messages no larger than a transport's ``max_message``.
 """
 
 from __future__ import annotations
@@ -200,6 +201,26 @@ def encode_batch(frames: Iterable[Frame]) -> bytes:
     if not parts:
         raise ValueError("a batch holds at least one frame")
     return b"".join(parts)
+
+
+def encode_batches(frames: Iterable[Frame], max_bytes: int) -> Iterator[bytes]:
+    """The frames, in order, packed greedily into messages of at most ``max_bytes``.
+
+    A frame larger than ``max_bytes`` on its own raises ValueError.
+    """
+    parts: list[bytes] = []
+    size = 0
+    for frame in frames:
+        data = encode(frame)
+        if len(data) > max_bytes:
+            raise ValueError(f"a {len(data)}-byte frame does not fit in {max_bytes} bytes")
+        if size + len(data) > max_bytes:
+            yield b"".join(parts)
+            parts, size = [], 0
+        parts.append(data)
+        size += len(data)
+    if parts:
+        yield b"".join(parts)
 
 
 def decode(data: bytes, expected_run: int, expected_channel: Channel | None = None) -> Frame:
