@@ -15,17 +15,22 @@ ValueError; split batches with :func:`wavebed.wire.encode_batches` and
 ``transport.max_message``. Without it messages of any size arrive.
 
 Subscribers use a bounded FIFO channel that ``recv()`` reads, never a Python
-callback (faster, and a never-closed callback subscriber can hang the process
-at exit). ``recv(None)`` blocks in Zenoh and wakes when a message arrives or
-the session closes; ``recv(timeout)`` polls ``try_recv`` (a busy spin for
-``spin_s``, then sleeps of ``poll_s``), since Zenoh's channel has no timed
-receive.
+callback (a never-closed callback subscriber can hang the process at exit).
+``recv(None)`` blocks in Zenoh, woken by a message or by the session
+closing; ``recv(timeout)`` polls ``try_recv`` with sleeps of ``poll_s``
+(Zenoh's channel has no timed receive), ~100 µs slower per message.
+``spin_s > 0`` first polls that long, yielding the CPU between polls: on an
+idle 2-core VM that cut ``recv(timeout)`` from ~100 to ~20 µs one-way, but
+with one other busy process it pushed p50 to ~2 ms (the spinner and Zenoh's
+own threads fight for the cores), so the default is 0
+(bench/transport_latency.py measures both).
 """
 
 from __future__ import annotations
 
 import contextlib
 import json
+import os
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -34,6 +39,9 @@ import zenoh
 
 from wavebed.transport import Transport, TransportClosed
 
+_yield_cpu = getattr(os, "sched_yield", lambda: time.sleep(0))
+SPIN_S = 0.0  # s a recv polls, yielding the CPU, before it blocks or sleeps
+POLL_S = 50e-6  # s between polls of a recv(timeout) after the spin
 FIFO_CAPACITY = 4096  # messages held per subscription before Zenoh's thread blocks
 LOW_LATENCY_MAX_MESSAGE = 32 * 1024  # bytes; losses were seen from ~50 kB up
 UNLIMITED = 1 << 31  # bytes; max_message without low latency
@@ -87,8 +95,8 @@ class ZenohSubscription:
         session: zenoh.Session,
         key: str,
         capacity: int = FIFO_CAPACITY,
-        spin_s: float = 200e-6,
-        poll_s: float = 50e-6,
+        spin_s: float = SPIN_S,
+        poll_s: float = POLL_S,
     ):
         self.key = key
         self._sub = session.declare_subscriber(key, zenoh.handlers.FifoChannel(capacity))
@@ -107,16 +115,22 @@ class ZenohSubscription:
         return None if sample is None else sample.payload.to_bytes()
 
     def recv(self, timeout: float | None = None) -> bytes | None:
-        """The next message, waiting at most ``timeout`` s (None: until closed)."""
-        if timeout is None:
-            return self._recv_blocking()
+        """The next message, waiting at most ``timeout`` s (None: until closed).
+
+        Polls ``try_recv`` for ``spin_s`` (default 0), yielding the CPU between
+        polls; then blocks in Zenoh (timeout None) or polls every ``poll_s``.
+        """
         data = self.try_recv()
         start = time.perf_counter()
         while data is None:
             waited = time.perf_counter() - start
-            if waited >= timeout:
+            if timeout is not None and waited >= timeout:
                 return None
-            if waited >= self._spin_s:
+            if waited < self._spin_s:
+                _yield_cpu()
+            elif timeout is None:
+                return self._recv_blocking()
+            else:
                 time.sleep(min(self._poll_s, timeout - waited))
             data = self.try_recv()
         return data
@@ -155,6 +169,7 @@ class ZenohTransport(Transport):
     express: send each message at once instead of batching it in Zenoh.
     low_latency: see :func:`zenoh_config`. fifo_capacity: messages buffered
     per subscription (a full buffer blocks the publisher: no silent loss).
+    spin_s: how long a recv polls before it blocks or sleeps (module doc).
     """
 
     def __init__(
@@ -166,12 +181,14 @@ class ZenohTransport(Transport):
         express: bool = True,
         low_latency: bool = True,
         fifo_capacity: int = FIFO_CAPACITY,
+        spin_s: float = SPIN_S,
     ):
         config = zenoh_config(endpoints_listen, endpoints_connect, config_file, low_latency)
         self._session = zenoh.open(config)
         self.max_message = LOW_LATENCY_MAX_MESSAGE if low_latency else UNLIMITED
         self._express = express
         self._capacity = fifo_capacity
+        self._spin_s = spin_s
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._subscriptions: list[ZenohSubscription] = []
         self._closed = False
@@ -191,7 +208,7 @@ class ZenohTransport(Transport):
     def subscribe(self, key: str) -> ZenohSubscription:
         """A FIFO subscription to ``key`` (wildcards allowed)."""
         self._check_open()
-        subscription = ZenohSubscription(self._session, key, self._capacity)
+        subscription = ZenohSubscription(self._session, key, self._capacity, self._spin_s)
         self._subscriptions.append(subscription)
         return subscription
 
