@@ -1,0 +1,156 @@
+"""Delay models T(t): the paper's presets (37)/(38), sinusoids, and CSV traces."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from netem.delay import PAPER_PRESETS, SinusoidDelay, TraceDelay, make_delay
+from wavebed.config import DelayConfig
+from wavebed.schema import ScenarioError
+
+T = np.linspace(0.0, 12.0, 12001)
+
+
+@pytest.mark.parametrize(
+    ("preset", "T1_formula", "T2_formula"),
+    [
+        # (37): T1 = 0.15 + 0.10 sin(2π/3 t), T2 = 0.15 − 0.10 sin(2π/3 t)
+        (
+            "paper37",
+            lambda t: 0.15 + 0.10 * np.sin(2 / 3 * np.pi * t),
+            lambda t: 0.15 - 0.10 * np.sin(2 / 3 * np.pi * t),
+        ),
+        # (38): T1 = 0.15 + 0.10 sin(5π/3 t), T2 = 0.23 − 0.19 sin(5π/3 t)
+        (
+            "paper38",
+            lambda t: 0.15 + 0.10 * np.sin(5 / 3 * np.pi * t),
+            lambda t: 0.23 - 0.19 * np.sin(5 / 3 * np.pi * t),
+        ),
+    ],
+)
+def test_paper_presets_are_equations_37_and_38(preset, T1_formula, T2_formula):
+    T1 = make_delay(DelayConfig(kind=preset), "T1")
+    T2 = make_delay(DelayConfig(kind=preset), "T2")
+    # same formula, differently rounded (2π·f vs (2/3)π): a few ulps of 0.4 s
+    np.testing.assert_allclose(T1.over(T), T1_formula(T), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(T2.over(T), T2_formula(T), rtol=0, atol=1e-15)
+    assert [T1(t) for t in T[::997]] == list(T1.over(T[::997]))  # scalar and vector agree
+
+
+@pytest.mark.parametrize(
+    ("key", "max_rate", "max_delay"),
+    [
+        (("paper37", "T1"), 0.10 * 2 * math.pi / 3, 0.25),  # 0.2094: d = 0.8 meets (20)
+        (("paper37", "T2"), 0.10 * 2 * math.pi / 3, 0.25),
+        (("paper38", "T1"), 0.10 * 5 * math.pi / 3, 0.25),
+        (("paper38", "T2"), 0.19 * 5 * math.pi / 3, 0.42),  # 0.9948, Sec. V
+    ],
+)
+def test_paper_preset_bounds(key, max_rate, max_delay):
+    delay = PAPER_PRESETS[key]
+    assert delay.max_rate == pytest.approx(max_rate, rel=1e-12)
+    assert delay.max_delay == pytest.approx(max_delay, rel=1e-12)
+    # the bounds are tight: a fine grid gets within (grid step)·max|T̈| of them
+    rate = np.max(np.diff(delay.over(T)) / np.diff(T))
+    assert rate == pytest.approx(max_rate, rel=1e-4)
+    assert np.max(delay.over(T)) == pytest.approx(max_delay, rel=1e-6)
+
+
+def test_paper38_T2_rate_matches_the_papers_0_9948():
+    # Sec. V: "the maximum rate of change of T2(t) is 0.9948"
+    assert round(PAPER_PRESETS[("paper38", "T2")].max_rate, 4) == 0.9948
+
+
+@pytest.mark.parametrize(("preset", "T_M"), [("paper37", 0.30), ("paper38", 0.47)])
+def test_round_trip_bound_T_M_matches_section_V(preset, T_M):
+    # Sec. V: T_M = max(T1 + T2) = 0.3 s for (37) and 0.47 s for (38)
+    total = PAPER_PRESETS[(preset, "T1")].over(T) + PAPER_PRESETS[(preset, "T2")].over(T)
+    assert np.max(total) == pytest.approx(T_M, abs=1e-6)  # grid reaches the peak to 1e-6 s
+
+
+def test_sinusoid_config_builds_the_formula():
+    delay = make_delay(
+        DelayConfig(kind="sinusoid", offset=0.2, amplitude=0.05, frequency=2.0, phase=0.5), "T1"
+    )
+    assert isinstance(delay, SinusoidDelay)
+    assert delay(0.3) == pytest.approx(0.2 + 0.05 * math.sin(2 * math.pi * 2.0 * 0.3 + 0.5))
+    assert (delay.min_delay, delay.max_delay) == pytest.approx((0.15, 0.25))
+
+
+# -- CSV traces ---------------------------------------------------------------
+
+
+def _trace(tmp_path, text: str, name: str = "trace.csv"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_trace_interpolates_linearly_and_holds_the_ends(tmp_path):
+    path = _trace(tmp_path, "t,delay\n0.0,0.10\n1.0,0.30\n3.0,0.20\n")
+    delay = TraceDelay.from_csv(path)
+    samples = {-1.0: 0.10, 0.0: 0.10, 0.25: 0.15, 1.0: 0.30, 2.0: 0.25, 3.0: 0.20, 10.0: 0.20}
+    for t, expected in samples.items():
+        assert delay(t) == pytest.approx(expected, abs=1e-15), t
+    np.testing.assert_allclose(delay.over(np.array(list(samples))), list(samples.values()))
+    assert (delay.min_delay, delay.max_delay) == (0.10, 0.30)
+    assert delay.max_rate == pytest.approx(0.20)  # the steepest rise, 0.2 s over 1 s
+
+
+def test_trace_loops_with_the_period_of_its_last_time(tmp_path):
+    path = _trace(tmp_path, "0,0.1\n1,0.3\n2,0.1\n")
+    delay = TraceDelay.from_csv(path, loop=True)
+    for t in (0.5, 1.5, 0.25):
+        for period in range(4):
+            assert delay(t + 2.0 * period) == pytest.approx(delay(t), abs=1e-12)
+    assert delay(4.5) == pytest.approx(0.2)
+    assert TraceDelay.from_csv(path, loop=False)(4.5) == pytest.approx(0.1)  # held, not looped
+
+
+def test_looped_trace_that_jumps_up_at_the_wrap_has_unbounded_rate(tmp_path):
+    # 0.3 → 0.1 over 1 s, then back to 0.3 at once: Ṫ is unbounded at each wrap,
+    # so (19) fails; without loop the trace only falls (max Ṫ = 0).
+    path = _trace(tmp_path, "0,0.3\n1,0.1\n")
+    assert TraceDelay.from_csv(path, loop=True).max_rate == math.inf
+    assert TraceDelay.from_csv(path, loop=False).max_rate == 0.0
+
+
+def test_trace_skips_a_header_and_comment_lines(tmp_path):
+    plain = TraceDelay.from_csv(_trace(tmp_path, "0,0.1\n2,0.2\n", "plain.csv"))
+    fancy = TraceDelay.from_csv(
+        _trace(tmp_path, "# recorded on lo\ntime_s,delay_s\n\n0,0.1\n# gap\n2,0.2\n", "fancy.csv")
+    )
+    assert (fancy.times, fancy.delays) == (plain.times, plain.delays) == ([0.0, 2.0], [0.1, 0.2])
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("", "needs at least one"),
+        ("t,delay\n", "needs at least one"),
+        ("0,0.1\n1\n", "every row must be 't,delay'"),
+        ("0,0.1\n1,fast\n", "every row must be 't,delay'"),
+        ("0,0.1\n1,0.2\n1,0.3\n", "times must increase strictly"),
+        ("0,0.1\n2,0.2\n1,0.3\n", "times must increase strictly"),
+        ("0,0.1\n1,-0.05\n", "delays must be >= 0"),
+        ("0,0.1\n1,inf\n", "finite"),
+        ("0,nan\n1,0.1\n", "finite"),
+    ],
+)
+def test_bad_trace_file_is_a_scenario_error(tmp_path, text, message):
+    with pytest.raises(ScenarioError, match=message):
+        TraceDelay.from_csv(_trace(tmp_path, text))
+
+
+def test_missing_trace_file_is_a_scenario_error_naming_the_file(tmp_path):
+    missing = tmp_path / "nope.csv"
+    with pytest.raises(ScenarioError, match=r"nope\.csv"):
+        make_delay(DelayConfig(kind="trace", file=str(missing)), "T1")
+
+
+def test_looped_trace_needs_a_positive_period():
+    with pytest.raises(ScenarioError, match="last time > 0"):
+        TraceDelay([0.0], [0.1], loop=True)
