@@ -19,17 +19,19 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from netem.delay import make_delay
 from netem.release import ReleaseSchedule
-from wavebed import wire
+from wavebed import wire, wire_block
 from wavebed.config import Scenario
 from wavebed.node import (
     ROLE_CODE,
     ROLES,
     NodeOptions,
     PeerTimeout,
-    control,
     all_outboxes,
+    control,
     inbox,
     say,
 )
@@ -40,6 +42,7 @@ SOURCE = {Channel.ROBOT_OUT: "robot", Channel.CONTROLLER_OUT: "controller"}
 OTHER = {"robot": "controller", "controller": "robot"}
 FORWARD_CHANNEL = {"robot": Channel.CONTROLLER_IN, "controller": Channel.ROBOT_IN}
 DELAY_OF = {"robot": "T1", "controller": "T2"}  # the delay a side's output suffers
+POLL_S = 100e-6  # real time: how long the proxy sleeps when nothing is due or waiting
 
 
 @dataclass
@@ -53,12 +56,23 @@ class Direction:
     max_delay_ticks: int | None = None
 
     def stamp(self, frame: Frame, channel: Channel) -> Frame:
-        release = self.schedule.release_tick(frame.send_tick)
-        ticks = release - frame.send_tick
-        self.min_delay_ticks = ticks if self.min_delay_ticks is None else min(self.min_delay_ticks, ticks)
-        self.max_delay_ticks = ticks if self.max_delay_ticks is None else max(self.max_delay_ticks, ticks)
-        self.forwarded += 1
-        return frame.stamped(release, channel)
+        release = self.stamp_block(np.array([frame.send_tick]))[0]
+        return frame.stamped(int(release), channel)
+
+    def stamp_block(self, send_ticks: np.ndarray) -> np.ndarray:
+        """Release ticks for samples sent at ``send_ticks`` (in send order)."""
+        release = self.schedule.release_tick
+        releases = np.array([release(s) for s in send_ticks.tolist()], dtype=np.int64)
+        delays = releases - send_ticks
+        low, high = int(delays.min()), int(delays.max())
+        self.min_delay_ticks = (
+            low if self.min_delay_ticks is None else min(self.min_delay_ticks, low)
+        )
+        self.max_delay_ticks = (
+            high if self.max_delay_ticks is None else max(self.max_delay_ticks, high)
+        )
+        self.forwarded += len(releases)
+        return releases
 
 
 @dataclass
@@ -95,14 +109,18 @@ class Proxy:
         while self.joined != set(ROLES):
             if time.monotonic() > deadline:
                 missing = ", ".join(sorted(set(ROLES) - self.joined))
-                raise PeerTimeout(f"netem: {missing} did not join within {self.options.peer_timeout:g} s")
+                raise PeerTimeout(
+                    f"netem: {missing} did not join within {self.options.peer_timeout:g} s"
+                )
             data = subscription.recv(timeout=0.1)
             if data is not None:
                 self.note_hellos(transport, data)
         self.epoch = time.time() + self.options.start_delay
         for role in ROLES:
             self.send_start(transport, role)
-        say(f"netem: robot and controller joined run '{self.options.run}', {self.options.mode} time")
+        say(
+            f"netem: robot and controller joined run '{self.options.run}', {self.options.mode} time"
+        )
 
     def note_hellos(self, transport, data: bytes) -> None:
         for frame in wire.decode_batch(data, self.options.run_id, Channel.CONTROL, self.rejected):
@@ -113,19 +131,24 @@ class Proxy:
                 continue
             self.joined.add(role)
             present = [1.0 if r in self.joined else 0.0 for r in ROLES]
-            transport.publish(inbox(self.options.run, role), control(self.options.run_id, Flag.READY, payload=present))
+            transport.publish(
+                inbox(self.options.run, role),
+                control(self.options.run_id, Flag.READY, payload=present),
+            )
 
     def send_start(self, transport, role: str) -> None:
         """START for ``role``: the epoch, and the horizon of what it will receive."""
         first_release = self.directions[OTHER[role]].schedule.release_tick(0)
-        message = control(self.options.run_id, Flag.START, release=first_release - 1, payload=[self.epoch])
+        message = control(
+            self.options.run_id, Flag.START, release=first_release - 1, payload=[self.epoch]
+        )
         transport.publish(inbox(self.options.run, role), message)
 
     # -- forwarding ----------------------------------------------------------
-    def incoming(self, transport, data: bytes) -> list[tuple[str, Frame]]:
-        """Decode a message; answer late HELLOs; return (source role, frame) pairs."""
+    def incoming_frames(self, transport, frames: list[Frame]) -> list[tuple[str, Frame]]:
+        """Answer late HELLOs; return the (source role, frame) pairs to relay."""
         pairs = []
-        for frame in wire.decode_batch(data, self.options.run_id, None, self.rejected):
+        for frame in frames:
             if frame.channel == Channel.CONTROL:
                 if frame.flags & Flag.HELLO and frame.payload.size == 1:
                     role = {c: r for r, c in ROLE_CODE.items()}.get(float(frame.payload[0]))
@@ -144,16 +167,53 @@ class Proxy:
             data = subscription.recv(timeout=self.options.peer_timeout)
             if data is None:
                 raise PeerTimeout(f"netem: no message for {self.options.peer_timeout:g} s")
-            batches: dict[str, list[Frame]] = {}
-            for source, frame in self.incoming(transport, data):
-                batches.setdefault(source, []).append(self.relay(source, frame))
-            for source, frames in batches.items():
-                last = max(f.send_tick for f in frames)
-                horizon = self.directions[source].schedule.release_tick(last + 1) - 1
-                frames.append(self.horizon_frame(source, horizon))
-                target = inbox(self.options.run, OTHER[source])
-                for message in wire.encode_batches(frames, transport.max_message):
-                    transport.publish(target, message)
+            for target, message in self.relay_message(transport, data):
+                transport.publish(target, message)
+
+    def relay_message(self, transport, data: bytes) -> list[tuple[str, bytes]]:
+        """(inbox key, message) pairs for one incoming message, horizons included."""
+        parts = wire_block.split_message(data, self.options.run_id)
+        if parts is None or (parts[1].size and not _one_source(parts[1])):
+            return self.relay_frames(transport, data)
+        controls, block = parts
+        out: list[tuple[str, bytes]] = []
+        for source, frame in self.incoming_frames(transport, controls):
+            out.append(
+                (inbox(self.options.run, OTHER[source]), wire.encode(self.relay(source, frame)))
+            )
+        if block.size:
+            origin = SOURCE.get(Channel(int(block["channel"][0])))
+            if origin is None:
+                self.rejected.add(wire.Reason.CHANNEL, block.size)
+                return out
+            source = origin
+            releases = self.directions[source].stamp_block(block["send_tick"])
+            horizon = self.horizon_frame(
+                source, self.next_horizon(source, int(block["send_tick"][-1]))
+            )
+            message = wire.encode(horizon) + wire_block.restamp(
+                block, releases, FORWARD_CHANNEL[source]
+            )
+            out.append((inbox(self.options.run, OTHER[source]), message))
+        return out
+
+    def relay_frames(self, transport, data: bytes) -> list[tuple[str, bytes]]:
+        """The general path, frame by frame (mixed or damaged messages)."""
+        frames = wire.decode_batch(data, self.options.run_id, None, self.rejected)
+        batches: dict[str, list[Frame]] = {}
+        for source, frame in self.incoming_frames(transport, frames):
+            batches.setdefault(source, []).append(self.relay(source, frame))
+        out = []
+        for source, relayed in batches.items():
+            last = max(f.send_tick for f in relayed)
+            relayed.append(self.horizon_frame(source, self.next_horizon(source, last)))
+            target = inbox(self.options.run, OTHER[source])
+            out += [(target, m) for m in wire.encode_batches(relayed, transport.max_message)]
+        return out
+
+    def next_horizon(self, source: str, last_send: int) -> int:
+        """No later frame from ``source`` is released at or before this tick."""
+        return self.directions[source].schedule.release_tick(last_send + 1) - 1
 
     def relay(self, source: str, frame: Frame) -> Frame:
         """The frame for the other side: stamped, or an END passed on."""
@@ -183,22 +243,35 @@ class Proxy:
             now = time.time()
             while due and due[0][0] <= now:
                 _, _, target, message = heapq.heappop(due)
-                transport.publish(inbox(self.options.run, target), message)
-            wait = min(due[0][0] - now, 1e-3) if due else 1e-3
-            data = subscription.recv(timeout=max(wait, 0.0))
+                transport.publish(target, message)
+            data = subscription.try_recv()
             if data is None:
                 if time.time() > give_up:
                     raise PeerTimeout("netem: the run did not end in time")
+                # sleep, do not spin: the sides need the cores for their ticks
+                time.sleep(max(0.0, min(due[0][0] - now if due else POLL_S, POLL_S)))
                 continue
-            for source, frame in self.incoming(transport, data):
-                out = self.relay(source, frame)
-                at = self.epoch + out.release_tick * dt - margin
-                if frame.flags & Flag.END_OF_RUN:
-                    at = time.time()
-                elif at < time.time():
-                    self.directions[source].late_forward += 1
+            for target, message, release in self.relay_held(transport, data):
+                at = time.time() if release is None else self.epoch + release * dt - margin
                 order += 1
-                heapq.heappush(due, (at, order, OTHER[source], wire.encode(out)))
+                heapq.heappush(due, (at, order, target, message))
+
+    def relay_held(self, transport, data: bytes) -> list[tuple[str, bytes, int | None]]:
+        """Real time: (inbox, message, release tick or None to send now) per sample."""
+        frames = wire.decode_batch(data, self.options.run_id, None, self.rejected)
+        out: list[tuple[str, bytes, int | None]] = []
+        for source, frame in self.incoming_frames(transport, frames):
+            relayed = self.relay(source, frame)
+            end = bool(frame.flags & Flag.END_OF_RUN)
+            if (
+                not end
+                and self.epoch + relayed.release_tick * self.scenario.dt - self.options.margin
+                < time.time()
+            ):
+                self.directions[source].late_forward += 1
+            target = inbox(self.options.run, OTHER[source])
+            out.append((target, wire.encode(relayed), None if end else relayed.release_tick))
+        return out
 
     # -- reporting -----------------------------------------------------------
     def report(self) -> dict[str, Any]:
@@ -224,3 +297,7 @@ class Proxy:
         report = self.report()
         atomic_write(self.options.out / "netem.json", json.dumps(report, indent=2).encode())
         return report
+
+
+def _one_source(block: np.ndarray) -> bool:
+    return bool(np.all(block["channel"] == block["channel"][0]))

@@ -102,7 +102,9 @@ def merge_if_complete(out: Path, scenario: Scenario) -> dict[str, Any] | None:
     ended = [reports[r].get("ended_by", "error") for r in ("robot", "controller")]
     ended_by = next((e for e in ended if e != "finished"), "finished")
     wall = max(reports[r].get("wall_time_s", 0.0) for r in ("robot", "controller"))
-    raw = RawRun(signals, rows, ended_by == "diverged", wall, ended_by, load_model(scenario.robot.urdf))
+    raw = RawRun(
+        signals, rows, ended_by == "diverged", wall, ended_by, load_model(scenario.robot.urdf)
+    )
     return write_run(out, scenario, raw, extra={"split": reports})
 
 
@@ -185,7 +187,9 @@ def _stop_all(children: dict) -> None:
 
 
 def _finish(out: Path, codes: dict[str, int | None]) -> int:
-    summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").exists() else {}
+    summary = (
+        json.loads((out / "summary.json").read_text()) if (out / "summary.json").exists() else {}
+    )
     failed = {r: c for r, c in codes.items() if c not in (0, None)}
     if failed:
         say(f"wavebed run: failed ({_codes_text(codes)}); partial results in {out}/")

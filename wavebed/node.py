@@ -139,7 +139,9 @@ def join(transport, subscription, role: str, options: NodeOptions, log=print) ->
             log(f"{role}: waiting for {waiting} to join run '{options.run}'")
             said = waiting
     who = ", ".join(sorted(state.waiting_for)) or f"the netem proxy (at {options.connect})"
-    raise PeerTimeout(f"{role}: {who} did not join run '{options.run}' within {options.peer_timeout:g} s")
+    raise PeerTimeout(
+        f"{role}: {who} did not join run '{options.run}' within {options.peer_timeout:g} s"
+    )
 
 
 def _read_join_reply(data: bytes, run_id: int, state: JoinState) -> Start | None:

@@ -15,6 +15,7 @@ counted late.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import time
 from dataclasses import dataclass, field
@@ -22,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from wavebed import wire
+from wavebed import wire, wire_block
 from wavebed.clock import TickClock
 from wavebed.config import Scenario
 from wavebed.node import IN_CHANNEL, OUT_CHANNEL, NodeOptions, Start, Stop, outbox, say
@@ -74,18 +75,48 @@ class SideNode:
     # -- receiving ---------------------------------------------------------
     def absorb(self, data: bytes, tick: int) -> None:
         """Take one message apart: samples to the buffer, horizons and ENDs noted."""
-        for frame in wire.decode_batch(data, self.run_id, None, self.stats.rejected):
-            if frame.flags & Flag.END_OF_RUN:
-                self.stats.peer_end = frame.send_tick
-                self.stats.peer_diverged = bool(frame.flags & Flag.DIVERGED)
-                self.stop_at = min(self.stop_at, frame.send_tick + 1)
-                self.horizon = NO_HORIZON
-            elif frame.flags & Flag.HORIZON:
-                self.horizon = max(self.horizon, frame.release_tick)
-            elif frame.channel == self.in_channel:
-                self._take_sample(frame, tick)
-            elif frame.channel != Channel.CONTROL:
-                self.stats.rejected.add(wire.Reason.CHANNEL)
+        parts = wire_block.split_message(data, self.run_id)
+        if parts is None:  # not a clean block: the general decoder counts what is bad
+            for frame in wire.decode_batch(data, self.run_id, None, self.stats.rejected):
+                self._take_frame(frame, tick)
+            return
+        controls, block = parts
+        for frame in controls:
+            self._take_frame(frame, tick)
+        if block.size:
+            self._take_block(block, tick)
+
+    def _take_frame(self, frame: Frame, tick: int) -> None:
+        if frame.flags & Flag.END_OF_RUN:
+            self.stats.peer_end = frame.send_tick
+            self.stats.peer_diverged = bool(frame.flags & Flag.DIVERGED)
+            self.stop_at = min(self.stop_at, frame.send_tick + 1)
+            self.horizon = NO_HORIZON
+        elif frame.flags & Flag.HORIZON:
+            self.horizon = max(self.horizon, frame.release_tick)
+        elif frame.channel == self.in_channel:
+            self._take_sample(frame, tick)
+        elif frame.channel != Channel.CONTROL:
+            self.stats.rejected.add(wire.Reason.CHANNEL)
+
+    def _take_block(self, block: np.ndarray, tick: int) -> None:
+        """Samples of a clean block (all valid, one width): the same as frame by frame."""
+        if np.any(block["channel"] != self.in_channel):
+            self.stats.rejected.add(
+                wire.Reason.CHANNEL, int(np.sum(block["channel"] != self.in_channel))
+            )
+            block = block[block["channel"] == self.in_channel]
+        if block.size and block.dtype["payload"].shape != (self.in_width,):
+            self.stats.rejected.add(wire.Reason.LENGTH, block.size)
+            return
+        releases = block["release_tick"]
+        self.stats.received += block.size
+        self.stats.late += int(np.sum(releases < tick))
+        push = self.buffer.push
+        for release, send, payload in zip(
+            releases.tolist(), block["send_tick"].tolist(), block["payload"], strict=True
+        ):
+            push(release, send, payload)
 
     def _take_sample(self, frame: Frame, tick: int) -> None:
         if frame.payload.size != self.in_width:
@@ -111,8 +142,14 @@ class SideNode:
             self.stop_at = k + 1
         return out
 
-    def frame(self, k: int, out: np.ndarray) -> Frame:
-        return Frame(channel=self.out_channel, run=self.run_id, seq=k, send_tick=k, payload=out)
+    def publish(self, transport, first_tick: int, outs: list[np.ndarray]) -> None:
+        """Send the samples of ticks first_tick, first_tick + 1, ... as blocks."""
+        room = transport.max_message - 2 * wire.HEADER_SIZE  # the proxy prepends a horizon
+        key = outbox(self.options.run, self.role)
+        for message in wire_block.encode_block(
+            self.out_channel, self.run_id, first_tick, np.stack(outs), room
+        ):
+            transport.publish(key, message)
 
     def end_frame(self) -> Frame:
         flags = Flag.END_OF_RUN | (Flag.DIVERGED if self.ended_by == "diverged" else Flag.NONE)
@@ -128,7 +165,6 @@ class SideNode:
     def run_virtual(self, transport, subscription, start: Start) -> None:
         """Compute every tick up to the horizon, publish the batch, wait for more."""
         self.horizon = start.horizon
-        key = outbox(self.options.run, self.role)
         k = 0
         while k < self.stop_at:
             while self.horizon < k and k < self.stop_at:
@@ -136,17 +172,16 @@ class SideNode:
                 if data is None:
                     raise Stop(f"no message from the proxy for {self.options.peer_timeout:g} s")
                 self.absorb(data, k)
-            batch: list[Frame] = []
-            while k <= min(self.horizon, self.stop_at - 1) and len(batch) < MAX_BATCH:
-                batch.append(self.frame(k, self.tick(k)))
+            first, outs = k, list[np.ndarray]()
+            while k <= min(self.horizon, self.stop_at - 1) and len(outs) < MAX_BATCH:
+                outs.append(self.tick(k))
                 k += 1
-            for message in wire.encode_batches(batch, transport.max_message):
-                transport.publish(key, message)
+            if outs:
+                self.publish(transport, first, outs)
 
     def run_realtime(self, transport, subscription, start: Start) -> None:
         """Tick k at epoch + k·dt: drain the inbox, step, publish at once."""
         clock = TickClock(start.epoch, self.scenario.dt)
-        key = outbox(self.options.run, self.role)
         k = 0
         while k < self.stop_at:
             self.lateness[k] = clock.wait(k)
@@ -154,8 +189,7 @@ class SideNode:
                 self.absorb(data, k)
             if k >= self.stop_at:
                 break
-            out = self.tick(k)
-            transport.publish(key, wire.encode(self.frame(k, out)))
+            self.publish(transport, k, [self.tick(k)])
             if self.options.status and k % 1000 == 0 and k:
                 say(self.status_line(k))
             k += 1
@@ -173,10 +207,11 @@ class SideNode:
         finally:
             self.wall_time_s = time.perf_counter() - began
             self.stop_at = min(self.stop_at, self.log.rows)
-            try:
-                transport.publish(outbox(self.options.run, self.role), wire.encode(self.end_frame()))
-            except Exception:  # the transport may already be gone; results still count
-                pass
+            # the transport may already be gone; the results still count
+            with contextlib.suppress(Exception):
+                transport.publish(
+                    outbox(self.options.run, self.role), wire.encode(self.end_frame())
+                )
 
     # -- reporting ---------------------------------------------------------
     def status_line(self, k: int) -> str:

@@ -24,7 +24,9 @@ SCENARIO = ROOT / "scenarios" / "paper_fig8.toml"
 def start(role: str, out, run: str, *extra: str) -> subprocess.Popen:
     cmd = [sys.executable, "-m", "wavebed.cli", role, str(SCENARIO), "--run", run]
     cmd += ["--out", str(out), "--quiet", *extra]
-    return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return subprocess.Popen(
+        cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
 
 
 def finish(proc: subprocess.Popen, timeout: float = 60) -> tuple[int, str]:
@@ -65,7 +67,8 @@ def test_a_side_whose_peer_never_comes_exits_with_a_clear_error(tmp_path):
 
 def _children_of(pid: int) -> list[int]:
     try:
-        text = open(f"/proc/{pid}/task/{pid}/children").read()
+        with open(f"/proc/{pid}/task/{pid}/children") as f:
+            text = f.read()
     except OSError:
         return []
     return [int(p) for p in text.split()]
@@ -95,7 +98,11 @@ def test_interrupting_wavebed_run_leaves_no_process_and_a_readable_partial_resul
 
 def _bad_frames(run_id: int) -> dict[str, bytes]:
     good = wire.Frame(
-        channel=wire.Channel.ROBOT_IN, run=run_id, seq=1, send_tick=1, release_tick=2,
+        channel=wire.Channel.ROBOT_IN,
+        run=run_id,
+        seq=1,
+        send_tick=1,
+        release_tick=2,
         payload=np.full(3, 0.05),
     )
     data = wire.encode(good)
@@ -106,7 +113,11 @@ def _bad_frames(run_id: int) -> dict[str, bytes]:
     length = bytearray(data)
     length[8:12] = struct.pack("<I", 4)  # claims 4 floats, carries 3
     other = wire.Frame(
-        channel=wire.Channel.ROBOT_IN, run=run_id ^ 1, seq=1, send_tick=1, release_tick=2,
+        channel=wire.Channel.ROBOT_IN,
+        run=run_id ^ 1,
+        seq=1,
+        send_tick=1,
+        release_tick=2,
         payload=np.full(3, 0.05),
     )
     return {
@@ -125,10 +136,25 @@ def test_bad_frames_are_rejected_counted_and_never_reach_the_plant(tmp_path):
     procs = [
         start("netem", tmp_path, run, "--listen", f"tcp/127.0.0.1:{proxy_port}", *mode, *overrides),
         start(
-            "robot", tmp_path, run, "--connect", f"tcp/127.0.0.1:{proxy_port}",
-            "--listen", f"tcp/127.0.0.1:{robot_port}", *mode, *overrides,
+            "robot",
+            tmp_path,
+            run,
+            "--connect",
+            f"tcp/127.0.0.1:{proxy_port}",
+            "--listen",
+            f"tcp/127.0.0.1:{robot_port}",
+            *mode,
+            *overrides,
         ),
-        start("controller", tmp_path, run, "--connect", f"tcp/127.0.0.1:{proxy_port}", *mode, *overrides),
+        start(
+            "controller",
+            tmp_path,
+            run,
+            "--connect",
+            f"tcp/127.0.0.1:{proxy_port}",
+            *mode,
+            *overrides,
+        ),
     ]
     frames = _bad_frames(wire.run_id_from_name(run))
     per_kind = 20

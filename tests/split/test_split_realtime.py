@@ -14,8 +14,16 @@ SCENARIO = ROOT / "scenarios" / "paper_fig9.toml"
 def test_realtime_run_has_no_late_packets_and_matches_virtual_time(tmp_path):
     overrides = ["--set", "t_end=3"]
     done = run_cli(
-        "run", str(SCENARIO), "--mode", "realtime", "--margin", "0.005",
-        "--out", str(tmp_path / "rt"), "--quiet", *overrides,
+        "run",
+        str(SCENARIO),
+        "--mode",
+        "realtime",
+        "--margin",
+        "0.005",
+        "--out",
+        str(tmp_path / "rt"),
+        "--quiet",
+        *overrides,
     )
     assert done.returncode == 0, done.stdout + done.stderr
     summary = json.loads((tmp_path / "rt" / "summary.json").read_text())
@@ -26,7 +34,9 @@ def test_realtime_run_has_no_late_packets_and_matches_virtual_time(tmp_path):
         assert sum(side["packets_rejected"].values()) == 0
         timing = side["timing"]
         assert timing["ticks"] == 3000
-        assert 0 <= timing["lateness_p50_us"] <= timing["lateness_p99_us"] <= timing["lateness_max_us"]
+        assert (
+            0 <= timing["lateness_p50_us"] <= timing["lateness_p99_us"] <= timing["lateness_max_us"]
+        )
         assert 0 <= timing["deadline_misses"] <= 3000
         assert 0 < timing["within_0.5ms_fraction"] <= 1
     # every tick after the first release received exactly one sample per tick

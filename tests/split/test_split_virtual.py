@@ -11,7 +11,14 @@ import pytest
 
 from tests.split.helpers import ROOT, load_signals, run_cli, sim
 
-PAPER = ["paper_direct", "paper_fig6", "paper_fig6_offset", "paper_fig7", "paper_fig8", "paper_fig9"]
+PAPER = [
+    "paper_direct",
+    "paper_fig6",
+    "paper_fig6_offset",
+    "paper_fig7",
+    "paper_fig8",
+    "paper_fig9",
+]
 
 
 @pytest.mark.parametrize("name", PAPER)
