@@ -24,6 +24,7 @@ import numpy as np
 from netem.delay import make_delay
 from netem.release import ReleaseSchedule
 from wavebed import wire, wire_block
+from wavebed.clock import no_gc_pauses
 from wavebed.config import Scenario
 from wavebed.node import (
     ROLE_CODE,
@@ -42,7 +43,7 @@ SOURCE = {Channel.ROBOT_OUT: "robot", Channel.CONTROLLER_OUT: "controller"}
 OTHER = {"robot": "controller", "controller": "robot"}
 FORWARD_CHANNEL = {"robot": Channel.CONTROLLER_IN, "controller": Channel.ROBOT_IN}
 DELAY_OF = {"robot": "T1", "controller": "T2"}  # the delay a side's output suffers
-POLL_S = 100e-6  # real time: how long the proxy sleeps when nothing is due or waiting
+IDLE_WAIT_S = 0.05  # real time: longest wait for a packet when nothing is due
 
 
 @dataclass
@@ -96,10 +97,11 @@ class Proxy:
 
     def serve(self, transport) -> None:
         """Join both sides, then forward until both have ended."""
-        subscription = transport.subscribe(all_outboxes(self.options.run))
+        subscription = transport.subscribe(all_outboxes(self.options.run), timed_waits=True)
         self.wait_for_sides(transport, subscription)
         if self.options.mode == "realtime":
-            self.forward_realtime(transport, subscription)
+            with no_gc_pauses():
+                self.forward_realtime(transport, subscription)
         else:
             self.forward_virtual(transport, subscription)
 
@@ -244,12 +246,12 @@ class Proxy:
             while due and due[0][0] <= now:
                 _, _, target, message = heapq.heappop(due)
                 transport.publish(target, message)
-            data = subscription.try_recv()
+            # sleep until the next packet is due or one arrives: the sides need the cores
+            wait = max(due[0][0] - time.time(), 1e-6) if due else IDLE_WAIT_S
+            data = subscription.recv(timeout=wait)
             if data is None:
                 if time.time() > give_up:
                     raise PeerTimeout("netem: the run did not end in time")
-                # sleep, do not spin: the sides need the cores for their ticks
-                time.sleep(max(0.0, min(due[0][0] - now if due else POLL_S, POLL_S)))
                 continue
             for target, message, release in self.relay_held(transport, data):
                 at = time.time() if release is None else self.epoch + release * dt - margin

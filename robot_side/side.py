@@ -37,7 +37,7 @@ class RobotSide:
         self.d2 = scenario.controller.d2 if scenario.architecture == "scattering_gains" else 1.0
         q0 = joint_vector(cfg.q0, n, "robot.q0")
         v0 = joint_vector(cfg.qdot0, n, "robot.qdot0")
-        self.plant = Plant(model, scenario.dt, cfg.substeps, cfg.damping, q0, v0)
+        self.plant = Plant(model, scenario.dt, cfg.substeps, cfg.damping, q0, v0, cfg.integrator)
         self.compensation = make_compensation(cfg, model)
         push = cfg.external_torque
         self.external = ExternalTorque(
@@ -76,5 +76,5 @@ class RobotSide:
         return uplink
 
     def diverged(self, limit: float) -> bool:
-        """True once |q|∞ exceeds ``limit`` or the state is not finite."""
-        return not (float(np.max(np.abs(self.plant.q))) <= limit)
+        """True once |q|∞ of the last tick's state exceeds ``limit`` or is not finite."""
+        return not (float(np.max(np.abs(self.signals[0]))) <= limit)

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from robot_side.plant import INTEGRATORS
 from wavebed.schema import ScenarioError, build, parse_override, set_path
 
 ARCHITECTURES = ("direct", "scattering", "scattering_gains", "position_feedback")
@@ -81,10 +82,9 @@ class RobotConfig:
 
     urdf: ``omni`` (shipped PHANToM Omni), a robot of example-robot-data by
     name (``panda``, ``ur5``, ...), or a path to a URDF file.
-    damping: Bn, N·m·s/rad. substeps: physics steps per control period
-    (1 by default: semi-implicit Euler at dt = 1 ms resolves the Omni's
-    fastest closed-loop mode, ω ≈ 25 rad/s, with ω·h = 0.025; raise it for
-    stiffer robots or a longer dt).
+    damping: Bn, N·m·s/rad. substeps: physics steps per control period (1 by
+    default). integrator: ``rk4`` (default, 4th order) or
+    ``semi_implicit_euler`` (faster, first order; see robot_side/plant.py).
     gravity_compensation: ``exact`` (from the model), ``paper36`` (eq. (36),
     Omni only) or ``none``. torque_limit: |motor torque| bound per joint, N·m.
     """
@@ -94,6 +94,7 @@ class RobotConfig:
     qdot0: Vector = ()
     damping: float = 0.0
     substeps: int = 1
+    integrator: str = "rk4"
     gravity_compensation: str = "exact"
     paper36: Paper36Config = field(default_factory=Paper36Config)
     torque_limit: float = math.inf
@@ -209,6 +210,7 @@ def validate(s: Scenario) -> Scenario:
     _require(math.isfinite(s.dt) and s.dt > 0, "dt", "a finite number > 0 s")
     _require(math.isfinite(s.t_end) and s.t_end > 0, "t_end", "a finite number > 0 s")
     _require(s.robot.substeps >= 1, "robot.substeps", ">= 1")
+    _require(s.robot.integrator in INTEGRATORS, "robot.integrator", f"one of {INTEGRATORS}")
     _require(s.robot.damping >= 0, "robot.damping", ">= 0 N·m·s/rad")
     _require(s.robot.torque_limit > 0, "robot.torque_limit", "> 0 N·m")
     _require(

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from wavebed.clock import raise_priority
 from wavebed.config import Scenario, load_scenario
 from wavebed.node import NodeOptions, PeerTimeout, install_stop_handlers, say
 from wavebed.schema import ScenarioError
@@ -35,6 +36,8 @@ def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
     from wavebed.node import inbox, join, open_transport
 
     install_stop_handlers()
+    if options.mode == "realtime":
+        raise_priority()  # before Zenoh starts its threads, so they inherit it
     with open_transport(options) as transport:
         if role == "netem":
             return _run_proxy(scenario, options, transport)

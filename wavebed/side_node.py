@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from wavebed import wire, wire_block
-from wavebed.clock import TickClock
+from wavebed.clock import TickClock, no_gc_pauses
 from wavebed.config import Scenario
 from wavebed.node import IN_CHANNEL, OUT_CHANNEL, NodeOptions, Start, Stop, outbox, say
 from wavebed.playout import PlayoutBuffer
@@ -45,6 +45,7 @@ class SideStats:
     received: int = 0
     late: int = 0
     rejected: wire.RejectCounter = field(default_factory=wire.RejectCounter)
+    first_late_tick: int | None = None  # the first tick that missed a late sample
     peer_end: int | None = None
     peer_diverged: bool = False
 
@@ -111,7 +112,9 @@ class SideNode:
             return
         releases = block["release_tick"]
         self.stats.received += block.size
-        self.stats.late += int(np.sum(releases < tick))
+        late = releases < tick
+        if late.any():
+            self._note_late(int(late.sum()), int(releases[late].min()))
         push = self.buffer.push
         for release, send, payload in zip(
             releases.tolist(), block["send_tick"].tolist(), block["payload"], strict=True
@@ -124,8 +127,14 @@ class SideNode:
             return
         self.stats.received += 1
         if frame.release_tick < tick:
-            self.stats.late += 1
+            self._note_late(1, frame.release_tick)
         self.buffer.push(frame.release_tick, frame.send_tick, frame.payload)
+
+    def _note_late(self, count: int, release_tick: int) -> None:
+        """Late samples: their release tick had passed; from it on, results may differ."""
+        self.stats.late += count
+        first = self.stats.first_late_tick
+        self.stats.first_late_tick = release_tick if first is None else min(first, release_tick)
 
     # -- one tick ----------------------------------------------------------
     def tick(self, k: int) -> np.ndarray:
@@ -199,7 +208,8 @@ class SideNode:
         began = time.perf_counter()
         try:
             if self.options.mode == "realtime":
-                self.run_realtime(transport, subscription, start)
+                with no_gc_pauses():
+                    self.run_realtime(transport, subscription, start)
             else:
                 self.run_virtual(transport, subscription, start)
         except (KeyboardInterrupt, Stop) as why:
@@ -250,6 +260,7 @@ class SideNode:
             "wall_time_s": self.wall_time_s,
             "packets_received": self.stats.received,
             "packets_late": self.stats.late,
+            "first_late_tick": self.stats.first_late_tick,
             "packets_rejected": dict(self.stats.rejected),
             "stale_dropped": self.buffer.stale_dropped,
             "peer_end_tick": self.stats.peer_end,

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-CHUNK = 1024
+CHUNK = 64  # rows; a flush of 64 costs ~80 µs, small enough for a real-time tick
 
 
 class SignalLog:

@@ -31,6 +31,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import queue
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -85,6 +86,48 @@ def zenoh_config(
         config.insert_json5("transport/unicast/qos/enabled", "false")
         config.insert_json5("transport/unicast/lowlatency", "true")
     return config
+
+
+class QueueSubscription:
+    """Messages on one key expression, handed by a Zenoh callback to a queue.
+
+    ``recv(timeout)`` is then a real timed wait (a futex, no polling), which
+    the real-time proxy needs to sleep exactly until its next packet is due
+    without spending a core on polls. Closed with the transport.
+    """
+
+    def __init__(self, session: zenoh.Session, key: str):
+        self.key = key
+        self._queue: queue.SimpleQueue[bytes | None] = queue.SimpleQueue()
+        self._sub = session.declare_subscriber(key, self._deliver)
+        self._closed = False
+
+    def _deliver(self, sample: zenoh.Sample) -> None:
+        self._queue.put(sample.payload.to_bytes())
+
+    def try_recv(self) -> bytes | None:
+        return self.recv(timeout=0.0)
+
+    def recv(self, timeout: float | None = None) -> bytes | None:
+        if self._closed:
+            raise TransportClosed(f"subscription {self.key} is closed")
+        try:
+            data = self._queue.get(timeout=timeout) if timeout else self._queue.get_nowait()
+        except queue.Empty:
+            return None
+        if data is None:
+            raise TransportClosed(f"subscription {self.key} is closed")
+        return data
+
+    def close(self) -> None:
+        if not self._closed:
+            self._mark_closed()
+            self._sub.undeclare()
+
+    def _mark_closed(self) -> None:
+        """The session is closing: wake any waiter; the session undeclares us."""
+        self._closed = True
+        self._queue.put(None)
 
 
 class ZenohSubscription:
@@ -190,7 +233,7 @@ class ZenohTransport(Transport):
         self._capacity = fifo_capacity
         self._spin_s = spin_s
         self._publishers: dict[str, zenoh.Publisher] = {}
-        self._subscriptions: list[ZenohSubscription] = []
+        self._subscriptions: list[ZenohSubscription | QueueSubscription] = []
         self._closed = False
 
     def publish(self, key: str, data: bytes) -> None:
@@ -205,10 +248,17 @@ class ZenohTransport(Transport):
             )
         self._publisher(key).put(data)
 
-    def subscribe(self, key: str) -> ZenohSubscription:
-        """A FIFO subscription to ``key`` (wildcards allowed)."""
+    def subscribe(
+        self, key: str, timed_waits: bool = False
+    ) -> ZenohSubscription | QueueSubscription:
+        """A FIFO subscription to ``key`` (wildcards allowed); with ``timed_waits``
+        a callback-fed queue whose ``recv(timeout)`` sleeps instead of polling."""
         self._check_open()
-        subscription = ZenohSubscription(self._session, key, self._capacity, self._spin_s)
+        subscription: ZenohSubscription | QueueSubscription
+        if timed_waits:
+            subscription = QueueSubscription(self._session, key)
+        else:
+            subscription = ZenohSubscription(self._session, key, self._capacity, self._spin_s)
         self._subscriptions.append(subscription)
         return subscription
 
@@ -228,11 +278,13 @@ class ZenohTransport(Transport):
         if self._closed:
             return
         self._closed = True
-        for subscription in self._subscriptions:
-            subscription._mark_closed()
-        self._session.close()
-        self._publishers.clear()
-        self._subscriptions.clear()
+        try:
+            for subscription in self._subscriptions:
+                subscription._mark_closed()
+        finally:  # whatever happens, close the session: open ones hang the exit
+            self._session.close()
+            self._publishers.clear()
+            self._subscriptions.clear()
 
     def _publisher(self, key: str) -> zenoh.Publisher:
         self._check_open()

@@ -1,4 +1,4 @@
-"""The plant alone: rigid-body dynamics with real gravity, semi-implicit Euler."""
+"""The plant alone: rigid-body dynamics with real gravity, both integrators."""
 
 from __future__ import annotations
 
@@ -16,9 +16,10 @@ FALL_S = 2.0  # the Omni falls from the paper's q(0) = 0 and swings chaotically
 
 
 @functools.cache
-def _energy_error_of_fall(substeps: int) -> tuple[float, float]:
+def _energy_error_of_fall(substeps: int, integrator: str = "rk4") -> tuple[float, float]:
     """(max |E(t) − E(0)|, max kinetic energy) over the fall, J; τ ≡ 0, Bn = 0."""
-    plant = Plant(load_model("omni"), DT, substeps, 0.0, np.zeros(3), np.zeros(3))
+    model = load_model("omni")
+    plant = Plant(model, DT, substeps, 0.0, np.zeros(3), np.zeros(3), integrator)
     e0 = plant.kinetic_energy(plant.q, plant.v) + plant.potential_energy(plant.q)
     worst = peak_kinetic = 0.0
     zero = np.zeros(3)
@@ -30,23 +31,33 @@ def _energy_error_of_fall(substeps: int) -> tuple[float, float]:
     return worst, peak_kinetic
 
 
-def test_uncontrolled_undamped_plant_conserves_total_energy():
+def test_uncontrolled_undamped_plant_conserves_total_energy_at_the_default_step():
     # No control, no damping, no compensation: gravity alone drives the arm
-    # through ~0.08 J of kinetic energy and up to 30 rad/s. Semi-implicit Euler
-    # with M(q) is not symplectic; its energy error is a first-order drift.
-    # Measured max |E − E(0)| over 2 s: 9.6e-4 J = 1.2 % of peak kinetic
-    # energy at 32 substeps (h = 31 µs); the default substeps = 1 (h = 1 ms)
-    # drifts 0.023 J (31 %) on this fall. Tolerance: 2 % of peak kinetic energy.
-    error, peak = _energy_error_of_fall(substeps=32)
-    assert peak > 0.05  # the arm really fell (measured 0.081 J)
-    assert error <= 0.02 * peak
+    # through ~0.08 J of kinetic energy and up to 30 rad/s. With the default
+    # integrator (rk4) and step (1 substep, h = 1 ms) the measured max
+    # |E − E(0)| over 2 s is 1.6e-7 J = 1.9e-6 of the peak kinetic energy.
+    # Tolerance: 1e-5 of the peak kinetic energy.
+    error, peak = _energy_error_of_fall(substeps=1)
+    assert peak > 0.05  # the arm really fell (measured 0.084 J)
+    assert error <= 1e-5 * peak
 
 
-def test_plant_energy_error_is_first_order_in_the_step():
-    # measured max |E − E(0)|: 1.87e-3 J (16 substeps), 9.6e-4 J (32): ratio 1.95
-    coarse, _ = _energy_error_of_fall(substeps=16)
-    fine, _ = _energy_error_of_fall(substeps=32)
+def test_rk4_energy_error_shrinks_at_fourth_order():
+    # measured max |E − E(0)|: 1.6e-7 J (h = 1 ms), 6.5e-9 J (0.5 ms): ratio 25;
+    # a 4th-order method gives 2^4 = 16 asymptotically. Accept 10 to 40.
+    coarse, _ = _energy_error_of_fall(substeps=1)
+    fine, _ = _energy_error_of_fall(substeps=2)
+    assert 10 <= coarse / fine <= 40
+
+
+def test_semi_implicit_euler_energy_error_is_first_order_in_the_step():
+    # Semi-implicit Euler with a configuration-dependent M(q) is not symplectic:
+    # its energy error is a first-order drift. Measured max |E − E(0)|:
+    # 1.87e-3 J (16 substeps), 9.6e-4 J (32): ratio 1.95; first order gives 2.
+    coarse, _ = _energy_error_of_fall(16, "semi_implicit_euler")
+    fine, _ = _energy_error_of_fall(32, "semi_implicit_euler")
     assert 1.6 <= coarse / fine <= 2.4
+    assert fine <= 0.02 * _energy_error_of_fall(32, "semi_implicit_euler")[1]
 
 
 def test_damping_only_removes_energy():

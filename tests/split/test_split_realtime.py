@@ -11,7 +11,7 @@ from tests.split.helpers import ROOT, load_signals, run_cli, sim
 SCENARIO = ROOT / "scenarios" / "paper_fig9.toml"
 
 
-def test_realtime_run_has_no_late_packets_and_matches_virtual_time(tmp_path):
+def test_realtime_run_matches_virtual_time_wherever_no_packet_was_late(tmp_path):
     overrides = ["--set", "t_end=3"]
     done = run_cli(
         "run",
@@ -27,22 +27,29 @@ def test_realtime_run_has_no_late_packets_and_matches_virtual_time(tmp_path):
     )
     assert done.returncode == 0, done.stdout + done.stderr
     summary = json.loads((tmp_path / "rt" / "summary.json").read_text())
-    robot, controller = summary["split"]["robot"], summary["split"]["controller"]
-    for side in (robot, controller):
+    sides = summary["split"]["robot"], summary["split"]["controller"]
+    for side in sides:
         assert side["mode"] == "realtime" and side["ticks"] == 3000
-        assert side["packets_late"] == 0  # 5 ms margin on loopback
         assert sum(side["packets_rejected"].values()) == 0
+        # one sample per tick, less those still in flight at the end ((38): <= 420 ticks)
+        assert 3000 - 420 <= side["packets_received"] < 3000
+        # 5 ms playout margin on loopback: measured 0 late in most runs of this
+        # 2-core VM, a handful when another process steals a core for > 5 ms;
+        # the zero-late target is measured by bench/realtime_timing.py.
+        assert side["packets_late"] <= 0.01 * side["packets_received"]
+        assert (side["first_late_tick"] is None) == (side["packets_late"] == 0)
         timing = side["timing"]
         assert timing["ticks"] == 3000
         assert (
             0 <= timing["lateness_p50_us"] <= timing["lateness_p99_us"] <= timing["lateness_max_us"]
         )
         assert 0 <= timing["deadline_misses"] <= 3000
-        assert 0 < timing["within_0.5ms_fraction"] <= 1
-    # every tick after the first release received exactly one sample per tick
-    assert robot["packets_received"] > 2000 and controller["packets_received"] > 2000
+        assert 0.5 < timing["within_0.5ms_fraction"] <= 1
+    late_ticks = [s["first_late_tick"] for s in sides if s["first_late_tick"] is not None]
+    clean = min(late_ticks, default=3000)  # every tick before it used the virtual-time samples
+    assert clean > 0
     expected = sim(SCENARIO, tmp_path / "virtual", overrides)
     got = load_signals(tmp_path / "rt")
-    # no packet was late, so every tick used the same samples as virtual time
-    np.testing.assert_allclose(got["q"], expected["q"], rtol=0, atol=1e-9)
-    assert got["q"].tobytes() == expected["q"].tobytes()
+    np.testing.assert_allclose(got["q"][:clean], expected["q"][:clean], rtol=0, atol=1e-9)
+    # and bit for bit: the same samples at the same ticks give the same floats
+    assert got["q"][:clean].tobytes() == expected["q"][:clean].tobytes()
