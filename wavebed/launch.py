@@ -57,8 +57,11 @@ def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
         node.run(transport, subscription, start)
         report = node.save()
         say(f"{role}: {report['ended_by']} after {report['ticks']} ticks")
-    if options.merge:
-        merge_if_complete(options.out, scenario)
+    if options.merge and (summary := merge_if_complete(options.out, scenario)) is not None:
+        from wavebed.results import human_summary
+
+        print(human_summary(summary))
+        print(f"  results in {options.out}/")
     return {"interrupted": 130, "peer lost": 1}.get(node.ended_by, 0)
 
 
