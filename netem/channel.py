@@ -1,31 +1,32 @@
-"""An in-process channel: the proxy's release rule plus the receiver's buffer.
+"""An in-process channel: the proxy's link (release rule and impairments)
+plus the receiver's playout buffer.
 
-The split-process proxy stamps each sample with ``ReleaseSchedule`` and the
-receiving node keeps a ``PlayoutBuffer``; in one process both halves sit
-here, so every mode shares the same two mechanisms.
+The split-process proxy runs the same ``Link`` and the receiving node keeps
+a ``PlayoutBuffer``; in one process both halves sit here, so every mode
+shares the same mechanisms and the same seeded impairments.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from netem.delay import DelayModel
-from netem.release import ReleaseSchedule
+from netem.link import Link
 from wavebed.playout import PlayoutBuffer
 
 
 class Channel:
-    """Ports: send(tick, payload); receive(tick) → payload in use at that tick."""
+    """Ports: send(tick, payload); the receiver reads ``buffer.take(tick)``."""
 
-    def __init__(self, delay: DelayModel, dt: float, width: int):
-        self.schedule = ReleaseSchedule(delay, dt)
+    def __init__(self, link: Link, width: int):
+        self.link = link
         self.buffer = PlayoutBuffer(width)
-        self.dt = dt
 
     def send(self, tick: int, payload: np.ndarray) -> None:
         """Hand ``payload`` over: the sender must not change it afterwards
         (the blocks return a fresh array every tick)."""
-        self.buffer.push(self.schedule.release_tick(tick), tick, payload)
+        for release in self.link.releases(tick):
+            self.buffer.push(release, tick, payload)
 
     def receive(self, tick: int) -> np.ndarray:
+        """The receiver's sample in use at ``tick`` (its playout buffer)."""
         return self.buffer.take(tick)

@@ -181,7 +181,42 @@ PAPER_PRESETS = {
 }
 
 
-def make_delay(config: DelayConfig, channel: str) -> DelayModel:
+class RandomDelay:
+    """Seeded random T(t): linear between knots every h s, each knot uniform in
+    offset ± amplitude, keyed by (seed, channel, knot index). The spacing is
+    h = max(interval, 2·|amplitude|/rate), so |Ṫ| ≤ rate < 1: causal."""
+
+    def __init__(
+        self, offset: float, amplitude: float, interval: float, rate: float, seed: int, channel: str
+    ):
+        from netem.impairments import CHANNEL_CODE, uniform
+
+        self.offset, self.amplitude = offset, abs(amplitude)
+        self.h = max(interval, 2 * self.amplitude / rate) if rate > 0 else math.inf
+        self.max_delay, self.min_delay = offset + self.amplitude, offset - self.amplitude
+        self.max_rate = 2 * self.amplitude / self.h if math.isfinite(self.h) else 0.0
+        self._uniform = lambda i: uniform(seed, CHANNEL_CODE[channel], i, 7)
+
+    def knot(self, i: int) -> float:
+        return self.offset + self.amplitude * (2.0 * self._uniform(i) - 1.0)
+
+    def __call__(self, t: float) -> float:
+        if not math.isfinite(self.h):
+            return self.offset
+        x = max(t, 0.0) / self.h
+        i = int(x)
+        return self.knot(i) + (self.knot(i + 1) - self.knot(i)) * (x - i)
+
+    def over(self, ts: np.ndarray) -> np.ndarray:
+        return np.array([self(float(t)) for t in np.asarray(ts).ravel()]).reshape(np.shape(ts))
+
+
+def scenario_delay(scenario, channel: str) -> DelayModel:
+    """The delay model of a scenario's channel "T1" or "T2" (seeded)."""
+    return make_delay(getattr(scenario.delay, channel), channel, scenario.seed)
+
+
+def make_delay(config: DelayConfig, channel: str, seed: int = 0) -> DelayModel:
     """Build the delay model of one channel ("T1" or "T2") from its config."""
     if config.kind == "constant":
         return ConstantDelay(config.value)
@@ -189,4 +224,8 @@ def make_delay(config: DelayConfig, channel: str) -> DelayModel:
         return SinusoidDelay(config.offset, config.amplitude, config.frequency, config.phase)
     if config.kind == "trace":
         return TraceDelay.from_csv(config.file, config.loop)
+    if config.kind == "random":
+        return RandomDelay(
+            config.offset, config.amplitude, config.interval, config.rate, seed, channel
+        )
     return PAPER_PRESETS[(config.kind, channel)]

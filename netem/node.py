@@ -21,8 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from netem.delay import make_delay
-from netem.release import ReleaseSchedule
+from netem.link import Link, link_report
 from wavebed import wire, wire_block
 from wavebed.clock import no_gc_pauses
 from wavebed.config import Scenario
@@ -48,32 +47,24 @@ IDLE_WAIT_S = 0.05  # real time: longest wait for a packet when nothing is due
 
 @dataclass
 class Direction:
-    """One direction of the link: its schedule and counters."""
+    """One direction of the link (delay and impairments) and its counters."""
 
-    schedule: ReleaseSchedule
-    forwarded: int = 0
+    link: Link
     late_forward: int = 0
-    min_delay_ticks: int | None = None
-    max_delay_ticks: int | None = None
 
-    def stamp(self, frame: Frame, channel: Channel) -> Frame:
-        release = self.stamp_block(np.array([frame.send_tick]))[0]
-        return frame.stamped(int(release), channel)
+    def stamp(self, frame: Frame, channel: Channel) -> list[Frame]:
+        """The delivered copies of a frame, release-stamped (none if lost)."""
+        return [frame.stamped(r, channel) for r in self.link.releases(frame.send_tick)]
 
-    def stamp_block(self, send_ticks: np.ndarray) -> np.ndarray:
-        """Release ticks for samples sent at ``send_ticks`` (in send order)."""
-        release = self.schedule.release_tick
-        releases = np.array([release(s) for s in send_ticks.tolist()], dtype=np.int64)
-        delays = releases - send_ticks
-        low, high = int(delays.min()), int(delays.max())
-        self.min_delay_ticks = (
-            low if self.min_delay_ticks is None else min(self.min_delay_ticks, low)
-        )
-        self.max_delay_ticks = (
-            high if self.max_delay_ticks is None else max(self.max_delay_ticks, high)
-        )
-        self.forwarded += len(releases)
-        return releases
+    def stamp_block(self, block: np.ndarray, channel: Channel) -> bytes:
+        """The delivered copies of a block's samples, release-stamped."""
+        rows: list[int] = []
+        releases: list[int] = []
+        for row, send in enumerate(block["send_tick"].tolist()):
+            for release in self.link.releases(send):
+                rows.append(row)
+                releases.append(release)
+        return wire_block.restamp(block[rows], np.array(releases, dtype=np.int64), channel)
 
 
 @dataclass
@@ -89,10 +80,8 @@ class Proxy:
     epoch: float = 0.0
 
     def __post_init__(self) -> None:
-        dt = self.scenario.dt
         self.directions = {
-            role: Direction(ReleaseSchedule(make_delay(getattr(self.scenario.delay, ch), ch), dt))
-            for role, ch in DELAY_OF.items()
+            role: Direction(Link.for_channel(self.scenario, ch)) for role, ch in DELAY_OF.items()
         }
 
     def serve(self, transport) -> None:
@@ -140,7 +129,7 @@ class Proxy:
 
     def send_start(self, transport, role: str) -> None:
         """START for ``role``: the epoch, and the horizon of what it will receive."""
-        first_release = self.directions[OTHER[role]].schedule.release_tick(0)
+        first_release = self.directions[OTHER[role]].link.horizon(-1) + 1
         message = control(
             self.options.run_id, Flag.START, release=first_release - 1, payload=[self.epoch]
         )
@@ -180,22 +169,19 @@ class Proxy:
         controls, block = parts
         out: list[tuple[str, bytes]] = []
         for source, frame in self.incoming_frames(transport, controls):
-            out.append(
-                (inbox(self.options.run, OTHER[source]), wire.encode(self.relay(source, frame)))
-            )
+            target = inbox(self.options.run, OTHER[source])
+            out += [(target, wire.encode(f)) for f in self.relay(source, frame)]
         if block.size:
             origin = SOURCE.get(Channel(int(block["channel"][0])))
             if origin is None:
                 self.rejected.add(wire.Reason.CHANNEL, block.size)
                 return out
             source = origin
-            releases = self.directions[source].stamp_block(block["send_tick"])
+            samples = self.directions[source].stamp_block(block, FORWARD_CHANNEL[source])
             horizon = self.horizon_frame(
                 source, self.next_horizon(source, int(block["send_tick"][-1]))
             )
-            message = wire.encode(horizon) + wire_block.restamp(
-                block, releases, FORWARD_CHANNEL[source]
-            )
+            message = wire.encode(horizon) + samples
             out.append((inbox(self.options.run, OTHER[source]), message))
         return out
 
@@ -203,11 +189,13 @@ class Proxy:
         """The general path, frame by frame (mixed or damaged messages)."""
         frames = wire.decode_batch(data, self.options.run_id, None, self.rejected)
         batches: dict[str, list[Frame]] = {}
+        last_sent: dict[str, int] = {}
         for source, frame in self.incoming_frames(transport, frames):
-            batches.setdefault(source, []).append(self.relay(source, frame))
+            batches.setdefault(source, []).extend(self.relay(source, frame))
+            last_sent[source] = max(last_sent.get(source, -1), frame.send_tick)
         out = []
         for source, relayed in batches.items():
-            last = max(f.send_tick for f in relayed)
+            last = last_sent[source]
             relayed.append(self.horizon_frame(source, self.next_horizon(source, last)))
             target = inbox(self.options.run, OTHER[source])
             out += [(target, m) for m in wire.encode_batches(relayed, transport.max_message)]
@@ -215,14 +203,14 @@ class Proxy:
 
     def next_horizon(self, source: str, last_send: int) -> int:
         """No later frame from ``source`` is released at or before this tick."""
-        return self.directions[source].schedule.release_tick(last_send + 1) - 1
+        return self.directions[source].link.horizon(last_send)
 
-    def relay(self, source: str, frame: Frame) -> Frame:
-        """The frame for the other side: stamped, or an END passed on."""
+    def relay(self, source: str, frame: Frame) -> list[Frame]:
+        """The frames for the other side: the delivered copies, or an END passed on."""
         channel = FORWARD_CHANNEL[source]
         if frame.flags & Flag.END_OF_RUN:
             self.ended.add(source)
-            return frame.stamped(frame.release_tick, channel)
+            return [frame.stamped(frame.release_tick, channel)]
         return self.directions[source].stamp(frame, channel)
 
     def horizon_frame(self, source: str, horizon: int) -> Frame:
@@ -263,16 +251,13 @@ class Proxy:
         frames = wire.decode_batch(data, self.options.run_id, None, self.rejected)
         out: list[tuple[str, bytes, int | None]] = []
         for source, frame in self.incoming_frames(transport, frames):
-            relayed = self.relay(source, frame)
             end = bool(frame.flags & Flag.END_OF_RUN)
-            if (
-                not end
-                and self.epoch + relayed.release_tick * self.scenario.dt - self.options.margin
-                < time.time()
-            ):
-                self.directions[source].late_forward += 1
             target = inbox(self.options.run, OTHER[source])
-            out.append((target, wire.encode(relayed), None if end else relayed.release_tick))
+            for relayed in self.relay(source, frame):
+                due = self.epoch + relayed.release_tick * self.scenario.dt - self.options.margin
+                if not end and due < time.time():
+                    self.directions[source].late_forward += 1
+                out.append((target, wire.encode(relayed), None if end else relayed.release_tick))
         return out
 
     # -- reporting -----------------------------------------------------------
@@ -285,10 +270,8 @@ class Proxy:
             "directions": {
                 f"{role}->{OTHER[role]}": {
                     "delay": DELAY_OF[role],
-                    "forwarded": d.forwarded,
+                    **link_report(d.link),
                     "forwarded_after_due": d.late_forward,
-                    "min_delay_ticks": d.min_delay_ticks,
-                    "max_delay_ticks": d.max_delay_ticks,
                 }
                 for role, d in self.directions.items()
             },

@@ -19,8 +19,8 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from netem.delay import make_delay
-from netem.release import ReleaseSchedule
+from netem.delay import scenario_delay
+from netem.link import Link
 from wavebed.config import Scenario, joint_vector
 
 STATUSES = ("converged", "bounded", "diverged")
@@ -57,20 +57,24 @@ def storage_terms(scenario: Scenario, model: pin.Model, sig: dict[str, np.ndarra
 
 
 def in_flight_energy(scenario: Scenario, sent: np.ndarray, channel: str) -> np.ndarray:
-    """½·dt·Σ|x_s|² over samples sent at s ≤ k whose release tick is > k."""
+    """½·dt·Σ|x_s|² over samples sent at s ≤ k and not yet delivered at k: the
+    link's first release of each sample (a lost one leaves at its undelayed
+    release: its energy is dissipated by the channel then)."""
     rows, dt = sent.shape[0], scenario.dt
-    schedule = ReleaseSchedule(make_delay(getattr(scenario.delay, channel), channel), dt)
+    link = Link.for_channel(scenario, channel)
     energy = 0.5 * dt * np.sum(np.square(sent), axis=1)
     change = np.zeros(rows + 1)
     change[:rows] += energy
-    releases = np.array([schedule.release_tick(s) for s in range(rows)])
-    np.add.at(change, np.minimum(releases, rows), -energy)
+    leaves = np.array(
+        [min(link.releases(s), default=link.schedule.release_tick(s)) for s in range(rows)]
+    )
+    np.add.at(change, np.minimum(leaves, rows), -energy)
     return np.cumsum(change)[:rows]
 
 
 def requested_delays(scenario: Scenario, t: np.ndarray) -> dict[str, np.ndarray]:
     """T1(t), T2(t) as the scenario asks for them (s)."""
-    return {ch: make_delay(getattr(scenario.delay, ch), ch).over(t) for ch in ("T1", "T2")}
+    return {ch: scenario_delay(scenario, ch).over(t) for ch in ("T1", "T2")}
 
 
 def verdict(scenario: Scenario, sig: dict[str, np.ndarray], diverged: bool) -> dict:
@@ -109,3 +113,22 @@ def _num(x: float) -> float | None:
 
 def _floats(v: np.ndarray) -> list[float | None]:
     return [_num(x) for x in v]
+
+
+def channel_energy_balance(scenario: Scenario, sig: dict[str, np.ndarray]) -> np.ndarray:
+    """E(k), J: the energy the channel holds, from the power into it at both ports.
+
+    Wave architectures: E = dt·Σ ½(|v1|² − |z1|²) + ½(|z2|² − |v2|²), the power
+    into the channel at the robot port (τsᵀq̇, sent v1, received z1) plus at
+    the controller port (−ycᵀuc, sent z2, received v2, after the gains d of (21)).
+    ``direct`` has no waves: the same two port powers, dt·Σ τsᵀq̇ − ycᵀuc.
+    A passive channel keeps E ≥ 0; min E < 0 is energy the channel generated.
+    """
+    if scenario.architecture == "direct":
+        power = np.sum(sig["tau_s"] * sig["qdot"], axis=1) - np.sum(sig["yc"] * sig["uc"], axis=1)
+    else:
+        power = 0.5 * (
+            np.sum(np.square(sig["v1"]) - np.square(sig["z1"]), axis=1)
+            + np.sum(np.square(sig["z2"]) - np.square(sig["v2"]), axis=1)
+        )
+    return scenario.dt * np.cumsum(power)

@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from netem.delay import make_delay
+from netem.delay import scenario_delay
 from wavebed.config import Scenario, joint_vector
 
 RELATIVE_TOLERANCE = 1e-9
@@ -41,7 +41,7 @@ def _gain(value: float | tuple[float, ...], n: int, key: str) -> np.ndarray:
 def delay_bounds(scenario: Scenario) -> dict[str, float]:
     """min and max T_i, max Ṫ_i and T_M = max(T1 + T2) over [0, t_end]."""
     t = np.arange(scenario.steps + 1) * scenario.dt
-    t1, t2 = make_delay(scenario.delay.T1, "T1"), make_delay(scenario.delay.T2, "T2")
+    t1, t2 = scenario_delay(scenario, "T1"), scenario_delay(scenario, "T2")
     return {
         "T1_min": t1.min_delay,
         "T2_min": t2.min_delay,

@@ -24,7 +24,8 @@ from robot_side.plant import INTEGRATORS
 from wavebed.schema import ScenarioError, build, parse_override, set_path
 
 ARCHITECTURES = ("direct", "scattering", "scattering_gains", "position_feedback")
-DELAY_KINDS = ("constant", "sinusoid", "trace", "paper37", "paper38")
+DELAY_KINDS = ("constant", "sinusoid", "trace", "random", "paper37", "paper38")
+LOSS_POLICIES = ("zero", "hold", "passive_hold")
 COMPENSATIONS = ("exact", "paper36", "none")
 
 Vector = tuple[float, ...]
@@ -37,8 +38,10 @@ class DelayConfig:
 
     kind: ``constant`` (T = value), ``sinusoid`` (T = offset + amplitude·
     sin(2π·frequency·t + phase)), ``trace`` (piecewise linear from a CSV file
-    of ``t,delay`` rows, seconds), or the paper's presets ``paper37`` /
-    ``paper38`` (eqs. (37), (38); the channel's name picks T1 or T2).
+    of ``t,delay`` rows, seconds; ``loop`` repeats it), ``random`` (piecewise
+    linear through seeded knots every ``interval`` s in offset ± amplitude,
+    |Ṫ| ≤ ``rate`` < 1 so it stays causal), or the paper's presets
+    ``paper37`` / ``paper38`` (eqs. (37), (38); the channel picks T1 or T2).
     """
 
     kind: str = "constant"
@@ -49,6 +52,8 @@ class DelayConfig:
     phase: float = 0.0
     file: str = ""
     loop: bool = False
+    rate: float = 0.5
+    interval: float = 0.1
 
 
 @dataclass(frozen=True)
@@ -57,6 +62,47 @@ class DelaysConfig:
 
     T1: DelayConfig = field(default_factory=DelayConfig)
     T2: DelayConfig = field(default_factory=DelayConfig)
+
+
+@dataclass(frozen=True)
+class GilbertElliottConfig:
+    """Burst loss: a two-state Markov chain stepped once per packet (off while
+    p_enter_bad = 0); a packet is lost with loss_good / loss_bad in each state."""
+
+    p_enter_bad: float = 0.0
+    p_leave_bad: float = 0.5
+    loss_good: float = 0.0
+    loss_bad: float = 1.0
+
+
+@dataclass(frozen=True)
+class BlackoutConfig:
+    """The link is down on [start, end) s: every packet sent then is lost."""
+
+    start: float = 0.0
+    end: float = 0.0
+
+
+@dataclass(frozen=True)
+class ImpairmentConfig:
+    """What one direction of the link does besides delaying, all seeded by
+    (scenario seed, channel, sequence): Bernoulli ``loss``, Gilbert-Elliott
+    bursts, ``duplicate`` probability, ``jitter`` (s: each packet waits an
+    extra uniform [0, jitter], which reorders), and blackout windows."""
+
+    loss: float = 0.0
+    gilbert_elliott: GilbertElliottConfig = field(default_factory=GilbertElliottConfig)
+    duplicate: float = 0.0
+    jitter: float = 0.0
+    blackout: tuple[BlackoutConfig, ...] = ()
+
+
+@dataclass(frozen=True)
+class ImpairmentsConfig:
+    """T1: robot → controller; T2: controller → robot."""
+
+    T1: ImpairmentConfig = field(default_factory=ImpairmentConfig)
+    T2: ImpairmentConfig = field(default_factory=ImpairmentConfig)
 
 
 @dataclass(frozen=True)
@@ -87,6 +133,12 @@ class RobotConfig:
     ``semi_implicit_euler`` (faster, first order; see robot_side/plant.py).
     gravity_compensation: ``exact`` (from the model), ``paper36`` (eq. (36),
     Omni only) or ``none``. torque_limit: |motor torque| bound per joint, N·m.
+    loss_policy: what a tick without a new downlink sample uses: ``zero``
+    (passive: zero wave, pure damping b), ``hold`` (the last sample, as the
+    paper's (5)/(21)/(25) read literally; not passive in general) or
+    ``passive_hold`` (hold, never with more energy than the recomputed wave).
+    watchdog: s without any new sample before the robot enters safe mode
+    (zero incoming wave: damping only) until samples flow again.
     """
 
     urdf: str = "omni"
@@ -99,6 +151,8 @@ class RobotConfig:
     paper36: Paper36Config = field(default_factory=Paper36Config)
     torque_limit: float = math.inf
     external_torque: ExternalTorqueConfig = field(default_factory=ExternalTorqueConfig)
+    loss_policy: str = "zero"
+    watchdog: float = 0.05
 
 
 @dataclass(frozen=True)
@@ -108,7 +162,8 @@ class ControllerConfig:
     qd: set point (rad). K1 (N·m·s/rad), K2 (N·m/rad): scalars or one per
     joint. b: wave impedance (N·m·s/rad), K1 = b avoids wave reflection.
     xc0: initial controller state x_c(0); empty means q(0). d1, d2: the
-    channel gains of (21), used by ``scattering_gains`` only.
+    channel gains of (21), used by ``scattering_gains`` only. loss_policy:
+    as the robot's, for ticks without a new uplink sample (the wave part).
     """
 
     qd: Vector = ()
@@ -118,6 +173,7 @@ class ControllerConfig:
     xc0: Vector = ()
     d1: float = 1.0
     d2: float = 1.0
+    loss_policy: str = "zero"
 
 
 @dataclass(frozen=True)
@@ -144,6 +200,7 @@ class Scenario:
     robot: RobotConfig = field(default_factory=RobotConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     delay: DelaysConfig = field(default_factory=DelaysConfig)
+    impairments: ImpairmentsConfig = field(default_factory=ImpairmentsConfig)
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
 
     @property
@@ -227,8 +284,12 @@ def validate(s: Scenario) -> Scenario:
     _require(len(c.qd) > 0, "controller.qd", "a list of joint angles (rad)")
     for name in ("d1", "d2"):
         _require(0 < getattr(c, name) <= 1, f"controller.{name}", "in (0, 1]")
+    for side, policy in (("robot", s.robot.loss_policy), ("controller", c.loss_policy)):
+        _require(policy in LOSS_POLICIES, f"{side}.loss_policy", f"one of {LOSS_POLICIES}")
+    _require(s.robot.watchdog > 0, "robot.watchdog", "> 0 s")
     for channel in ("T1", "T2"):
         _validate_delay(getattr(s.delay, channel), f"delay.{channel}")
+        _validate_impairment(getattr(s.impairments, channel), f"impairments.{channel}")
     return s
 
 
@@ -246,8 +307,28 @@ def _validate_delay(d: DelayConfig, key: str) -> None:
             f"{key}.offset",
             f">= amplitude ({d.amplitude} s) so the delay is never negative",
         )
+    elif d.kind == "random":
+        _require(d.offset - abs(d.amplitude) >= 0, f"{key}.offset", ">= amplitude (never negative)")
+        _require(0 <= d.rate < 1, f"{key}.rate", "in [0, 1) s/s (causal: Ṫ < 1)")
+        _require(d.interval > 0, f"{key}.interval", "> 0 s")
     elif d.kind == "trace":
         _require(bool(d.file), f"{key}.file", "a CSV file of t,delay rows")
+
+
+def _validate_impairment(m: ImpairmentConfig, key: str) -> None:
+    ge = m.gilbert_elliott
+    for name, value in (
+        ("loss", m.loss),
+        ("duplicate", m.duplicate),
+        ("gilbert_elliott.p_enter_bad", ge.p_enter_bad),
+        ("gilbert_elliott.p_leave_bad", ge.p_leave_bad),
+        ("gilbert_elliott.loss_good", ge.loss_good),
+        ("gilbert_elliott.loss_bad", ge.loss_bad),
+    ):
+        _require(0 <= value <= 1, f"{key}.{name}", "a probability in [0, 1]")
+    _require(math.isfinite(m.jitter) and m.jitter >= 0, f"{key}.jitter", "a finite number >= 0 s")
+    for i, window in enumerate(m.blackout):
+        _require(window.end >= window.start >= 0, f"{key}.blackout[{i}]", "0 <= start <= end (s)")
 
 
 def _require(ok: bool, key: str, expected: str) -> None:

@@ -44,6 +44,9 @@ def _coerce(hint: Any, value: Any, key: str) -> Any:
     if origin in (Union, types.UnionType):
         return _coerce_union(typing.get_args(hint), value, key)
     if origin is tuple:
+        item = typing.get_args(hint)[0]
+        if isinstance(item, type) and dataclasses.is_dataclass(item):
+            return _coerce_tables(item, value, key)
         return _coerce_vector(value, key)
     if hint is float:
         return _coerce_number(value, key)
@@ -68,6 +71,12 @@ def _coerce_union(options: tuple[Any, ...], value: Any, key: str) -> Any:
     if float in options:
         return _coerce_number(value, key, "a number or a list of numbers")
     raise ScenarioError(f"{key}: unexpected value {_show(value)}")
+
+
+def _coerce_tables(item: type, value: Any, key: str) -> tuple[Any, ...]:
+    if not isinstance(value, list):
+        raise ScenarioError(f"{key}: expected a list of tables, got {_show(value)}")
+    return tuple(build(item, v, f"{key}[{i}].") for i, v in enumerate(value))
 
 
 def _coerce_number(value: Any, key: str, expected: str = "a number") -> float:

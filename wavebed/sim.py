@@ -17,7 +17,7 @@ import pinocchio as pin
 
 from controller_side.side import ControllerSide
 from netem.channel import Channel
-from netem.delay import make_delay
+from netem.link import Link
 from robot_side.robots import load_model
 from robot_side.side import RobotSide
 from wavebed.config import Scenario
@@ -45,8 +45,8 @@ def simulate(scenario: Scenario, progress=None) -> RawRun:
     model = load_model(scenario.robot.urdf)
     n, arch, dt = model.nv, scenario.architecture, scenario.dt
     robot, controller = RobotSide(scenario, model), ControllerSide(scenario, n)
-    uplink = Channel(make_delay(scenario.delay.T1, "T1"), dt, uplink_width(arch, n))
-    downlink = Channel(make_delay(scenario.delay.T2, "T2"), dt, downlink_width(arch, n))
+    uplink = Channel(Link.for_channel(scenario, "T1"), uplink_width(arch, n))
+    downlink = Channel(Link.for_channel(scenario, "T2"), downlink_width(arch, n))
     steps = scenario.steps
     robot_log = SignalLog(steps, robot.widths())
     controller_log = SignalLog(steps, controller.widths())
