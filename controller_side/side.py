@@ -5,6 +5,9 @@
 - ``position_feedback`` (Thm 3 / Cor. 1): controller (24) behind the wave
   end, with the q(t − T1) that rides in the uplink.
 - ``direct``: controller (3) fed uc = q̇(t − T1); it sends yc itself.
+
+A tick without a new uplink sample uses the controller's loss policy for the
+wave part v2 (wavebed/loss.py); the q(t − T1) of position feedback is held.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import numpy as np
 from controller_side.controllers import PositionFeedbackController, StateController
 from controller_side.wave_end import ControllerWaveEnd
 from wavebed.config import Scenario, joint_vector
+from wavebed.loss import reconstruct
 
 
 class ControllerSide:
@@ -37,6 +41,8 @@ class ControllerSide:
         self.state = StateController(K1, K2, qd, xc0)
         self.position = PositionFeedbackController(K1, K2, qd)
         self.wave = ControllerWaveEnd(c.b, K1)
+        self.policy = c.loss_policy
+        self.received_any = False
         self.signal_names = ("v2", "uc", "yc", "z2", "q_fb" if self.feedback else "xc")
         zero = np.zeros(n)
         self.signals: tuple[np.ndarray, ...] = (zero,) * 4 + (self.state.xc,)
@@ -44,19 +50,28 @@ class ControllerSide:
     def widths(self) -> dict[str, int]:
         return dict.fromkeys(self.signal_names, self.n)
 
-    def step(self, tick: int, uplink: np.ndarray) -> np.ndarray:
-        """Controller output at tick k from the uplink sample in use."""
+    def step(self, tick: int, uplink: np.ndarray, fresh: bool = True) -> np.ndarray:
+        """Controller output at tick k from the uplink sample in use.
+
+        ``fresh``: the uplink sample is new this tick (else: loss policy on v2).
+        """
         n = self.n
         if self.architecture == "direct":
             return self._direct(uplink)
+        self.received_any |= fresh
         v2 = uplink[:n] * self.d1 if self.d1 != 1.0 else uplink[:n]  # v2 = d1·v1(t − T1), (21)
         if self.feedback:
             q_fb = uplink[n:]
-            uc, yc, z2 = self.wave.step(v2, self.position.stiffness(q_fb))
-            self.signals = (v2, uc, yc, z2, q_fb)
+            w = self.position.stiffness(q_fb)
         else:
             xc = self.state.xc
-            uc, yc, z2 = self.wave.step(v2, self.state.stiffness())
+            w = self.state.stiffness()
+        if not fresh and self.received_any:
+            v2 = reconstruct(self.policy, v2, lambda v: self.wave.step(v, w)[2])
+        uc, yc, z2 = self.wave.step(v2, w)
+        if self.feedback:
+            self.signals = (v2, uc, yc, z2, q_fb)
+        else:
             self.state.advance(uc, self.dt)
             self.signals = (v2, uc, yc, z2, xc)
         return z2

@@ -5,6 +5,12 @@ Each tick k: read the downlink sample in use (z2(t − T2), or yc(t − T2) for
 ``direct``), compute τs, send the uplink (v1, plus q for position feedback,
 or q̇ for direct), then advance the plant one period under the motor torque
 τ = sat(−τs + g_c(q)) + τe (eq. (34) with gravity compensation).
+
+Safety: a tick without a new sample uses the loss policy (wavebed/loss.py);
+once no new sample has come for ``robot.watchdog`` s (after the first one),
+the robot is in safe mode — zero incoming wave, so τs = b·q̇, damping only —
+until samples flow again. A command that is not finite never reaches the
+plant: the tick runs in safe mode instead (counted in ``rejected_commands``).
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ from robot_side.gravity import make_compensation
 from robot_side.plant import Plant
 from robot_side.wave_end import ExternalTorque, RobotWaveEnd
 from wavebed.config import Scenario, joint_vector
+from wavebed.loss import reconstruct
 
 
 class RobotSide:
@@ -28,6 +35,7 @@ class RobotSide:
     """
 
     SIGNALS = ("q", "qdot", "tau_s", "tau_motor", "z1", "v1")
+    FLAGS = ("fresh", "safe_mode")
 
     def __init__(self, scenario: Scenario, model: pin.Model):
         cfg, n = scenario.robot, model.nv
@@ -48,22 +56,39 @@ class RobotSide:
         )
         self.limit = cfg.torque_limit
         self.wave = RobotWaveEnd(scenario.controller.b)
+        self.policy = cfg.loss_policy
+        self.watchdog_ticks = max(1, round(cfg.watchdog / scenario.dt))
+        self.stale_ticks = 0
+        self.armed = False  # the watchdog starts with the first sample
+        self.rejected_commands = 0
         zero = np.zeros(n)
-        self.signals: tuple[np.ndarray, ...] = (q0, v0, zero, zero, zero, zero)
+        self.signals: tuple = (q0, v0, zero, zero, zero, zero, 0.0, 0.0)
 
     def widths(self) -> dict[str, int]:
-        return dict.fromkeys(self.SIGNALS, self.n)
+        return {**dict.fromkeys(self.SIGNALS, self.n), **dict.fromkeys(self.FLAGS, 0)}
 
-    def step(self, tick: int, downlink: np.ndarray) -> np.ndarray:
-        """Compute τs and the uplink from the state at tick k, then advance."""
+    def step(self, tick: int, downlink: np.ndarray, fresh: bool = True) -> np.ndarray:
+        """Compute τs and the uplink from the state at tick k, then advance.
+
+        ``fresh``: the downlink sample is new this tick (else: loss policy).
+        """
         plant = self.plant
         q, qdot = plant.q, plant.v  # the plant rebinds these on step
+        safe = self._watch(fresh)
         if self.direct:
             z1 = v1 = np.zeros(self.n)
             tau_s, uplink = downlink, qdot  # τs(t) = yc(t − T2), Sec. III
         else:
             z1 = downlink * self.d2 if self.d2 != 1.0 else downlink  # (21)
+            if safe:
+                z1 = np.zeros(self.n)
+            elif not fresh and self.armed:
+                z1 = reconstruct(self.policy, z1, lambda w: self.wave.step(w, qdot)[1])
             tau_s, v1 = self.wave.step(z1, qdot)
+            if not np.isfinite(tau_s).all():
+                self.rejected_commands += 1
+                safe, z1 = True, np.zeros(self.n)
+                tau_s, v1 = self.wave.step(z1, qdot)
             uplink = np.concatenate((v1, q)) if self.feedback else v1  # Fig. 5
         tau_motor = self.compensation(q) - tau_s
         if self.limit < math.inf:
@@ -72,8 +97,16 @@ class RobotSide:
             plant.step(tau_motor + self.external.push)
         else:
             plant.step(tau_motor)
-        self.signals = (q, qdot, tau_s, tau_motor, z1, v1)
+        self.signals = (q, qdot, tau_s, tau_motor, z1, v1, float(fresh), float(safe))
         return uplink
+
+    def _watch(self, fresh: bool) -> bool:
+        """Watchdog: True (safe mode) after watchdog_ticks without a new sample."""
+        if fresh:
+            self.armed, self.stale_ticks = True, 0
+            return False
+        self.stale_ticks += 1
+        return self.armed and self.stale_ticks > self.watchdog_ticks
 
     def diverged(self, limit: float) -> bool:
         """True once |q|∞ of the last tick's state exceeds ``limit`` or is not finite."""

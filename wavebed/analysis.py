@@ -124,11 +124,32 @@ def channel_energy_balance(scenario: Scenario, sig: dict[str, np.ndarray]) -> np
     ``direct`` has no waves: the same two port powers, dt·Σ τsᵀq̇ − ycᵀuc.
     A passive channel keeps E ≥ 0; min E < 0 is energy the channel generated.
     """
+    robot, controller = port_energies(scenario, sig)
+    return robot + controller
+
+
+def port_energies(scenario: Scenario, sig: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The passivity observer: energy into the channel so far at the robot port
+    and at the controller port, J (see :func:`channel_energy_balance`)."""
     if scenario.architecture == "direct":
-        power = np.sum(sig["tau_s"] * sig["qdot"], axis=1) - np.sum(sig["yc"] * sig["uc"], axis=1)
+        robot = np.sum(sig["tau_s"] * sig["qdot"], axis=1)
+        controller = -np.sum(sig["yc"] * sig["uc"], axis=1)
     else:
-        power = 0.5 * (
-            np.sum(np.square(sig["v1"]) - np.square(sig["z1"]), axis=1)
-            + np.sum(np.square(sig["z2"]) - np.square(sig["v2"]), axis=1)
-        )
-    return scenario.dt * np.cumsum(power)
+        robot = 0.5 * np.sum(np.square(sig["v1"]) - np.square(sig["z1"]), axis=1)
+        controller = 0.5 * np.sum(np.square(sig["z2"]) - np.square(sig["v2"]), axis=1)
+    return scenario.dt * np.cumsum(robot), scenario.dt * np.cumsum(controller)
+
+
+def safety(scenario: Scenario, sig: dict[str, np.ndarray]) -> dict:
+    """Safe-mode entries and time (s), from the robot's logged flag."""
+    safe = sig["safe_mode"] > 0.5
+    entries = int(np.sum(safe[1:] & ~safe[:-1]) + (safe[0] if safe.size else 0))
+    return {"safe_mode_entries": entries, "safe_mode_time_s": float(np.sum(safe)) * scenario.dt}
+
+
+def passivity(sig: dict[str, np.ndarray]) -> dict:
+    """Minimum energies of the passivity observer (negative: energy generated)."""
+    return {
+        name: _num(np.min(sig[name])) if sig[name].size else None
+        for name in ("channel_energy_balance", "robot_port_energy", "controller_port_energy")
+    }

@@ -28,7 +28,6 @@ from wavebed.node import NodeOptions, PeerTimeout, install_stop_handlers, say
 from wavebed.schema import ScenarioError
 
 STOP_GRACE_S = 3.0
-ROBOT_SIGNALS = ("q", "qdot", "tau_s", "tau_motor", "z1", "v1")
 
 
 def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
@@ -108,10 +107,25 @@ def merge_if_complete(out: Path, scenario: Scenario) -> dict[str, Any] | None:
     ended = [reports[r].get("ended_by", "error") for r in ("robot", "controller")]
     ended_by = next((e for e in ended if e != "finished"), "finished")
     wall = max(reports[r].get("wall_time_s", 0.0) for r in ("robot", "controller"))
+    model = load_model(scenario.robot.urdf)
     raw = RawRun(
-        signals, rows, ended_by == "diverged", wall, ended_by, load_model(scenario.robot.urdf)
+        signals, rows, ended_by == "diverged", wall, ended_by, model, split_network(reports)
     )
     return write_run(out, scenario, raw, extra={"split": reports})
+
+
+def split_network(reports: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """Per channel: the proxy's link counters and the receiver's late count."""
+    directions = reports.get("netem", {}).get("directions", {})
+    pairs = (("T1", "robot", "controller"), ("T2", "controller", "robot"))
+    return {
+        channel: {
+            **directions.get(f"{sender}->{receiver}", {}),
+            "late": reports[receiver].get("packets_late"),
+            "stale_dropped": reports[receiver].get("stale_dropped"),
+        }
+        for channel, sender, receiver in pairs
+    }
 
 
 def _read_json(path: Path) -> dict[str, Any]:

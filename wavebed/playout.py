@@ -17,13 +17,16 @@ import numpy as np
 class PlayoutBuffer:
     """Ports: push(release_tick, send_tick, payload); take(t) → payload in use.
 
-    ``send_tick`` is the send tick of the payload in use (−1 before any).
+    ``send_tick`` is the send tick of the payload in use (−1 before any);
+    ``fresh`` says whether the last ``take`` brought a newer sample (the
+    receiver's loss policy and watchdog act on ticks that did not).
     """
 
     def __init__(self, width: int):
         self.value = np.zeros(width)
         self.send_tick = -1
         self.stale_dropped = 0
+        self.fresh = False
         self._pending: list[tuple[int, int, int, np.ndarray]] = []
         self._pushed = 0  # tie-breaker: a duplicate (release, send) never compares payloads
 
@@ -34,13 +37,14 @@ class PlayoutBuffer:
 
     def take(self, tick: int) -> np.ndarray:
         """The newest sample released at or before ``tick`` (held in place)."""
-        pending = self._pending
+        pending, before = self._pending, self.send_tick
         while pending and pending[0][0] <= tick:
             _, send_tick, _, payload = heapq.heappop(pending)
             if send_tick > self.send_tick:
                 self.value, self.send_tick = payload, send_tick
             else:
                 self.stale_dropped += 1
+        self.fresh = self.send_tick != before
         return self.value
 
     def effective_delay(self, tick: int, dt: float) -> float:

@@ -37,6 +37,8 @@ def complete_signals(scenario: Scenario, raw: RawRun) -> dict[str, np.ndarray]:
     sig["t"] = t
     sig.update(analysis.requested_delays(scenario, t))
     sig.update(analysis.storage_terms(scenario, raw.model, sig))
+    sig["robot_port_energy"], sig["controller_port_energy"] = analysis.port_energies(scenario, sig)
+    sig["channel_energy_balance"] = sig["robot_port_energy"] + sig["controller_port_energy"]
     return sig
 
 
@@ -54,6 +56,9 @@ def summarize(scenario: Scenario, raw: RawRun, sig: dict[str, np.ndarray]) -> di
         "wall_time_s": raw.wall_time_s,
         "real_time_factor": raw.steps * scenario.dt / raw.wall_time_s if raw.wall_time_s else None,
         "robot_joints": int(sig["q"].shape[1]),
+        "passivity": analysis.passivity(sig),
+        "safety": analysis.safety(scenario, sig),
+        "network": raw.network,
         "theory": check.report(scenario, int(sig["q"].shape[1])),
         "config": scenario.to_dict(),
     }

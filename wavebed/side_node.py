@@ -53,6 +53,8 @@ class SideStats:
 class SideNode:
     """Runs one side block against the proxy; ``run()`` returns how it ended."""
 
+    recorder: Any = None  # a wavebed.recording.SideRecorder when Rerun is on (set by run_node)
+
     def __init__(
         self, role: str, block, scenario: Scenario, options: NodeOptions, in_width: int, status=None
     ):
@@ -139,7 +141,7 @@ class SideNode:
     # -- one tick ----------------------------------------------------------
     def tick(self, k: int) -> np.ndarray:
         """Step the block at tick k and log it; returns the outgoing sample."""
-        out = self.block.step(k, self.buffer.take(k))
+        out = self.block.step(k, self.buffer.take(k), self.buffer.fresh)
         self.log.write(k, *self.block.signals)
         self.used[k] = self.buffer.send_tick
         if (
@@ -187,6 +189,8 @@ class SideNode:
                 k += 1
             if outs:
                 self.publish(transport, first, outs)
+                if self.recorder is not None:
+                    self.recorder.poll(self)
 
     def run_realtime(self, transport, subscription, start: Start) -> None:
         """Tick k at epoch + k·dt: drain the inbox, step, publish at once."""
@@ -199,6 +203,8 @@ class SideNode:
             if k >= self.stop_at:
                 break
             self.publish(transport, k, [self.tick(k)])
+            if self.recorder is not None:
+                self.recorder.poll(self)  # at most one small Rerun send per tick
             if self.options.status and k % 1000 == 0 and k:
                 say(self.status_line(k))
             k += 1

@@ -10,14 +10,14 @@ pure function of the scenario: the same scenario gives the same bits.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 
 from controller_side.side import ControllerSide
 from netem.channel import Channel
-from netem.link import Link
+from netem.link import Link, link_report
 from robot_side.robots import load_model
 from robot_side.side import RobotSide
 from wavebed.config import Scenario
@@ -36,8 +36,9 @@ class RawRun:
     steps: int
     diverged: bool
     wall_time_s: float
-    ended_by: str  # finished | diverged | interrupted
+    ended_by: str  # finished | diverged | interrupted | peer lost | error
     model: pin.Model
+    network: dict = field(default_factory=dict)  # per channel: link counters and late
 
 
 def simulate(scenario: Scenario, progress=None) -> RawRun:
@@ -57,8 +58,8 @@ def simulate(scenario: Scenario, progress=None) -> RawRun:
     up_buffer, down_buffer = uplink.buffer, downlink.buffer
     try:
         for k in range(steps):
-            uplink.send(k, robot.step(k, down_buffer.take(k)))
-            downlink.send(k, controller.step(k, up_buffer.take(k)))
+            uplink.send(k, robot.step(k, down_buffer.take(k), down_buffer.fresh))
+            downlink.send(k, controller.step(k, up_buffer.take(k), up_buffer.fresh))
             robot_log.write(k, *robot.signals)
             controller_log.write(k, *controller.signals)
             used[k] = up_buffer.send_tick, down_buffer.send_tick
@@ -77,7 +78,11 @@ def simulate(scenario: Scenario, progress=None) -> RawRun:
     }
     signals["T1_effective"] = _effective_delay(used[:rows, 0], dt)
     signals["T2_effective"] = _effective_delay(used[:rows, 1], dt)
-    return RawRun(signals, rows, ended_by == "diverged", wall, ended_by, model)
+    network = {
+        "T1": {**link_report(uplink.link), "late": 0, "stale_dropped": up_buffer.stale_dropped},
+        "T2": {**link_report(downlink.link), "late": 0, "stale_dropped": down_buffer.stale_dropped},
+    }
+    return RawRun(signals, rows, ended_by == "diverged", wall, ended_by, model, network)
 
 
 def _effective_delay(sent: np.ndarray, dt: float) -> np.ndarray:
