@@ -61,6 +61,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Say which of the paper's guarantees apply to a scenario, with the numbers.",
     )
     _scenario_args(check)
+    from wavebed import research_cli
+
+    research_cli.add_commands(sub, _scenario_args)
     return parser
 
 
@@ -160,6 +163,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _run(args)
         if args.command in NODE_HELP:
             return _node(args)
+        if args.command in ("sweep", "compare", "bench"):
+            from wavebed import research_cli
+
+            return research_cli.main(args)
         return _check(args)
     except ScenarioError as err:
         print(f"wavebed: error: {err}", file=sys.stderr)
