@@ -51,10 +51,14 @@ class Direction:
 
     link: Link
     late_forward: int = 0
+    on_stamp: Any = None  # f(send ticks, release ticks) of delivered copies (Rerun log)
 
     def stamp(self, frame: Frame, channel: Channel) -> list[Frame]:
         """The delivered copies of a frame, release-stamped (none if lost)."""
-        return [frame.stamped(r, channel) for r in self.link.releases(frame.send_tick)]
+        releases = self.link.releases(frame.send_tick)
+        if self.on_stamp is not None:
+            self.on_stamp([frame.send_tick] * len(releases), releases)
+        return [frame.stamped(r, channel) for r in releases]
 
     def stamp_block(self, block: np.ndarray, channel: Channel) -> bytes:
         """The delivered copies of a block's samples, release-stamped."""
@@ -64,6 +68,8 @@ class Direction:
             for release in self.link.releases(send):
                 rows.append(row)
                 releases.append(release)
+        if self.on_stamp is not None:
+            self.on_stamp(block["send_tick"][rows], releases)
         return wire_block.restamp(block[rows], np.array(releases, dtype=np.int64), channel)
 
 

@@ -42,6 +42,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--out", type=Path, help="result directory (default: results/<scenario name>)")
     sim.add_argument("--no-figure", action="store_true", help="skip figure.png")
     sim.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    _rerun_arg(sim, "OUT/run.rrd")
     run = sub.add_parser(
         "run",
         help="run a scenario as three processes (robot, controller, netem) over Zenoh",
@@ -61,6 +62,12 @@ def build_parser() -> argparse.ArgumentParser:
         description="Say which of the paper's guarantees apply to a scenario, with the numbers.",
     )
     _scenario_args(check)
+    view = sub.add_parser(
+        "view",
+        help="open a finished run's Rerun recording (DIR/run.rrd, or every DIR/*.rrd)",
+        description="Open a run saved with --rerun save in the Rerun viewer.",
+    )
+    view.add_argument("path", type=Path, help="a result directory or an .rrd file")
     from wavebed import research_cli
 
     research_cli.add_commands(sub, _scenario_args)
@@ -87,7 +94,21 @@ NODE_HELP = {
 }
 
 
+def _rerun_arg(parser: argparse.ArgumentParser, saved: str) -> None:
+    from wavebed.recording import parse_sink
+
+    parser.add_argument(
+        "--rerun",
+        type=parse_sink,
+        default="off",
+        metavar="{off,spawn,connect[=URL],save[=PATH]}",
+        help="log to Rerun: off (default); spawn a viewer; connect to one "
+        f"(default rerun+http://127.0.0.1:9876/proxy); save an .rrd (default {saved})",
+    )
+
+
 def _node_args(parser: argparse.ArgumentParser, endpoints: bool) -> None:
+    _rerun_arg(parser, "OUT/run.rrd; a node alone: OUT/<role>.rrd")
     parser.add_argument(
         "--mode",
         choices=("virtual", "realtime"),
@@ -151,6 +172,7 @@ def _node_options(args: argparse.Namespace, scenario, default_run: str):
         margin=args.margin,
         status=not args.quiet,
         merge=not getattr(args, "no_merge", False),
+        rerun=args.rerun,
     )
 
 
@@ -163,6 +185,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _run(args)
         if args.command in NODE_HELP:
             return _node(args)
+        if args.command == "view":
+            from wavebed.recording import view
+
+            return view(args.path)
         if args.command in ("sweep", "compare", "bench"):
             from wavebed import research_cli
 
@@ -185,6 +211,11 @@ def _sim(args: argparse.Namespace) -> int:
     if show:
         print(file=sys.stderr)
     summary = write_run(out, scenario, raw, figure=not args.no_figure)
+    if args.rerun != "off":
+        from wavebed.launch import default_run_name
+        from wavebed.recording import log_sim
+
+        log_sim(args.rerun, default_run_name(scenario), scenario, raw.model, out)
     if not args.quiet:
         print(human_summary(summary))
         print(f"  results in {out}/")

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from wavebed import recording
 from wavebed.clock import raise_priority
 from wavebed.config import Scenario, load_scenario
 from wavebed.node import NodeOptions, PeerTimeout, install_stop_handlers, say
@@ -45,6 +46,7 @@ def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
         builder = _builder(role)
         block, width, status = builder(scenario)
         node = SideNode(role, block, scenario, options, width, status)
+        node.recorder = recording.side_recorder(role, scenario, options)
         subscription = transport.subscribe(inbox(options.run, role))
         try:
             start = join(transport, subscription, role, options, log=say)
@@ -55,12 +57,15 @@ def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
             return 130
         node.run(transport, subscription, start)
         report = node.save()
+        if node.recorder is not None:
+            node.recorder.close(node)
         say(f"{role}: {report['ended_by']} after {report['ticks']} ticks")
     if options.merge and (summary := merge_if_complete(options.out, scenario)) is not None:
         from wavebed.results import human_summary
 
         print(human_summary(summary))
         print(f"  results in {options.out}/")
+        recording.log_analysis(options.rerun, options.run, scenario, options.out)
     return {"interrupted": 130, "peer lost": 1}.get(node.ended_by, 0)
 
 
@@ -76,6 +81,7 @@ def _run_proxy(scenario: Scenario, options: NodeOptions, transport) -> int:
     from netem.node import Proxy
 
     proxy = Proxy(scenario, options)
+    recorder = recording.proxy_recorder(proxy, scenario, options)
     code = 0
     try:
         proxy.serve(transport)
@@ -86,6 +92,8 @@ def _run_proxy(scenario: Scenario, options: NodeOptions, transport) -> int:
         code = 130
     finally:
         proxy.save()
+        if recorder is not None:
+            recorder.close()
     return code
 
 
@@ -158,12 +166,13 @@ def run_split(scenario_path: Path, overrides: list[str], options: NodeOptions) -
         "robot": ["--connect", endpoint],
         "controller": ["--connect", endpoint],
     }
+    sinks = recording.child_sinks(options.rerun, out)
     children = {}
     try:
         for role, extra in roles.items():
             log = open(out / f"{role}.log", "w")  # noqa: SIM115 (closed with the child)
             cmd = [sys.executable, "-m", "wavebed.cli", role, *common, *extra]
-            cmd.append("--no-merge")
+            cmd += ["--no-merge", "--rerun", sinks[role]]
             if not options.status:
                 cmd.append("--quiet")
             children[role] = (subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), log)
@@ -177,6 +186,7 @@ def run_split(scenario_path: Path, overrides: list[str], options: NodeOptions) -
             log.close()
     scenario = load_scenario(scenario_path, overrides)
     if merge_if_complete(out, scenario) is not None:
+        recording.finish_split(options.rerun, options.run, scenario, out)
         return _finish(out, codes)
     say(f"wavebed run: no results; see the logs in {out}/ ({_codes_text(codes)})")
     return 1

@@ -65,6 +65,7 @@ class NodeOptions:
     start_delay: float = 0.5
     status: bool = True
     merge: bool = True  # a side merges both parts into the run's results when it ends last
+    rerun: str = "off"  # Rerun sink: off | spawn | connect[=URL] | save[=PATH] (wavebed.recording)
 
     @property
     def run_id(self) -> int:

@@ -55,6 +55,8 @@ class SideNode:
 
     recorder: Any = None  # a wavebed.recording.SideRecorder when Rerun is on (set by run_node)
 
+    recorder: Any = None  # a wavebed.recording.SideRecorder when Rerun is on (set by run_node)
+
     def __init__(
         self, role: str, block, scenario: Scenario, options: NodeOptions, in_width: int, status=None
     ):
@@ -191,6 +193,8 @@ class SideNode:
                 self.publish(transport, first, outs)
                 if self.recorder is not None:
                     self.recorder.poll(self)
+                if self.recorder is not None:
+                    self.recorder.poll(self)
 
     def run_realtime(self, transport, subscription, start: Start) -> None:
         """Tick k at epoch + k·dt: drain the inbox, step, publish at once."""
@@ -203,6 +207,8 @@ class SideNode:
             if k >= self.stop_at:
                 break
             self.publish(transport, k, [self.tick(k)])
+            if self.recorder is not None:
+                self.recorder.poll(self)  # at most one small Rerun send per tick
             if self.recorder is not None:
                 self.recorder.poll(self)  # at most one small Rerun send per tick
             if self.options.status and k % 1000 == 0 and k:

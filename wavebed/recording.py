@@ -1,0 +1,379 @@
+"""Rerun recordings: every process of a run logs into one recording.
+
+Sinks (``--rerun``): ``off``, ``spawn`` (start a viewer, or use the one
+running), ``connect[=URL]`` (a viewer's gRPC proxy), ``save[=PATH]`` (an
+.rrd per process; ``wavebed run`` merges them into ``DIR/run.rrd``). Every
+process uses application id ``wavebed`` and the recording id
+``run_hex(run_id_from_name(run))``, so the viewer shows one recording.
+
+Timelines ``tick`` (sequence) and ``time`` (duration, s). Entities:
+
+- ``/robot/joint/<j>/{q,qdot,tau_s,tau_motor,v1,z1}``, ``/robot/energy/kinetic``
+  (½q̇ᵀMq̇, J), ``/robot/energy/power`` (τsᵀq̇, W: into the channel),
+  ``/robot/T2_effective`` (age of the z sample in use, s), ``/robot/packets/*``,
+  ``/robot/arm/*`` (3D, ~50 Hz)
+- ``/controller/joint/<j>/{v2,uc,yc,z2,xc|q_fb,qd}``, ``/controller/energy/spring``
+  (½(x − qd)ᵀK2(x − qd) with the controller's x, J), ``/controller/energy/power``
+  (ycᵀuc, W: out of the channel), ``/controller/T1_effective``, ``/controller/packets/*``
+- ``/netem/T1|T2/{requested,applied}`` (T(t) at each packet's release tick, and
+  release − send), ``/netem/T1|T2/packets/*`` (the proxy's counters)
+- ``/energy/{S,spring,channel}``: the theorem's storage function and its terms
+  (after the run, from ``signals.npz``).
+
+Scalars go out as one Arrow record batch per call (one chunk per entity):
+~27 µs per entity per call, against ~270 µs for ``send_columns`` on one entity.
+The side nodes send their new rows every ``WINDOW`` ticks; in real time the
+work is split into small jobs, at most one per tick, so no tick runs late.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from functools import partial
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from wavebed import wire
+from wavebed.config import Scenario, joint_vector
+
+if TYPE_CHECKING:
+    import pinocchio as pin
+    import rerun as rr
+
+APP_ID = "wavebed"
+KINDS = ("off", "spawn", "connect", "save")
+WINDOW = 100  # ticks per send (100 ms at 1 kHz)
+GROUP = 8  # entities per real-time job (~250 µs)
+ROBOT = ("q", "qdot", "tau_s", "tau_motor", "v1", "z1")
+CONTROLLER = ("v2", "uc", "yc", "z2", "xc", "q_fb", "qd")
+_META = {
+    b"rerun:kind": b"data",
+    b"rerun:component": b"Scalars:scalars",
+    b"rerun:component_type": b"rerun.components.Scalar",
+    b"rerun:archetype": b"rerun.archetypes.Scalars",
+}
+
+
+def parse_sink(text: str) -> str:
+    """Check a ``--rerun`` value (argparse type): off | spawn | connect[=URL] | save[=PATH]."""
+    kind, eq, arg = text.partition("=")
+    if kind not in KINDS or (eq and not arg) or (eq and kind in ("off", "spawn")):
+        raise argparse.ArgumentTypeError(f"{text!r}: use off, spawn, connect[=URL] or save[=PATH]")
+    return text
+
+
+def recording_id(run: str) -> str:
+    return wire.run_hex(wire.run_id_from_name(run))
+
+
+def open_stream(sink: str, run: str, default_path: Path) -> rr.RecordingStream | None:
+    """A recording stream of ``run`` on ``sink``; None when ``off``."""
+    kind, _, arg = sink.partition("=")
+    if kind == "off":
+        return None
+    import rerun as rr
+
+    rec = rr.RecordingStream(APP_ID, recording_id=recording_id(run))
+    if kind == "save":
+        path = Path(arg) if arg else default_path
+        path.parent.mkdir(parents=True, exist_ok=True)
+        rec.save(path)
+    elif kind == "connect":
+        rec.connect_grpc(arg or None)
+    else:
+        rec.spawn()
+    rec.send_recording_name(run)
+    return rec
+
+
+def send_scalars(rec, ticks: np.ndarray, dt: float, columns: dict[str, np.ndarray]) -> None:
+    """Scalar series sharing the ticks ``ticks``, one record batch, one chunk per entity."""
+    import pyarrow as pa
+    import rerun as rr
+
+    ticks = np.asarray(ticks, dtype=np.int64)
+    fields = [pa.field("tick", pa.int64()), pa.field("time", pa.duration("ns"))]
+    arrays = [pa.array(ticks), pa.array(np.round(ticks * (dt * 1e9)).astype(np.int64))]
+    arrays[1] = arrays[1].cast(pa.duration("ns"))
+    for path, values in columns.items():
+        meta = {**_META, b"rerun:entity_path": path.encode()}
+        fields.append(pa.field(f"{path}:Scalars:scalars", pa.float64(), metadata=meta))
+        arrays.append(pa.array(np.ascontiguousarray(values, dtype=np.float64)))
+    batch = pa.RecordBatch.from_arrays(arrays, schema=pa.schema(fields))
+    rr.send_record_batch(batch, recording=rec, index=["tick", "time"])
+
+
+def joint_columns(role: str, sig: dict[str, np.ndarray], names) -> dict[str, np.ndarray]:
+    """``/<role>/joint/<j>/<name>`` for every per-joint signal of ``names`` in ``sig``."""
+    return {
+        f"/{role}/joint/{j}/{name}": sig[name][:, j]
+        for name in names
+        if name in sig
+        for j in range(sig[name].shape[1])
+    }
+
+
+def robot_columns(sig: dict[str, np.ndarray], kinetic: np.ndarray) -> dict[str, np.ndarray]:
+    cols = joint_columns("robot", sig, ROBOT)
+    cols["/robot/energy/kinetic"] = kinetic
+    cols["/robot/energy/power"] = np.einsum("ij,ij->i", sig["tau_s"], sig["qdot"])
+    cols["/robot/T2_effective"] = sig["T2_effective"]
+    return cols
+
+
+def controller_columns(sig: dict[str, np.ndarray], scenario: Scenario) -> dict[str, np.ndarray]:
+    rows, n = sig["uc"].shape
+    c = scenario.controller
+    qd = joint_vector(c.qd, n, "controller.qd")
+    K2 = joint_vector(c.K2 if isinstance(c.K2, tuple) else (c.K2,), n, "controller.K2")
+    held = sig["q_fb"] if "q_fb" in sig else sig["xc"]
+    cols = joint_columns("controller", {**sig, "qd": np.broadcast_to(qd, (rows, n))}, CONTROLLER)
+    cols["/controller/energy/spring"] = 0.5 * np.sum(K2 * np.square(held - qd), axis=1)
+    cols["/controller/energy/power"] = np.einsum("ij,ij->i", sig["yc"], sig["uc"])
+    cols["/controller/T1_effective"] = sig["T1_effective"]
+    return cols
+
+
+def analysis_columns(sig: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    return {
+        "/energy/S": sig["S"],
+        "/energy/spring": sig["spring_energy"],
+        "/energy/channel": sig["channel_energy"],
+    }
+
+
+def send_layout(rec, scenario: Scenario, model: pin.Model) -> Any:
+    """The blueprint, series names and the arm's static parts; returns the Arm."""
+    import rerun as rr
+
+    from wavebed.recording_view import Arm, blueprint
+
+    feedback = scenario.architecture == "position_feedback"
+    rec.send_blueprint(blueprint(model.nv, feedback))
+    for j in range(model.nv):
+        for name in ("q", "qd", "q_fb" if feedback else "xc"):
+            role = "robot" if name == "q" else "controller"
+            grey = [150, 150, 150] if name == "qd" else None
+            style = rr.SeriesLines(names=f"{name} (joint {j})", colors=grey)
+            rec.log(f"/{role}/joint/{j}/{name}", style, static=True)
+    arm = Arm(model)
+    arm.log_static(rec, joint_vector(scenario.controller.qd, model.nv, "controller.qd"))
+    return arm
+
+
+def log_sim(sink: str, run: str, scenario: Scenario, model: pin.Model, out: Path) -> None:
+    """``wavebed sim``: the whole run from ``out/signals.npz``, in column batches."""
+    rec = open_stream(sink, run, out / "run.rrd")
+    if rec is None:
+        return
+    from wavebed.recording_view import arm_ticks
+
+    with np.load(out / "signals.npz") as data:
+        sig = {k: data[k] for k in data.files}
+    rows = len(sig["t"])
+    arm = send_layout(rec, scenario, model)
+    cols = robot_columns(sig, sig["kinetic_energy"]) | controller_columns(sig, scenario)
+    cols |= {"/netem/T1/requested": sig["T1"], "/netem/T2/requested": sig["T2"]}
+    send_scalars(rec, np.arange(rows), scenario.dt, cols | analysis_columns(sig))
+    at = arm_ticks(0, rows, scenario.dt)
+    arm.send(rec, at, scenario.dt, sig["q"][at])
+    close(rec)
+
+
+def log_analysis(sink: str, run: str, scenario: Scenario, out: Path) -> None:
+    """After a split run's merge: S and its terms from ``out/signals.npz``."""
+    rec = open_stream(sink, run, out / "analysis.rrd")
+    if rec is None or not (out / "signals.npz").exists():
+        return
+    with np.load(out / "signals.npz") as data:
+        sig = {k: data[k] for k in ("S", "spring_energy", "channel_energy")}
+    send_scalars(rec, np.arange(len(sig["S"])), scenario.dt, analysis_columns(sig))
+    close(rec)
+
+
+def close(rec) -> None:
+    """Flush and close every sink (a saved file gets its footer)."""
+    rec.flush()
+    rec.disconnect()
+
+
+class SideRecorder:
+    """A side node's live log: ``poll(node)`` at each I/O edge, ``close(node)`` at the end."""
+
+    def __init__(self, rec, role: str, scenario: Scenario, model: pin.Model, realtime: bool):
+        self.rec, self.role, self.scenario, self.dt = rec, role, scenario, scenario.dt
+        self.drain = not realtime  # virtual time: send at once; real time: one job per tick
+        self.sent = 0
+        self.jobs: list = []
+        self.model, self.data = model, model.createData()
+        self.arm = send_layout(rec, scenario, model) if role == "robot" else None
+
+    def poll(self, node) -> None:
+        if self.jobs and not self.drain:
+            self.jobs.pop(0)()
+            return
+        if node.log.rows - self.sent >= WINDOW:
+            self._queue(node, node.log.rows)
+        while self.drain and self.jobs:
+            self.jobs.pop(0)()
+
+    def close(self, node) -> None:
+        rows = min(node.log.rows, node.stop_at)
+        if rows > self.sent:
+            self._queue(node, rows)
+        for job in self.jobs:
+            job()
+        self.jobs.clear()
+        close(self.rec)
+
+    def _queue(self, node, stop: int) -> None:
+        first, self.sent, dt = self.sent, stop, self.dt
+        sig = {k: v[first:stop] for k, v in node.log.arrays().items()}
+        ticks = np.arange(first, stop)
+        used = node.used[first:stop]
+        effective = np.where(used < 0, np.nan, (ticks - used) * dt)
+        if self.role == "robot":
+            import pinocchio as pin
+
+            sig["T2_effective"] = effective
+            kinetic = np.array(
+                [
+                    pin.computeKineticEnergy(self.model, self.data, q, v)
+                    for q, v in zip(sig["q"], sig["qdot"], strict=True)
+                ]
+            )
+            cols = robot_columns(sig, kinetic)
+        else:
+            sig["T1_effective"] = effective
+            cols = controller_columns(sig, self.scenario)
+        items = list(cols.items())
+        for i in range(0, len(items), GROUP):
+            self.jobs.append(partial(send_scalars, self.rec, ticks, dt, dict(items[i : i + GROUP])))
+        stats = node.stats
+        counts = {"received": stats.received, "late": stats.late}
+        counts["rejected"] = sum(dict(stats.rejected).values())
+        counters = {f"/{self.role}/packets/{k}": np.array([v], float) for k, v in counts.items()}
+        self.jobs.append(partial(send_scalars, self.rec, ticks[-1:], dt, counters))
+        if self.arm is not None:
+            from wavebed.recording_view import arm_ticks
+
+            at = arm_ticks(first, stop, dt)
+            self.jobs.append(partial(self.arm.send, self.rec, at, dt, sig["q"][at - first]))
+
+
+class ProxyRecorder:
+    """The proxy's log: per packet its release tick and delay; the counters."""
+
+    def __init__(self, rec, scenario: Scenario, proxy, delay_of: dict[str, str]):
+        self.rec, self.scenario, self.proxy = rec, scenario, proxy
+        self.pending: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+        self.count = 0
+        self.delay_of = delay_of
+        for role, direction in proxy.directions.items():
+            direction.on_stamp = partial(self.stamped, role)
+
+    def stamped(self, role: str, sends: np.ndarray, releases: np.ndarray) -> None:
+        self.pending.setdefault(role, []).append((np.array(sends), np.array(releases)))
+        self.count += len(releases)
+        if self.count >= WINDOW:
+            self.flush()
+
+    def flush(self) -> None:
+        from wavebed.analysis import requested_delays
+
+        dt, report = self.scenario.dt, self.proxy.report()["directions"]
+        for role, parts in self.pending.items():
+            ch = self.delay_of[role]
+            sends, releases = (np.concatenate(x) for x in zip(*parts, strict=True))
+            requested = requested_delays(self.scenario, releases * dt)[ch]
+            applied = (releases - sends) * dt
+            cols = {f"/netem/{ch}/requested": requested, f"/netem/{ch}/applied": applied}
+            send_scalars(self.rec, releases, dt, cols)
+            counters = next(v for k, v in report.items() if k.startswith(f"{role}->"))
+            counts = {
+                f"/netem/{ch}/packets/{k}": np.array([float(v)])
+                for k, v in counters.items()
+                if isinstance(v, int) and not k.endswith("_ticks")
+            }
+            send_scalars(self.rec, releases[-1:], dt, counts)
+        self.pending.clear()
+        self.count = 0
+
+    def close(self) -> None:
+        self.flush()
+        close(self.rec)
+
+
+def side_recorder(role: str, scenario: Scenario, options) -> SideRecorder | None:
+    """The live log of a side node (``options``: NodeOptions); None when off."""
+    rec = open_stream(options.rerun, options.run, options.out / f"{role}.rrd")
+    if rec is None:
+        return None
+    from robot_side.robots import load_model
+
+    model = load_model(scenario.robot.urdf)
+    return SideRecorder(rec, role, scenario, model, options.mode == "realtime")
+
+
+def proxy_recorder(proxy, scenario: Scenario, options) -> ProxyRecorder | None:
+    rec = open_stream(options.rerun, options.run, options.out / "netem.rrd")
+    if rec is None:
+        return None
+    from netem.node import DELAY_OF
+
+    return ProxyRecorder(rec, scenario, proxy, DELAY_OF)
+
+
+PARTS = ("robot", "controller", "netem", "analysis")
+
+
+def child_sinks(sink: str, out: Path) -> dict[str, str]:
+    """``wavebed run``: the sink of each child; ``save`` gives each its own file."""
+    kind = sink.partition("=")[0]
+    if kind == "save":
+        for part in PARTS:
+            (out / f"{part}.rrd").unlink(missing_ok=True)
+        return {role: f"save={out / f'{role}.rrd'}" for role in PARTS[:3]}
+    if kind == "spawn":  # one viewer for the three
+        import rerun as rr
+
+        rr.spawn(connect=False)
+        return dict.fromkeys(PARTS[:3], "connect")
+    return dict.fromkeys(PARTS[:3], sink)
+
+
+def finish_split(sink: str, run: str, scenario: Scenario, out: Path) -> Path | None:
+    """After the merge: log S and its terms; with ``save``, merge the parts into one .rrd."""
+    kind, _, arg = sink.partition("=")
+    if kind != "save":
+        log_analysis("connect" if kind == "spawn" else sink, run, scenario, out)
+        return None
+    log_analysis(f"save={out / 'analysis.rrd'}", run, scenario, out)
+    parts = [p for p in (out / f"{part}.rrd" for part in PARTS) if p.exists()]
+    return merge_rrds(parts, Path(arg) if arg else out / "run.rrd") if parts else None
+
+
+def view(path: Path) -> int:
+    """``wavebed view``: open a run's .rrd (or every .rrd of a directory) in the viewer."""
+    files = [path] if path.is_file() else [path / "run.rrd"]
+    if not files[0].exists():
+        files = sorted(path.glob("*.rrd"))
+    if not files:
+        print(f"wavebed view: no .rrd in {path} (run with --rerun save)", file=sys.stderr)
+        return 1
+    return subprocess.call([sys.executable, "-m", "rerun", *map(str, files)])
+
+
+def merge_rrds(parts: list[Path], out: Path) -> Path:
+    """``rerun rrd merge`` (the CLI shipped with rerun-sdk) into ``out``; parts removed."""
+    tmp = out.with_name(f".{out.stem}.partial.rrd")
+    cmd = [sys.executable, "-m", "rerun", "rrd", "merge", *map(str, parts), "-o", str(tmp)]
+    subprocess.run(cmd, check=True, capture_output=True)
+    tmp.replace(out)
+    for part in parts:
+        part.unlink()
+    return out
