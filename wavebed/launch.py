@@ -66,7 +66,7 @@ def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
         print(human_summary(summary))
         print(f"  results in {options.out}/")
         recording.log_analysis(options.rerun, options.run, scenario, options.out)
-    return {"interrupted": 130, "peer lost": 1}.get(node.ended_by, 0)
+    return {"interrupted": 130, "peer lost": 1, "error": 1}.get(node.ended_by, 0)
 
 
 def _builder(role: str):

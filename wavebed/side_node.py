@@ -18,6 +18,7 @@ from __future__ import annotations
 import contextlib
 import json
 import time
+import traceback
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -33,9 +34,14 @@ from wavebed.signals import SignalLog
 from wavebed.wire import Channel, Flag, Frame
 
 MAX_BATCH = 1000  # frames per message in virtual time
+CHECKPOINT_TICKS = 5000  # real time: results rewritten every 5 s of ticks
 NO_HORIZON = 1 << 62
 DIVERGENCE_CHECK_TICKS = 10  # as in wavebed.sim
 LATE_TICK_S = 0.5e-3  # a tick more than 0.5 ms behind its deadline is "late"
+
+
+class PeerLost(Stop):
+    """The proxy (and so the peer) went silent for longer than the peer timeout."""
 
 
 @dataclass
@@ -52,8 +58,6 @@ class SideStats:
 
 class SideNode:
     """Runs one side block against the proxy; ``run()`` returns how it ended."""
-
-    recorder: Any = None  # a wavebed.recording.SideRecorder when Rerun is on (set by run_node)
 
     recorder: Any = None  # a wavebed.recording.SideRecorder when Rerun is on (set by run_node)
 
@@ -76,6 +80,7 @@ class SideNode:
         self.ended_by = "finished"
         self.wall_time_s = 0.0
         self.check_divergence = hasattr(block, "diverged")
+        self.last_rx = time.monotonic()
 
     # -- receiving ---------------------------------------------------------
     def absorb(self, data: bytes, tick: int) -> None:
@@ -106,6 +111,7 @@ class SideNode:
 
     def _take_block(self, block: np.ndarray, tick: int) -> None:
         """Samples of a clean block (all valid, one width): the same as frame by frame."""
+        self.last_rx = time.monotonic()
         if np.any(block["channel"] != self.in_channel):
             self.stats.rejected.add(
                 wire.Reason.CHANNEL, int(np.sum(block["channel"] != self.in_channel))
@@ -130,6 +136,7 @@ class SideNode:
             self.stats.rejected.add(wire.Reason.LENGTH)
             return
         self.stats.received += 1
+        self.last_rx = time.monotonic()
         if frame.release_tick < tick:
             self._note_late(1, frame.release_tick)
         self.buffer.push(frame.release_tick, frame.send_tick, frame.payload)
@@ -183,7 +190,7 @@ class SideNode:
             while self.horizon < k and k < self.stop_at:
                 data = subscription.recv(timeout=self.options.peer_timeout)
                 if data is None:
-                    raise Stop(f"no message from the proxy for {self.options.peer_timeout:g} s")
+                    raise PeerLost(f"no message from the proxy for {self.options.peer_timeout:g} s")
                 self.absorb(data, k)
             first, outs = k, list[np.ndarray]()
             while k <= min(self.horizon, self.stop_at - 1) and len(outs) < MAX_BATCH:
@@ -193,12 +200,11 @@ class SideNode:
                 self.publish(transport, first, outs)
                 if self.recorder is not None:
                     self.recorder.poll(self)
-                if self.recorder is not None:
-                    self.recorder.poll(self)
 
     def run_realtime(self, transport, subscription, start: Start) -> None:
         """Tick k at epoch + k·dt: drain the inbox, step, publish at once."""
         clock = TickClock(start.epoch, self.scenario.dt)
+        self.last_rx = time.monotonic() + max(0.0, start.epoch - time.time())
         k = 0
         while k < self.stop_at:
             self.lateness[k] = clock.wait(k)
@@ -209,12 +215,19 @@ class SideNode:
             self.publish(transport, k, [self.tick(k)])
             if self.recorder is not None:
                 self.recorder.poll(self)  # at most one small Rerun send per tick
-            if self.recorder is not None:
-                self.recorder.poll(self)  # at most one small Rerun send per tick
-            if self.options.status and k % 1000 == 0 and k:
-                say(self.status_line(k))
+            if k % 1000 == 0 and k:
+                self.every_second(k)
             k += 1
 
+    def every_second(self, k: int) -> None:
+        """Real time, once a second of ticks: peer check, status, checkpoint."""
+        silent = time.monotonic() - self.last_rx
+        if silent > self.options.peer_timeout:
+            raise PeerLost(f"no sample from the proxy for {silent:.1f} s")
+        if self.options.status:
+            say(self.status_line(k))
+        if k % CHECKPOINT_TICKS == 0:
+            self.save()  # a killed process leaves this last complete result
     def run(self, transport, subscription, start: Start) -> None:
         """Run in the configured mode; Ctrl-C/SIGTERM end it with results kept."""
         began = time.perf_counter()
@@ -224,8 +237,14 @@ class SideNode:
                     self.run_realtime(transport, subscription, start)
             else:
                 self.run_virtual(transport, subscription, start)
-        except (KeyboardInterrupt, Stop) as why:
-            self.ended_by = "peer lost" if "no message" in str(why) else "interrupted"
+        except PeerLost as why:
+            self.ended_by = "peer lost"
+            say(f"{self.role}: {why}")
+        except (KeyboardInterrupt, Stop):
+            self.ended_by = "interrupted"
+        except Exception:  # keep what was computed, say how it ended, then fail
+            self.ended_by = "error"
+            say(f"{self.role}: error:\n{traceback.format_exc()}")
         finally:
             self.wall_time_s = time.perf_counter() - began
             self.stop_at = min(self.stop_at, self.log.rows)

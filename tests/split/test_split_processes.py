@@ -129,53 +129,46 @@ def _bad_frames(run_id: int) -> dict[str, bytes]:
 
 
 def test_bad_frames_are_rejected_counted_and_never_reach_the_plant(tmp_path):
+    # Virtual time, so the comparison with the in-process run is exact at every
+    # tick; 40 s of simulated time keep the robot busy while frames pour in.
     proxy_port, robot_port = free_port(), free_port()
     run = f"inject-{os.getpid()}"
-    overrides = ("--set", "t_end=3")
-    mode = ("--mode", "realtime")
+    overrides = ("--set", "t_end=40")
+    proxy_at = f"tcp/127.0.0.1:{proxy_port}"
     procs = [
-        start("netem", tmp_path, run, "--listen", f"tcp/127.0.0.1:{proxy_port}", *mode, *overrides),
+        start("netem", tmp_path, run, "--listen", proxy_at, *overrides),
         start(
             "robot",
             tmp_path,
             run,
             "--connect",
-            f"tcp/127.0.0.1:{proxy_port}",
+            proxy_at,
             "--listen",
             f"tcp/127.0.0.1:{robot_port}",
-            *mode,
-            *overrides,
-        ),
-        start(
-            "controller",
-            tmp_path,
-            run,
-            "--connect",
-            f"tcp/127.0.0.1:{proxy_port}",
-            *mode,
             *overrides,
         ),
     ]
     frames = _bad_frames(wire.run_id_from_name(run))
-    per_kind = 20
+    sent = 0
     with ZenohTransport((), (f"tcp/127.0.0.1:{robot_port}",)) as attacker:
-        time.sleep(2.5)  # joined and running (START + 0.5 s epoch)
-        for _ in range(per_kind):
+        time.sleep(1.0)  # the robot is up and waiting for the controller
+        procs.append(start("controller", tmp_path, run, "--connect", proxy_at, *overrides))
+        while procs[1].poll() is None and sent < 20_000:
             for data in frames.values():
                 attacker.publish(f"wavebed/{run}/robot/in", data)
-            time.sleep(0.02)
+            sent += 1
+            time.sleep(0.001)
         results = [finish(p) for p in procs]
     assert [code for code, _ in results] == [0, 0, 0], results
     report = json.loads((tmp_path / "robot.json").read_text())
+    rejected = report["packets_rejected"]
     for reason in frames:
-        assert report["packets_rejected"][reason] == per_kind, (reason, report["packets_rejected"])
-    # the plant saw only the proxy's samples: every tick before a late sample
-    # (normally none, see test_split_realtime) equals virtual time bit for bit
-    firsts = [
-        json.loads((tmp_path / f"{r}.json").read_text())["first_late_tick"]
-        for r in ("robot", "controller")
-    ]
-    clean = min([f for f in firsts if f is not None], default=3000)
-    assert clean > 2000  # the injection ran from ~2 s on: its ticks are compared
+        # every kind was sent `sent` times; those that reached the robot while it
+        # ran were all rejected for the right reason (measured: hundreds each)
+        assert 10 <= rejected[reason] <= sent, (reason, rejected, sent)
+    assert sum(rejected.values()) == sum(rejected[r] for r in frames)
+    # the plant saw only the proxy's samples: the same bits as in one process
     expected = sim(SCENARIO, tmp_path / "sim", list(overrides))
-    assert load_signals(tmp_path)["q"][:clean].tobytes() == expected["q"][:clean].tobytes()
+    got = load_signals(tmp_path)
+    for key in ("q", "z1", "tau_s"):
+        assert got[key].tobytes() == expected[key].tobytes(), key
