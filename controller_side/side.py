@@ -17,7 +17,7 @@ import numpy as np
 from controller_side.controllers import PositionFeedbackController, StateController
 from controller_side.wave_end import ControllerWaveEnd
 from wavebed.config import Scenario, joint_vector
-from wavebed.loss import reconstruct
+from wavebed.loss import Reconstructor
 
 
 class ControllerSide:
@@ -41,7 +41,7 @@ class ControllerSide:
         self.state = StateController(K1, K2, qd, xc0)
         self.position = PositionFeedbackController(K1, K2, qd)
         self.wave = ControllerWaveEnd(c.b, K1)
-        self.policy = c.loss_policy
+        self.loss = Reconstructor(c.loss_policy)
         self.received_any = False
         self.signal_names = ("v2", "uc", "yc", "z2", "q_fb" if self.feedback else "xc")
         zero = np.zeros(n)
@@ -50,11 +50,15 @@ class ControllerSide:
     def widths(self) -> dict[str, int]:
         return dict.fromkeys(self.signal_names, self.n)
 
-    def step(self, tick: int, uplink: np.ndarray, fresh: bool = True) -> np.ndarray:
+    def step(
+        self, tick: int, uplink: np.ndarray, fresh: bool = True, unused_energy: float = 0.0
+    ) -> np.ndarray:
         """Controller output at tick k from the uplink sample in use.
 
-        ``fresh``: the uplink sample is new this tick (else: loss policy on v2).
+        ``fresh``: the uplink sample is new this tick (else: loss policy on v2);
+        ``unused_energy``: ½|v1|² of samples delivered this tick but superseded.
         """
+        self.loss.feed(self.d1 * self.d1 * unused_energy)  # v2 = d1·v1, (21)
         n = self.n
         if self.architecture == "direct":
             return self._direct(uplink)
@@ -67,7 +71,7 @@ class ControllerSide:
             xc = self.state.xc
             w = self.state.stiffness()
         if not fresh and self.received_any:
-            v2 = reconstruct(self.policy, v2, lambda v: self.wave.step(v, w)[2])
+            v2 = self.loss.wave(v2, lambda v: self.wave.step(v, w)[2])
         uc, yc, z2 = self.wave.step(v2, w)
         if self.feedback:
             self.signals = (v2, uc, yc, z2, q_fb)

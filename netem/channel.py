@@ -17,9 +17,9 @@ from wavebed.playout import PlayoutBuffer
 class Channel:
     """Ports: send(tick, payload); the receiver reads ``buffer.take(tick)``."""
 
-    def __init__(self, link: Link, width: int):
+    def __init__(self, link: Link, width: int, wave_width: int = 0):
         self.link = link
-        self.buffer = PlayoutBuffer(width)
+        self.buffer = PlayoutBuffer(width, wave_width)
 
     def send(self, tick: int, payload: np.ndarray) -> None:
         """Hand ``payload`` over: the sender must not change it afterwards

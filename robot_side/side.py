@@ -24,7 +24,7 @@ from robot_side.gravity import make_compensation
 from robot_side.plant import Plant
 from robot_side.wave_end import ExternalTorque, RobotWaveEnd
 from wavebed.config import Scenario, joint_vector
-from wavebed.loss import reconstruct
+from wavebed.loss import Reconstructor
 
 
 class RobotSide:
@@ -56,7 +56,7 @@ class RobotSide:
         )
         self.limit = cfg.torque_limit
         self.wave = RobotWaveEnd(scenario.controller.b)
-        self.policy = cfg.loss_policy
+        self.loss = Reconstructor(cfg.loss_policy)
         self.watchdog_ticks = max(1, round(cfg.watchdog / scenario.dt))
         self.stale_ticks = 0
         self.armed = False  # the watchdog starts with the first sample
@@ -67,11 +67,15 @@ class RobotSide:
     def widths(self) -> dict[str, int]:
         return {**dict.fromkeys(self.SIGNALS, self.n), **dict.fromkeys(self.FLAGS, 0)}
 
-    def step(self, tick: int, downlink: np.ndarray, fresh: bool = True) -> np.ndarray:
+    def step(
+        self, tick: int, downlink: np.ndarray, fresh: bool = True, unused_energy: float = 0.0
+    ) -> np.ndarray:
         """Compute τs and the uplink from the state at tick k, then advance.
 
-        ``fresh``: the downlink sample is new this tick (else: loss policy).
+        ``fresh``: the downlink sample is new this tick (else: loss policy);
+        ``unused_energy``: ½|z2|² of samples delivered this tick but superseded.
         """
+        self.loss.feed(self.d2 * self.d2 * unused_energy)  # z1 = d2·z2, (21)
         plant = self.plant
         q, qdot = plant.q, plant.v  # the plant rebinds these on step
         safe = self._watch(fresh)
@@ -83,7 +87,7 @@ class RobotSide:
             if safe:
                 z1 = np.zeros(self.n)
             elif not fresh and self.armed:
-                z1 = reconstruct(self.policy, z1, lambda w: self.wave.step(w, qdot)[1])
+                z1 = self.loss.wave(z1, lambda w: self.wave.step(w, qdot)[1])
             tau_s, v1 = self.wave.step(z1, qdot)
             if not np.isfinite(tau_s).all():
                 self.rejected_commands += 1

@@ -24,3 +24,8 @@ def uplink_width(architecture: str, n: int) -> int:
 def downlink_width(architecture: str, n: int) -> int:
     """Floats per controller → robot message."""
     return n
+
+
+def wave_width(architecture: str, n: int) -> int:
+    """How many leading floats of a message are a wave (0 for direct)."""
+    return n if architecture in WAVE_ARCHITECTURES else 0

@@ -19,14 +19,19 @@ class PlayoutBuffer:
 
     ``send_tick`` is the send tick of the payload in use (−1 before any);
     ``fresh`` says whether the last ``take`` brought a newer sample (the
-    receiver's loss policy and watchdog act on ticks that did not).
+    receiver's loss policy and watchdog act on ticks that did not);
+    ``unused_energy`` is ½|x|² of the first ``wave_width`` values of every
+    sample the last ``take`` released but superseded by a newer one (delivered,
+    never used: the budget of a passive hold, wavebed/loss.py).
     """
 
-    def __init__(self, width: int):
+    def __init__(self, width: int, wave_width: int = 0):
         self.value = np.zeros(width)
         self.send_tick = -1
         self.stale_dropped = 0
         self.fresh = False
+        self.wave_width = wave_width
+        self.unused_energy = 0.0
         self._pending: list[tuple[int, int, int, np.ndarray]] = []
         self._pushed = 0  # tie-breaker: a duplicate (release, send) never compares payloads
 
@@ -38,13 +43,18 @@ class PlayoutBuffer:
     def take(self, tick: int) -> np.ndarray:
         """The newest sample released at or before ``tick`` (held in place)."""
         pending, before = self._pending, self.send_tick
+        unused = 0.0
         while pending and pending[0][0] <= tick:
             _, send_tick, _, payload = heapq.heappop(pending)
             if send_tick > self.send_tick:
+                if self.send_tick != before and self.wave_width:  # adopted now, never used
+                    wave = self.value[: self.wave_width]
+                    unused += 0.5 * float(wave @ wave)
                 self.value, self.send_tick = payload, send_tick
             else:
                 self.stale_dropped += 1
         self.fresh = self.send_tick != before
+        self.unused_energy = unused
         return self.value
 
     def effective_delay(self, tick: int, dt: float) -> float:

@@ -27,6 +27,7 @@ import numpy as np
 from wavebed import wire, wire_block
 from wavebed.clock import TickClock, no_gc_pauses
 from wavebed.config import Scenario
+from wavebed.messages import wave_width
 from wavebed.node import IN_CHANNEL, OUT_CHANNEL, NodeOptions, Start, Stop, outbox, say
 from wavebed.playout import PlayoutBuffer
 from wavebed.results import atomic_write
@@ -68,7 +69,7 @@ class SideNode:
         self.status = status or (lambda: "")
         self.run_id = options.run_id
         self.in_channel, self.out_channel = IN_CHANNEL[role], OUT_CHANNEL[role]
-        self.buffer = PlayoutBuffer(in_width)
+        self.buffer = PlayoutBuffer(in_width, wave_width(scenario.architecture, block.n))
         self.in_width = in_width
         steps = scenario.steps
         self.log = SignalLog(steps, block.widths())
@@ -150,7 +151,8 @@ class SideNode:
     # -- one tick ----------------------------------------------------------
     def tick(self, k: int) -> np.ndarray:
         """Step the block at tick k and log it; returns the outgoing sample."""
-        out = self.block.step(k, self.buffer.take(k), self.buffer.fresh)
+        buffer = self.buffer
+        out = self.block.step(k, buffer.take(k), buffer.fresh, buffer.unused_energy)
         self.log.write(k, *self.block.signals)
         self.used[k] = self.buffer.send_tick
         if (
@@ -228,6 +230,7 @@ class SideNode:
             say(self.status_line(k))
         if k % CHECKPOINT_TICKS == 0:
             self.save()  # a killed process leaves this last complete result
+
     def run(self, transport, subscription, start: Start) -> None:
         """Run in the configured mode; Ctrl-C/SIGTERM end it with results kept."""
         began = time.perf_counter()

@@ -21,7 +21,7 @@ from netem.link import Link, link_report
 from robot_side.robots import load_model
 from robot_side.side import RobotSide
 from wavebed.config import Scenario
-from wavebed.messages import downlink_width, uplink_width
+from wavebed.messages import downlink_width, uplink_width, wave_width
 from wavebed.signals import SignalLog
 
 DIVERGENCE_CHECK_TICKS = 10
@@ -46,8 +46,9 @@ def simulate(scenario: Scenario, progress=None) -> RawRun:
     model = load_model(scenario.robot.urdf)
     n, arch, dt = model.nv, scenario.architecture, scenario.dt
     robot, controller = RobotSide(scenario, model), ControllerSide(scenario, n)
-    uplink = Channel(Link.for_channel(scenario, "T1"), uplink_width(arch, n))
-    downlink = Channel(Link.for_channel(scenario, "T2"), downlink_width(arch, n))
+    waves = wave_width(arch, n)
+    uplink = Channel(Link.for_channel(scenario, "T1"), uplink_width(arch, n), waves)
+    downlink = Channel(Link.for_channel(scenario, "T2"), downlink_width(arch, n), waves)
     steps = scenario.steps
     robot_log = SignalLog(steps, robot.widths())
     controller_log = SignalLog(steps, controller.widths())
@@ -58,8 +59,10 @@ def simulate(scenario: Scenario, progress=None) -> RawRun:
     up_buffer, down_buffer = uplink.buffer, downlink.buffer
     try:
         for k in range(steps):
-            uplink.send(k, robot.step(k, down_buffer.take(k), down_buffer.fresh))
-            downlink.send(k, controller.step(k, up_buffer.take(k), up_buffer.fresh))
+            sample = down_buffer.take(k)
+            uplink.send(k, robot.step(k, sample, down_buffer.fresh, down_buffer.unused_energy))
+            sample = up_buffer.take(k)
+            downlink.send(k, controller.step(k, sample, up_buffer.fresh, up_buffer.unused_energy))
             robot_log.write(k, *robot.signals)
             controller_log.write(k, *controller.signals)
             used[k] = up_buffer.send_tick, down_buffer.send_tick
