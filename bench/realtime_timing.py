@@ -1,12 +1,14 @@
 """Real-time timing at 1 kHz: `wavebed run --mode realtime` for 60 s.
 
     python bench/realtime_timing.py [--t-end 60] [--scenario paper_fig9] [--margin 0.005]
+                                    [--keep DIR]
 
 Reports, per side, the fraction of ticks started within 0.5 ms of their
 deadline (target >= 99.9 %), tick lateness p50/p99/max (target p99 <= 200 µs),
 deadline misses, and late packets at the playout margin (target 0), and
 whether the trajectory equals the virtual-time one bit for bit. Writes
-bench/results/realtime_timing.json.
+bench/results/realtime_timing.json; ``--keep DIR`` keeps the real-time run's
+result files (bench/delay_accuracy.py reads its delays).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -31,6 +34,7 @@ def main() -> None:
     parser.add_argument("--scenario", default="paper_fig9")
     parser.add_argument("--margin", type=float, default=0.005)
     parser.add_argument("--out", type=Path, default=ROOT / "bench/results/realtime_timing.json")
+    parser.add_argument("--keep", type=Path, help="copy the real-time run's result files here")
     args = parser.parse_args()
     scenario = ROOT / "scenarios" / f"{args.scenario}.toml"
     with tempfile.TemporaryDirectory() as tmp:
@@ -56,6 +60,8 @@ def main() -> None:
         subprocess.run(
             [*base, "sim", *common, "--no-figure", "--out", str(vt)], cwd=ROOT, check=True
         )
+        if args.keep:
+            shutil.copytree(rt, args.keep, dirs_exist_ok=True)
         summary = json.loads((rt / "summary.json").read_text())
         same = (
             np.load(rt / "signals.npz")["q"].tobytes() == np.load(vt / "signals.npz")["q"].tobytes()

@@ -51,7 +51,7 @@ def main() -> None:
         for name in SCENARIOS
         for sub in args.substeps.split(",")
     ]
-    default = {r["scenario"]: r["wall_s"] for r in rows if r["substeps"] == 2}
+    default = {r["scenario"]: r["wall_s"] for r in rows if r["substeps"] == 1}
     for r in rows:
         r["wall_ratio_to_substeps_1"] = r["wall_s"] / default[r["scenario"]] if default else None
     result = {

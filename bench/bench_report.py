@@ -1,0 +1,267 @@
+"""The figures of each benchmark's JSON, beside their targets, and the markdown table.
+
+A figure is ``{"figure", "value", "unit", "target", "meets"}``: ``target`` is
+text such as ">= 50" (None if the project sets none) and ``meets`` is True,
+False or None. A comparison is given as a ratio of two figures measured in
+the same run (unit "ratio").
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+Figure = dict[str, Any]
+
+
+def fig(name: str, value: Any, unit: str, target: str | None = None) -> Figure:
+    """One figure; ``target`` is "<op> <number>" or "== <value>"."""
+    value = clean(value)
+    return {
+        "figure": name,
+        "value": value,
+        "unit": unit,
+        "target": target,
+        "meets": meets(value, target),
+    }
+
+
+def meets(value: Any, target: str | None) -> bool | None:
+    if target is None or value is None:
+        return None
+    op, _, bound = target.partition(" ")
+    if op == "==":
+        return str(value).lower() == bound.lower()
+    limit = float(bound)
+    return {">=": value >= limit, "<=": value <= limit, ">": value > limit, "<": value < limit}[op]
+
+
+def clean(value: Any) -> Any:
+    """Plain JSON: non-finite floats as None, recursively."""
+    if isinstance(value, dict):
+        return {k: clean(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [clean(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def sim_speed(r: dict) -> list[Figure]:
+    target = f">= {r['target_real_time_factor']:g}"
+    out = []
+    for row in r["rows"]:
+        where = f"{row['scenario']}, substeps {row['substeps']}"
+        out.append(
+            fig(f"in-process speed, {where}", row["real_time_factor"], "x real time", target)
+        )
+        if row["substeps"] != 1 and row.get("wall_ratio_to_substeps_1") is not None:
+            out.append(
+                fig(f"wall time / substeps 1, {where}", row["wall_ratio_to_substeps_1"], "ratio")
+            )
+    return out
+
+
+def split_speed(r: dict) -> list[Figure]:
+    target = f">= {r['target_split_real_time_factor']:g}"
+    out = []
+    for row in r["rows"]:
+        s = row["scenario"]
+        out.append(
+            fig(f"split virtual time, {s}", row["split_real_time_factor"], "x real time", target)
+        )
+        out.append(
+            fig(f"in-process / split speed, {s}", row["in_process_over_split_ratio"], "ratio")
+        )
+        out.append(
+            fig(
+                f"split command end to end, {s}",
+                row["split_command_real_time_factor"],
+                "x real time",
+            )
+        )
+    return out
+
+
+def realtime_timing(r: dict) -> list[Figure]:
+    t = r["targets"]
+    out = []
+    for role, s in r["sides"].items():
+        where = f"{role}, {r['t_end']:g} s"
+        within = 100 * s["within_0.5ms_fraction"]
+        out.append(
+            fig(
+                f"ticks within 0.5 ms, {where}",
+                within,
+                "%",
+                f">= {100 * t['within_0.5ms_fraction']:g}",
+            )
+        )
+        out.append(
+            fig(
+                f"tick lateness p99, {where}",
+                s["lateness_p99_us"],
+                "µs",
+                f"<= {t['lateness_p99_us']:g}",
+            )
+        )
+        out.append(fig(f"tick lateness max, {where}", s["lateness_max_us"], "µs"))
+        out.append(fig(f"deadline misses, {where}", s["deadline_misses"], "ticks"))
+        out.append(
+            fig(f"late packets, {where}", s["packets_late"], "packets", f"<= {t['packets_late']}")
+        )
+    out.append(
+        fig("real time equals virtual time bit for bit", r["equals_virtual_time"], "", "== true")
+    )
+    return out
+
+
+def transport_latency(r: dict) -> list[Figure]:
+    backends = r["backends"]
+    out = []
+    for name, b in backends.items():
+        out.append(fig(f"one-way latency p50, {name}", b["one_way_us"]["p50"], "µs"))
+        out.append(fig(f"one-way latency p99, {name}", b["one_way_us"]["p99"], "µs"))
+    udp = backends.get("udp")
+    for name, b in backends.items():
+        if udp and name != "udp":
+            ratio = b["one_way_us"]["p50"] / udp["one_way_us"]["p50"]
+            out.append(fig(f"p50 latency {name} / udp", ratio, "ratio"))
+    return out
+
+
+def rerun_overhead(r: dict) -> list[Figure]:
+    ip = r["in_process"]
+    out = [
+        fig(
+            "in-process wall time, Rerun save / off",
+            ip["ratio"],
+            "ratio",
+            f"<= {ip['target_ratio']:g}",
+        ),
+        fig("Rerun logging cost, in process", ip["logging_us_per_tick"], "µs/tick"),
+        fig("CLI end to end, Rerun save / off", r["cli_end_to_end"]["ratio"], "ratio"),
+        fig("import rerun (once per process)", r["import_rerun_s"], "s"),
+    ]
+    for role, c in r["live_side_log"].items():
+        out.append(fig(f"live side log, {role}", c["us_per_tick"], "µs/tick"))
+    rt = r.get("realtime")
+    if rt:
+        for role in ("robot", "controller"):
+            off, on = rt["off"][role], rt["save"][role]
+            out.append(
+                fig(
+                    f"real time within 0.5 ms, {role}, Rerun save",
+                    100 * on["within_0.5ms_fraction"],
+                    "%",
+                    ">= 99.9",
+                )
+            )
+            if off["lateness_p99_us"]:
+                ratio = on["lateness_p99_us"] / off["lateness_p99_us"]
+                out.append(fig(f"real time lateness p99, {role}, save / off", ratio, "ratio"))
+    return out
+
+
+def delay_accuracy(r: dict) -> list[Figure]:
+    out = []
+    for row in r["rows"]:
+        where = f"{row['scenario']} {row['channel']}, {row['mode']}"
+        buffered = row["buffered"]
+        out.append(fig(f"T_eff − T mean, {where}", row["error_mean_ms"], "ms"))
+        out.append(
+            fig(f"T_eff − T max, {where}", row["error_max_ms"], "ms", "< 1" if buffered else None)
+        )
+        out.append(
+            fig(
+                f"ticks with 0 <= T_eff − T < dt, {where}",
+                100 * row["within_one_tick_fraction"],
+                "%",
+                ">= 100" if buffered else None,
+            )
+        )
+        if "equals_in_process_fraction" in row:
+            out.append(
+                fig(
+                    f"ticks with T_eff = in-process T_eff, {where}",
+                    100 * row["equals_in_process_fraction"],
+                    "%",
+                    ">= 100" if buffered else None,
+                )
+            )
+    for q in r["ratios"]:
+        out.append(
+            fig(
+                f"mean |T_eff − T|, on arrival / buffered, {q['scenario']} {q['channel']}",
+                q["ratio_on_arrival_over_buffered"],
+                "ratio",
+            )
+        )
+    return out
+
+
+EXTRACTORS: dict[str, Callable[[dict], list[Figure]]] = {
+    "sim_speed": sim_speed,
+    "split_speed": split_speed,
+    "realtime_timing": realtime_timing,
+    "transport_latency": transport_latency,
+    "rerun_overhead": rerun_overhead,
+    "delay_accuracy": delay_accuracy,
+}
+
+
+def figures(name: str, result: dict) -> list[Figure]:
+    return EXTRACTORS[name](result)
+
+
+def _value(f: Figure) -> str:
+    v = f["value"]
+    if v is None:
+        return "n/a"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        text = f"{v:.3g}" if abs(v) < 1000 else f"{v:.0f}"
+        return f"{text} {f['unit']}".strip()
+    return f"{v} {f['unit']}".strip()
+
+
+def markdown(report: dict) -> str:
+    """The results table: benchmark, figure, measured, target, met."""
+    m = report["machine"]
+    load = m.get("load_average_at_start")
+    lines = [
+        f"# wavebed benchmarks ({report['mode']} mode)",
+        "",
+        f"{report['started']}, commit {report['git']['commit'][:10]}"
+        f"{' (uncommitted changes)' if report['git']['dirty'] else ''}, "
+        f"{report['wall_s']:.0f} s in all.",
+        "",
+        f"Machine: {m.get('cpu_model', 'unknown CPU')}, {m['cpus']} CPUs "
+        f"({m.get('cpus_usable')} usable), {m.get('memory_gb', '?')} GB, {m['platform']}, "
+        f"Python {m['python']}; load average at start "
+        f"{', '.join(f'{x:.2f}' for x in load) if load else 'n/a'}.",
+        "",
+        "| benchmark | figure | measured | target | met |",
+        "|---|---|---|---|---|",
+    ]
+    notes = []
+    for name, entry in report["benchmarks"].items():
+        if entry["status"] != "ok":
+            lines.append(f"| {name} | {entry['status']} | | | |")
+            notes.append(f"- {name}: {entry['status']}: {entry.get('note', '')}")
+            continue
+        if entry.get("note"):
+            notes.append(f"- {name}: {entry['note']}")
+        for f in entry["figures"]:
+            met = {True: "yes", False: "**no**", None: ""}[f["meets"]]
+            figure = f["figure"].replace("|", "\\|")
+            lines.append(f"| {name} | {figure} | {_value(f)} | {f['target'] or ''} | {met} |")
+    lines += ["", "Commands (run by `python bench/run.py`):", ""]
+    for entry in report["benchmarks"].values():
+        if "command" in entry:
+            lines.append(f"- `{entry['command']}` ({entry['wall_s']:.1f} s)")
+    if notes:
+        lines += ["", "Notes:", "", *notes]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,189 @@
+"""Every benchmark of the project, one command: ``python bench/run.py`` or ``wavebed bench``.
+
+    python bench/run.py [--quick] [--out DIR] [--only a,b]
+
+Runs, each as its own process (so one failing does not stop the others):
+
+- ``sim_speed``: in-process speed, x real time (bench/sim_speed.py);
+- ``split_speed``: three processes over Zenoh in virtual time (bench/split_speed.py);
+- ``realtime_timing``: 1 kHz real time, tick lateness and late packets
+  (bench/realtime_timing.py; 60 s in full mode);
+- ``transport_latency``: one-way latency, Zenoh vs raw UDP (bench/transport_latency.py);
+- ``rerun_overhead``: Rerun logging on vs off (bench/rerun_overhead.py, if present;
+  in quick mode only if it has a ``--quick``);
+- ``delay_accuracy``: effective vs requested delay, with and without the
+  playout buffer (bench/delay_accuracy.py; reuses realtime_timing's run).
+
+Writes ``DIR/results.json`` (the machine, every benchmark's figures with
+their targets, and each script's own JSON) and ``DIR/results.md`` (one
+table: each figure beside its target; comparisons as ratios measured in the
+same run). DIR is ``bench/`` in full mode (the committed results) and
+``bench/quick/`` with ``--quick`` (seconds; the test suite runs it).
+Exit status 1 if a benchmark failed to run (a missed target is reported,
+not an error).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from datetime import UTC, datetime
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_report import clean, figures, markdown
+
+ROOT = Path(__file__).resolve().parent.parent
+BENCH = ROOT / "bench"
+ORDER = (
+    "sim_speed",
+    "split_speed",
+    "realtime_timing",
+    "transport_latency",
+    "rerun_overhead",
+    "delay_accuracy",
+)
+
+
+def arguments(name: str, quick: bool, keep: Path) -> list[str] | None:
+    """The script's arguments in this mode (None: skip it in this mode)."""
+    if name == "sim_speed":
+        return ["--repeat", "1", "--t-end", "2", "--substeps", "1,2"] if quick else []
+    if name == "split_speed":
+        return ["--t-end", "2", "--scenarios", "paper_fig9"] if quick else []
+    if name == "realtime_timing":
+        return ["--keep", str(keep), *(["--t-end", "2"] if quick else [])]
+    if name == "transport_latency":
+        return ["--quick"] if quick else []
+    if name == "rerun_overhead":
+        if not quick:
+            return []
+        helptext = subprocess.run(
+            [sys.executable, str(BENCH / f"{name}.py"), "--help"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        ).stdout
+        return ["--quick"] if "--quick" in helptext else None
+    if name == "delay_accuracy":
+        reuse = ["--realtime-buffered", str(keep)] if (keep / "summary.json").exists() else []
+        if quick:
+            return ["--t-end", "1.5", "--rt-t-end", "2", "--scenarios", "paper_fig9", *reuse]
+        return ["--rt-t-end", "30", *reuse]
+    raise ValueError(name)
+
+
+def run_one(name: str, quick: bool, out: Path, keep: Path) -> dict[str, Any]:
+    """Run one benchmark script; its JSON goes to out/results/<name>.json."""
+    script = BENCH / f"{name}.py"
+    if not script.exists():
+        return {"status": "skipped", "note": f"bench/{name}.py not present yet"}
+    args = arguments(name, quick, keep)
+    if args is None:
+        return {"status": "skipped", "note": "no --quick mode: runs in full mode only"}
+    result_file = out / "results" / f"{name}.json"
+    cmd = [sys.executable, str(script), *args, "--out", str(result_file)]
+    began = time.perf_counter()
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=3600)
+    entry: dict[str, Any] = {
+        "command": " ".join(["python", f"bench/{name}.py", *args]).replace(str(keep), "RUN_DIR"),
+        "wall_s": time.perf_counter() - began,
+        "result_file": str(result_file.relative_to(out)),
+    }
+    if proc.returncode != 0 or not result_file.exists():
+        tail = (proc.stdout + proc.stderr)[-3000:]
+        return {**entry, "status": "failed", "note": f"exit {proc.returncode}", "log_tail": tail}
+    result = json.loads(result_file.read_text())
+    try:
+        rows = figures(name, result)
+        note = ""
+    except (KeyError, TypeError, ValueError, IndexError) as err:  # a format we do not know
+        rows, note = [], f"figures not extracted ({err!r}); see {entry['result_file']}"
+    return {**entry, "status": "ok", "note": note, "figures": rows, "result": result}
+
+
+def machine() -> dict[str, Any]:
+    """What the figures were measured on."""
+    info: dict[str, Any] = {
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "cpus": os.cpu_count(),
+        "cpus_usable": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
+        "load_average_at_start": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+    }
+    try:
+        cpuinfo = Path("/proc/cpuinfo").read_text()
+        info["cpu_model"] = next(
+            line.split(":", 1)[1].strip() for line in cpuinfo.splitlines() if "model name" in line
+        )
+        meminfo = Path("/proc/meminfo").read_text().split()
+        info["memory_gb"] = round(int(meminfo[meminfo.index("MemTotal:") + 1]) / 1024**2, 1)
+    except (OSError, StopIteration, ValueError):
+        pass
+    packages = {}
+    for package in ("numpy", "pin", "eclipse-zenoh", "rerun-sdk", "matplotlib"):
+        try:
+            packages[package] = version(package)
+        except PackageNotFoundError:
+            packages[package] = None
+    info["packages"] = packages
+    return info
+
+
+def git_state() -> dict[str, Any]:
+    def git(*args: str) -> str:
+        proc = subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True)
+        return proc.stdout.strip() if proc.returncode == 0 else ""
+
+    return {"commit": git("rev-parse", "HEAD"), "dirty": bool(git("status", "--porcelain"))}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="seconds, not minutes")
+    parser.add_argument("--out", type=Path, help="default bench/ (full) or bench/quick/")
+    parser.add_argument("--only", help="comma-separated benchmark names")
+    args = parser.parse_args(argv)
+    out = (args.out or (BENCH / "quick" if args.quick else BENCH)).resolve()
+    names = [n for n in ORDER if not args.only or n in args.only.split(",")]
+    report: dict[str, Any] = {
+        "mode": "quick" if args.quick else "full",
+        "started": datetime.now(UTC).isoformat(timespec="seconds"),
+        "machine": machine(),
+        "git": git_state(),
+        "benchmarks": {},
+    }
+    began = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        keep = Path(tmp) / "realtime_run"
+        for name in names:
+            print(f"bench: {name} ...", file=sys.stderr, flush=True)
+            entry = run_one(name, args.quick, out, keep)
+            report["benchmarks"][name] = entry
+            status = entry["status"] + (f" ({entry['note']})" if entry.get("note") else "")
+            print(f"bench: {name}: {status} in {entry.get('wall_s', 0):.1f} s", file=sys.stderr)
+    report["wall_s"] = time.perf_counter() - began
+    if hasattr(os, "getloadavg"):
+        report["machine"]["load_average_at_end"] = list(os.getloadavg())
+    out.mkdir(parents=True, exist_ok=True)
+    report = clean(report)
+    (out / "results.json").write_text(json.dumps(report, indent=2, allow_nan=False) + "\n")
+    text = markdown(report)
+    (out / "results.md").write_text(text)
+    print(text)
+    print(f"written to {out / 'results.json'} and {out / 'results.md'}")
+    failed = [n for n, e in report["benchmarks"].items() if e["status"] == "failed"]
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
