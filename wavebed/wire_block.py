@@ -81,7 +81,10 @@ def split_message(data: bytes, expected_run: int) -> tuple[list[Frame], np.ndarr
         return controls, np.zeros(0, block_dtype(0))
     if len(rest) < HEADER_SIZE:
         return None
-    dtype = block_dtype(_count_at(rest, 0))
+    width = _count_at(rest, 0)
+    if HEADER_SIZE + 8 * width > len(rest):  # a count this message cannot hold
+        return None
+    dtype = block_dtype(width)
     if len(rest) % dtype.itemsize:
         return None
     block = np.frombuffer(rest, dtype)
