@@ -19,8 +19,8 @@ EPILOG = """\
 examples:
   wavebed sim scenarios/paper_fig6.toml
   wavebed sim scenarios/paper_fig9.toml --out results/fig9 --set t_end=5
-  wavebed sim scenarios/paper_fig6.toml --set robot.urdf=panda --set robot.q0=[0] \
-      --set controller.K2=0.4 --set controller.qd=[0.1]   (one value = every joint)
+  wavebed sim scenarios/paper_fig6.toml --set robot.urdf=panda --set robot.q0=[0]
+      --set controller.K2=0.4 --set controller.qd=[0.1]   (one value: every joint)
   wavebed run scenarios/paper_fig9.toml --mode realtime
   wavebed check scenarios/paper_fig8.toml
 """
