@@ -109,8 +109,9 @@ def write_map(
         loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small", borderaxespad=0.0
     )
     for handle in legend.legend_handles:
-        if hasattr(handle, "set_sizes"):
-            handle.set_sizes([40.0])
+        set_sizes = getattr(handle, "set_sizes", None)
+        if set_sizes is not None:
+            set_sizes([40.0])
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
     buffer = io.BytesIO()
