@@ -25,15 +25,16 @@ RUN if ! ldconfig -p | grep -q libgomp.so.1 || ! ldconfig -p | grep -q libquadma
         && rm -rf /var/lib/apt/lists/*; \
     fi
 COPY --from=deps /opt/wavebed /opt/wavebed
-# Any user id may run it (compose passes the caller's): HOME is writable for
-# matplotlib's and Rerun's caches; no bytecode is written next to the code.
+# Any user id may run it (compose passes the caller's): HOME is writable, and
+# matplotlib's font cache is made once here, not in every container.
 ENV PATH=/opt/wavebed/bin:$PATH \
     VIRTUAL_ENV=/opt/wavebed \
     HOME=/tmp \
     MPLBACKEND=Agg \
-    MPLCONFIGDIR=/tmp/matplotlib \
+    MPLCONFIGDIR=/var/cache/matplotlib \
     PYTHONUNBUFFERED=1 \
     PYTHONDONTWRITEBYTECODE=1
+RUN python3 -c "import matplotlib.pyplot" && chmod -R a+rwX /var/cache/matplotlib
 WORKDIR /wavebed
 ENTRYPOINT ["wavebed"]
 CMD ["--help"]
