@@ -6,19 +6,8 @@ running), ``connect[=URL]`` (a viewer's gRPC proxy), ``save[=PATH]`` (an
 process uses application id ``wavebed`` and the recording id
 ``run_hex(run_id_from_name(run))``, so the viewer shows one recording.
 
-Timelines ``tick`` (sequence) and ``time`` (duration, s). Entities:
-
-- ``/robot/joint/<j>/{q,qdot,tau_s,tau_motor,v1,z1}``, ``/robot/energy/kinetic``
-  (½q̇ᵀMq̇, J), ``/robot/energy/power`` (τsᵀq̇, W: into the channel),
-  ``/robot/T2_effective`` (age of the z sample in use, s), ``/robot/packets/*``,
-  ``/robot/arm/*`` (3D, ~50 Hz)
-- ``/controller/joint/<j>/{v2,uc,yc,z2,xc|q_fb,qd}``, ``/controller/energy/spring``
-  (½(x − qd)ᵀK2(x − qd) with the controller's x, J), ``/controller/energy/power``
-  (ycᵀuc, W: out of the channel), ``/controller/T1_effective``, ``/controller/packets/*``
-- ``/netem/T1|T2/{requested,applied}`` (T(t) at each packet's release tick, and
-  release − send), ``/netem/T1|T2/packets/*`` (the proxy's counters)
-- ``/energy/{S,spring,channel}``: the theorem's storage function and its terms
-  (after the run, from ``signals.npz``).
+Timelines ``tick`` (sequence) and ``time`` (duration, s); the entities and
+the default blueprint are in ``wavebed.recording_view``.
 
 Scalars go out as one Arrow record batch per call (one chunk per entity):
 ~27 µs per entity per call, against ~270 µs for ``send_columns`` on one entity.
@@ -33,12 +22,12 @@ import subprocess
 import sys
 from functools import partial
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from wavebed import wire
-from wavebed.config import Scenario, joint_vector
+from wavebed.config import Scenario
 
 if TYPE_CHECKING:
     import pinocchio as pin
@@ -47,9 +36,7 @@ if TYPE_CHECKING:
 APP_ID = "wavebed"
 KINDS = ("off", "spawn", "connect", "save")
 WINDOW = 100  # ticks per send (100 ms at 1 kHz)
-GROUP = 8  # entities per real-time job (~250 µs)
-ROBOT = ("q", "qdot", "tau_s", "tau_motor", "v1", "z1")
-CONTROLLER = ("v2", "uc", "yc", "z2", "xc", "q_fb", "qd")
+GROUP = 4  # entities per real-time job (~130 µs: ~40 µs a call + ~25 µs an entity)
 _META = {
     b"rerun:kind": b"data",
     b"rerun:component": b"Scalars:scalars",
@@ -107,87 +94,33 @@ def send_scalars(rec, ticks: np.ndarray, dt: float, columns: dict[str, np.ndarra
     rr.send_record_batch(batch, recording=rec, index=["tick", "time"])
 
 
-def joint_columns(role: str, sig: dict[str, np.ndarray], names) -> dict[str, np.ndarray]:
-    """``/<role>/joint/<j>/<name>`` for every per-joint signal of ``names`` in ``sig``."""
-    return {
-        f"/{role}/joint/{j}/{name}": sig[name][:, j]
-        for name in names
-        if name in sig
-        for j in range(sig[name].shape[1])
-    }
-
-
-def robot_columns(sig: dict[str, np.ndarray], kinetic: np.ndarray) -> dict[str, np.ndarray]:
-    cols = joint_columns("robot", sig, ROBOT)
-    cols["/robot/energy/kinetic"] = kinetic
-    cols["/robot/energy/power"] = np.einsum("ij,ij->i", sig["tau_s"], sig["qdot"])
-    cols["/robot/T2_effective"] = sig["T2_effective"]
-    return cols
-
-
-def controller_columns(sig: dict[str, np.ndarray], scenario: Scenario) -> dict[str, np.ndarray]:
-    rows, n = sig["uc"].shape
-    c = scenario.controller
-    qd = joint_vector(c.qd, n, "controller.qd")
-    K2 = joint_vector(c.K2 if isinstance(c.K2, tuple) else (c.K2,), n, "controller.K2")
-    held = sig["q_fb"] if "q_fb" in sig else sig["xc"]
-    cols = joint_columns("controller", {**sig, "qd": np.broadcast_to(qd, (rows, n))}, CONTROLLER)
-    cols["/controller/energy/spring"] = 0.5 * np.sum(K2 * np.square(held - qd), axis=1)
-    cols["/controller/energy/power"] = np.einsum("ij,ij->i", sig["yc"], sig["uc"])
-    cols["/controller/T1_effective"] = sig["T1_effective"]
-    return cols
-
-
-def analysis_columns(sig: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    return {
-        "/energy/S": sig["S"],
-        "/energy/spring": sig["spring_energy"],
-        "/energy/channel": sig["channel_energy"],
-    }
-
-
-def send_layout(rec, scenario: Scenario, model: pin.Model) -> Any:
-    """The blueprint, series names and the arm's static parts; returns the Arm."""
-    import rerun as rr
-
-    from wavebed.recording_view import Arm, blueprint
-
-    feedback = scenario.architecture == "position_feedback"
-    rec.send_blueprint(blueprint(model.nv, feedback))
-    for j in range(model.nv):
-        for name in ("q", "qd", "q_fb" if feedback else "xc"):
-            role = "robot" if name == "q" else "controller"
-            grey = [150, 150, 150] if name == "qd" else None
-            style = rr.SeriesLines(names=f"{name} (joint {j})", colors=grey)
-            rec.log(f"/{role}/joint/{j}/{name}", style, static=True)
-    arm = Arm(model)
-    arm.log_static(rec, joint_vector(scenario.controller.qd, model.nv, "controller.qd"))
-    return arm
-
-
 def log_sim(sink: str, run: str, scenario: Scenario, model: pin.Model, out: Path) -> None:
     """``wavebed sim``: the whole run from ``out/signals.npz``, in column batches."""
     rec = open_stream(sink, run, out / "run.rrd")
     if rec is None:
         return
-    from wavebed.recording_view import arm_ticks
+    from wavebed import recording_view as view
 
     with np.load(out / "signals.npz") as data:
         sig = {k: data[k] for k in data.files}
     rows = len(sig["t"])
-    arm = send_layout(rec, scenario, model)
-    cols = robot_columns(sig, sig["kinetic_energy"]) | controller_columns(sig, scenario)
+    arm = view.send_layout(rec, scenario, model)
+    cols = view.robot_columns(sig, sig["kinetic_energy"]) | view.controller_columns(sig, scenario)
     cols |= {"/netem/T1/requested": sig["T1"], "/netem/T2/requested": sig["T2"]}
-    send_scalars(rec, np.arange(rows), scenario.dt, cols | analysis_columns(sig))
-    at = arm_ticks(0, rows, scenario.dt)
+    send_scalars(rec, np.arange(rows), scenario.dt, cols | view.analysis_columns(sig))
+    at = view.arm_ticks(0, rows, scenario.dt)
     arm.send(rec, at, scenario.dt, sig["q"][at])
     close(rec)
 
 
 def log_analysis(sink: str, run: str, scenario: Scenario, out: Path) -> None:
     """After a split run's merge: S and its terms from ``out/signals.npz``."""
+    from wavebed.recording_view import analysis_columns
+
+    if not (out / "signals.npz").exists():
+        return
     rec = open_stream(sink, run, out / "analysis.rrd")
-    if rec is None or not (out / "signals.npz").exists():
+    if rec is None:
         return
     with np.load(out / "signals.npz") as data:
         sig = {k: data[k] for k in ("S", "spring_energy", "channel_energy")}
@@ -210,7 +143,12 @@ class SideRecorder:
         self.sent = 0
         self.jobs: list = []
         self.model, self.data = model, model.createData()
-        self.arm = send_layout(rec, scenario, model) if role == "robot" else None
+        from wavebed import recording_view
+
+        self.view = recording_view
+        self.arm = recording_view.send_layout(rec, scenario, model) if role == "robot" else None
+        zero = {f"/{role}/packets/{k}": np.zeros(1) for k in ("received", "late", "rejected")}
+        send_scalars(rec, np.zeros(1), self.dt, zero)  # also warms up the Arrow path
 
     def poll(self, node) -> None:
         if self.jobs and not self.drain:
@@ -225,9 +163,8 @@ class SideRecorder:
         rows = min(node.log.rows, node.stop_at)
         if rows > self.sent:
             self._queue(node, rows)
-        for job in self.jobs:
-            job()
-        self.jobs.clear()
+        while self.jobs:  # a job may queue more (the arm's sends)
+            self.jobs.pop(0)()
         close(self.rec)
 
     def _queue(self, node, stop: int) -> None:
@@ -237,19 +174,12 @@ class SideRecorder:
         used = node.used[first:stop]
         effective = np.where(used < 0, np.nan, (ticks - used) * dt)
         if self.role == "robot":
-            import pinocchio as pin
-
             sig["T2_effective"] = effective
-            kinetic = np.array(
-                [
-                    pin.computeKineticEnergy(self.model, self.data, q, v)
-                    for q, v in zip(sig["q"], sig["qdot"], strict=True)
-                ]
-            )
-            cols = robot_columns(sig, kinetic)
+            kinetic = self.view.kinetic_energy(self.model, self.data, sig["q"], sig["qdot"])
+            cols = self.view.robot_columns(sig, kinetic)
         else:
             sig["T1_effective"] = effective
-            cols = controller_columns(sig, self.scenario)
+            cols = self.view.controller_columns(sig, self.scenario)
         items = list(cols.items())
         for i in range(0, len(items), GROUP):
             self.jobs.append(partial(send_scalars, self.rec, ticks, dt, dict(items[i : i + GROUP])))
@@ -259,10 +189,14 @@ class SideRecorder:
         counters = {f"/{self.role}/packets/{k}": np.array([v], float) for k, v in counts.items()}
         self.jobs.append(partial(send_scalars, self.rec, ticks[-1:], dt, counters))
         if self.arm is not None:
-            from wavebed.recording_view import arm_ticks
+            at = self.view.arm_ticks(first, stop, dt)
+            self.jobs.append(partial(self._arm, at, sig["q"][at - first]))
 
-            at = arm_ticks(first, stop, dt)
-            self.jobs.append(partial(self.arm.send, self.rec, at, dt, sig["q"][at - first]))
+    def _arm(self, ticks: np.ndarray, q: np.ndarray) -> None:
+        """Forward kinematics and the column batches (one job); their sends (one job each)."""
+        assert self.arm is not None
+        sends = [partial(self.rec.send_columns, *b) for b in self.arm.batches(ticks, self.dt, q)]
+        self.jobs[:0] = sends
 
 
 class ProxyRecorder:
