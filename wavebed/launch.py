@@ -189,7 +189,7 @@ def run_split(scenario_path: Path, overrides: list[str], options: NodeOptions) -
         recording.finish_split(options.rerun, options.run, scenario, out)
         return _finish(out, codes)
     say(f"wavebed run: no results; see the logs in {out}/ ({_codes_text(codes)})")
-    return 1
+    return 130 if "interrupted" in codes else 1
 
 
 def _wait_all(children: dict) -> dict[str, int | None]:

@@ -65,6 +65,13 @@ def test_a_side_whose_peer_never_comes_exits_with_a_clear_error(tmp_path):
     assert proxy_code == 1 and "controller did not join" in proxy_out
 
 
+def _text(path) -> str:
+    try:
+        return path.read_text()
+    except OSError:
+        return ""
+
+
 def _children_of(pid: int) -> list[int]:
     try:
         with open(f"/proc/{pid}/task/{pid}/children") as f:
@@ -78,12 +85,12 @@ def test_interrupting_wavebed_run_leaves_no_process_and_a_readable_partial_resul
     cmd = [sys.executable, "-m", "wavebed.cli", "run", str(SCENARIO), "--mode", "realtime"]
     cmd += ["--out", str(tmp_path), "--quiet", "--set", "t_end=60"]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-    deadline = time.monotonic() + 30
-    while not (tmp_path / "robot.log").exists() or len(_children_of(proc.pid)) < 3:
-        assert time.monotonic() < deadline, "the three processes did not start"
+    deadline = time.monotonic() + 60
+    while "joined" not in _text(tmp_path / "netem.log") or len(_children_of(proc.pid)) < 3:
+        assert time.monotonic() < deadline, "the three processes did not start and join"
         time.sleep(0.1)
     children = _children_of(proc.pid)
-    time.sleep(3.0)  # the run is under way (START epoch + 2 s)
+    time.sleep(2.5)  # the run is under way (START epoch + 2 s)
     proc.send_signal(signal.SIGINT)
     began = time.monotonic()
     proc.communicate(timeout=20)

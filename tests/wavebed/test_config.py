@@ -16,6 +16,7 @@ MINIMAL = {"controller": {"qd": [0.1, 0.2, 0.3]}}
 def test_every_shipped_scenario_loads(scenarios_dir):
     names = sorted(p.stem for p in scenarios_dir.glob("*.toml"))
     assert names == [
+        "lossy_fig8",
         "paper_direct",
         "paper_fig6",
         "paper_fig6_offset",
