@@ -2,8 +2,9 @@
 # the Rerun collector), installed from wheels fetched on the host beforehand
 # (docker/build.sh), so the build needs no network: build.sh runs it with
 # --network none on the local base image. Build context (build.sh makes it):
-#   deps/      the dependencies' wheels and requirements.txt (pip download)
-#   project/   the project's wheel (pip wheel) and scenarios/
+#   deps/                the dependencies' wheels and requirements.txt (pip download)
+#   project/             the project's wheel (pip wheel) and scenarios/
+#   rerun-collector.sh   the `rerun` service's entry point
 #
 # BASE_IMAGE: a Debian-like image with python3 >= 3.11 and its venv module:
 # wavebed-base:<hash> from docker/base-image.sh (no registry needed), or,
@@ -34,7 +35,9 @@ ENV PATH=/opt/wavebed/bin:$PATH \
     MPLCONFIGDIR=/var/cache/matplotlib \
     PYTHONUNBUFFERED=1 \
     PYTHONDONTWRITEBYTECODE=1
-RUN python3 -c "import matplotlib.pyplot" && chmod -R a+rwX /var/cache/matplotlib
+RUN python3 -c "import matplotlib.pyplot" && chmod -R a+rwX /var/cache/matplotlib \
+ && rerun analytics disable >/dev/null && chmod -R a+rwX /tmp/.config
+COPY rerun-collector.sh /usr/local/bin/rerun-collector
 WORKDIR /wavebed
 ENTRYPOINT ["wavebed"]
 CMD ["--help"]

@@ -78,7 +78,7 @@ SOURCE_DATE_EPOCH=315532800 "$PYTHON" -m pip wheel --quiet --disable-pip-version
 # -- 3. the image, built with no network ----------------------------------------
 log "docker build $IMAGE (network: $NETWORK)"
 tar -c --owner=0 --group=0 \
-    -C "$HERE" Dockerfile \
+    -C "$HERE" Dockerfile rerun-collector.sh \
     -C "$WHEELS" deps project \
     -C "$ROOT" --transform 's,^scenarios,project/scenarios,' scenarios |
     docker build --network "$NETWORK" --build-arg "BASE_IMAGE=$BASE_IMAGE" --tag "$IMAGE" - >&2

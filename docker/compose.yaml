@@ -1,7 +1,10 @@
 # wavebed in three containers: robot, controller and the netem proxy, which
-# is the only container on both networks (robot and controller cannot reach
+# is the only Zenoh node on both networks (robot and controller cannot reach
 # each other). Zenoh peers with explicit endpoints over mutual TLS, with
 # user/password authentication and access control (docker/make-secrets.sh).
+# A fourth container, `rerun`, collects the nodes' Rerun logs into one
+# recording, $RESULTS_DIR/$SCENARIO/run.rrd, and serves it to a viewer, live,
+# on a random localhost port (`docker-compose -f docker/compose.yaml port rerun 9876`).
 #
 #   docker/run.sh                                   # = the lines below, plus exit codes
 #   SCENARIO=paper_fig8 WAVEBED_ARGS="--set t_end=5" docker/run.sh
@@ -9,7 +12,8 @@
 #
 # Variables: SCENARIO (a scenarios/*.toml name, default paper_fig9), MODE
 # (realtime by default, or virtual), WAVEBED_ARGS (more options for all three
-# nodes, e.g. "--set t_end=5"), RESULTS_DIR (results land in
+# nodes, e.g. "--set t_end=5"), RERUN (the nodes' --rerun, default
+# connect=rerun+http://rerun:9876/proxy; off: no recording), RESULTS_DIR (results land in
 # $RESULTS_DIR/$SCENARIO, default ../results), SCENARIOS_DIR (default
 # ../scenarios), WAVEBED_UID/WAVEBED_GID (who owns the results; run.sh passes
 # yours), WAVEBED_IMAGE (default wavebed:latest, from docker/build.sh).
@@ -23,14 +27,28 @@ x-node: &node
   init: true
   cap_add: [SYS_NICE]  # real time: the nodes raise their priority
   stop_grace_period: 10s
+  depends_on: [rerun]
 
 services:
+  rerun:
+    image: ${WAVEBED_IMAGE:-wavebed:latest}
+    user: "${WAVEBED_UID:-1000}:${WAVEBED_GID:-1000}"
+    init: true
+    entrypoint: ["rerun-collector"]
+    command: ["/results/run.rrd"]
+    volumes:
+      - ${RESULTS_DIR:-../results}/${SCENARIO:-paper_fig9}:/results
+    # on both node networks, but it relays nothing to them: robot and
+    # controller still cannot reach each other
+    networks: [robot_net, controller_net, viewer_net]
+    ports: ["127.0.0.1::9876"]
+
   netem:
     <<: *node
     command: >-
       netem scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results
       --mode ${MODE:-realtime} --listen tls/0.0.0.0:7447 --zenoh-config /secrets/zenoh.json5
-      ${WAVEBED_ARGS:-}
+      --rerun ${RERUN:-connect=rerun+http://rerun:9876/proxy} ${WAVEBED_ARGS:-}
     volumes:
       - ${RESULTS_DIR:-../results}/${SCENARIO:-paper_fig9}:/results
       - ${SCENARIOS_DIR:-../scenarios}:/wavebed/scenarios:ro
@@ -42,7 +60,7 @@ services:
     command: >-
       robot scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results
       --mode ${MODE:-realtime} --connect tls/netem:7447 --zenoh-config /secrets/zenoh.json5
-      ${WAVEBED_ARGS:-}
+      --rerun ${RERUN:-connect=rerun+http://rerun:9876/proxy} ${WAVEBED_ARGS:-}
     volumes:
       - ${RESULTS_DIR:-../results}/${SCENARIO:-paper_fig9}:/results
       - ${SCENARIOS_DIR:-../scenarios}:/wavebed/scenarios:ro
@@ -54,7 +72,7 @@ services:
     command: >-
       controller scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results
       --mode ${MODE:-realtime} --connect tls/netem:7447 --zenoh-config /secrets/zenoh.json5
-      ${WAVEBED_ARGS:-}
+      --rerun ${RERUN:-connect=rerun+http://rerun:9876/proxy} ${WAVEBED_ARGS:-}
     volumes:
       - ${RESULTS_DIR:-../results}/${SCENARIO:-paper_fig9}:/results
       - ${SCENARIOS_DIR:-../scenarios}:/wavebed/scenarios:ro
@@ -66,3 +84,4 @@ networks:
     internal: true  # no route out of the project, none between the two networks
   controller_net:
     internal: true
+  viewer_net: {}  # the collector's port to the host (localhost only)

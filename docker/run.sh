@@ -9,15 +9,15 @@
 # Results land in $RESULTS_DIR/$SCENARIO (default results/<scenario>), owned by
 # you: the containers run with your user and group id. It makes the secrets
 # (docker/make-secrets.sh) and the image (docker/build.sh) if they are missing,
-# clears the previous run's parts from the result folder, runs the compose
-# project in the foreground (Ctrl-C stops it; every node writes what it has,
-# and the side that ends last merges), removes the containers and networks, and
-# exits with
+# clears the previous run's parts from the result folder, starts the compose
+# project and shows the nodes' output until they end (Ctrl-C stops them: every
+# node writes what it has, and the side that ends last merges), stops the
+# Rerun collector (run.rrd), removes the containers and networks, and exits with
 #   0    every node finished and summary.json was written,
 #   130  interrupted (partial results are still merged),
 #   else the first failing node's exit code (1: a peer timed out, 2: a bad
 #        scenario), or 1 when no summary came out.
-# Extra arguments go to `up` (e.g. --quiet-pull is harmless, -d is not supported).
+# Extra arguments go to `docker-compose up --detach`.
 set -euo pipefail
 
 HERE="$(cd "$(dirname "$0")" && pwd)"
@@ -47,23 +47,43 @@ docker image inspect "$WAVEBED_IMAGE" >/dev/null 2>&1 || "$HERE/build.sh"
 OUT="$RESULTS_DIR/$SCENARIO"
 mkdir -p "$OUT"  # by you, before Docker would make it as root
 for stale in robot.npz controller.npz robot.json controller.json netem.json \
-    summary.json signals.npz figure.png; do
+    summary.json signals.npz figure.png run.rrd; do
     rm -f "$OUT/$stale"
 done
 
-cleanup() { "${COMPOSE[@]}" down --remove-orphans >/dev/null 2>&1 || true; }
+cleanup() { "${COMPOSE[@]}" down --remove-orphans --timeout 5 >/dev/null 2>&1 || true; }
 trap cleanup EXIT
-trap '' INT  # Ctrl-C goes to compose, which stops the containers (SIGTERM)
 log "$SCENARIO (${MODE:-realtime}) in $COMPOSE_PROJECT_NAME, results in $OUT"
-"${COMPOSE[@]}" up --no-build --no-color --remove-orphans "$@" || true
-trap - INT
+"${COMPOSE[@]}" up --detach --no-build --remove-orphans "$@" >&2
+"${COMPOSE[@]}" logs --follow --no-color robot controller netem &
+logs=$!
+port="$("${COMPOSE[@]}" port rerun 9876 2>/dev/null || true)"
+[[ -n "$port" ]] && log "watch it live: rerun --connect rerun+http://$port/proxy"
+
+NODES=(robot controller netem)
+ids=()
+for service in "${NODES[@]}"; do ids+=("$("${COMPOSE[@]}" ps -q "$service")"); done
+stop_nodes() {
+    log "stopping the nodes (they write what they have; the last side merges)"
+    docker stop --time 10 "${ids[@]}" >/dev/null 2>&1 || true
+}
+trap stop_nodes INT TERM
+# wait in the background: a trapped Ctrl-C interrupts `wait`, not `docker wait`
+docker wait "${ids[@]}" >/dev/null &
+waiter=$!
+while kill -0 "$waiter" 2>/dev/null; do wait "$waiter" || true; done
+trap - INT TERM
+# the nodes closed their Rerun streams before exiting: let the collector write, then stop it
+sleep 1
+"${COMPOSE[@]}" stop --timeout 10 rerun >/dev/null 2>&1 || true
+kill "$logs" 2>/dev/null || true
+wait "$logs" 2>/dev/null || true
 
 code=0
-for service in robot controller netem; do
-    id="$("${COMPOSE[@]}" ps -q "$service" 2>/dev/null || true)"
-    c="$(docker inspect -f '{{.State.ExitCode}}' "$id" 2>/dev/null || echo 1)"
+for i in "${!NODES[@]}"; do
+    c="$(docker inspect -f '{{.State.ExitCode}}' "${ids[$i]}" 2>/dev/null || echo 1)"
     if [[ "$c" != 0 ]]; then
-        log "$service exited with code $c"
+        log "${NODES[$i]} exited with code $c"
         [[ "$code" == 0 ]] && code="$c"
     fi
 done
@@ -71,5 +91,5 @@ if [[ ! -f "$OUT/summary.json" ]]; then
     log "no summary.json in $OUT"
     [[ "$code" == 0 ]] && code=1
 fi
-[[ "$code" == 0 ]] && log "done: $OUT" || log "failed ($code); what there is is in $OUT"
+if [[ "$code" == 0 ]]; then log "done: $OUT"; else log "failed ($code); what there is is in $OUT"; fi
 exit "$code"

@@ -1,0 +1,26 @@
+#!/bin/sh
+# The Rerun collector of a compose run (the `rerun` service): a gRPC server
+# that the nodes connect to (--rerun connect=rerun+http://rerun:9876/proxy)
+# and that saves everything they send, as one recording, to an .rrd. A viewer
+# may connect to it too, live. Stopped (docker stop: SIGTERM), it ends the
+# server and rewrites the file with its index footer (`rerun rrd migrate`).
+#
+#   rerun-collector [OUT.rrd] [more rerun options]       (default /results/run.rrd)
+set -eu
+out="${1:-/results/run.rrd}"
+[ $# -gt 0 ] && shift
+bin="$(python3 -c 'import os, rerun_cli; print(os.path.dirname(rerun_cli.__file__))')/rerun"
+rm -f "$out"
+"$bin" --save "$out" --bind 0.0.0.0 --port 9876 "$@" &
+pid=$!
+finish() {
+    kill -TERM "$pid" 2>/dev/null || true
+    wait "$pid" 2>/dev/null || true
+    if [ -s "$out" ] && "$bin" rrd migrate "$out" >/dev/null 2>&1; then
+        rm -f "${out%.rrd}.backup.rrd"
+    fi
+    echo "rerun: saved $out"
+    exit 0
+}
+trap finish TERM INT
+wait "$pid"
