@@ -261,7 +261,16 @@ def markdown(report: dict) -> str:
     lines += ["", "Commands (run by `python bench/run.py`):", ""]
     for entry in report["benchmarks"].values():
         if "command" in entry:
-            lines.append(f"- `{entry['command']}` ({entry['wall_s']:.1f} s)")
+            load = entry.get("load_average_at_start")
+            when = f", started {entry['started']}, load {load[0]:.1f}" if load else ""
+            lines.append(f"- `{entry['command']}` ({entry['wall_s']:.1f} s{when})")
+    if "delay_accuracy" in report["benchmarks"]:
+        notes.append(
+            "- delay_accuracy: T_eff is the age of the sample in use at each tick, T the "
+            "requested delay at that tick. `realtime_on_arrival` is the real-time run with "
+            "`--margin 0`: the proxy forwards each packet at its release instant and the "
+            "receiver uses it at the first tick after it arrives, i.e. no playout buffer."
+        )
     if notes:
         lines += ["", "Notes:", "", *notes]
     return "\n".join(lines) + "\n"

@@ -12,7 +12,8 @@ Runs, each as its own process (so one failing does not stop the others):
 - ``rerun_overhead``: Rerun logging on vs off (bench/rerun_overhead.py, if present;
   in quick mode only if it has a ``--quick``);
 - ``delay_accuracy``: effective vs requested delay, with and without the
-  playout buffer (bench/delay_accuracy.py; reuses realtime_timing's run).
+  playout buffer (bench/delay_accuracy.py; in quick mode its buffered
+  real-time figures come from realtime_timing's run).
 
 Writes ``DIR/results.json`` (the machine, every benchmark's figures with
 their targets, and each script's own JSON) and ``DIR/results.md`` (one
@@ -20,7 +21,9 @@ table: each figure beside its target; comparisons as ratios measured in the
 same run). DIR is ``bench/`` in full mode (the committed results) and
 ``bench/quick/`` with ``--quick`` (seconds; the test suite runs it).
 Exit status 1 if a benchmark failed to run (a missed target is reported,
-not an error).
+not an error). ``--only a,b`` reruns some and keeps the others' results;
+each entry records when it ran and the load average then (real-time
+figures mean little on a loaded machine).
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ import argparse
 import json
 import os
 import platform
+import signal
 import subprocess
 import sys
 import tempfile
@@ -58,9 +62,9 @@ def arguments(name: str, quick: bool, keep: Path) -> list[str] | None:
     if name == "sim_speed":
         return ["--repeat", "1", "--t-end", "2", "--substeps", "1,2"] if quick else []
     if name == "split_speed":
-        return ["--t-end", "2", "--scenarios", "paper_fig9"] if quick else []
+        return ["--t-end", "1", "--scenarios", "paper_fig9"] if quick else []
     if name == "realtime_timing":
-        return ["--keep", str(keep), *(["--t-end", "2"] if quick else [])]
+        return ["--keep", str(keep), *(["--t-end", "1.5"] if quick else [])]
     if name == "transport_latency":
         return ["--quick"] if quick else []
     if name == "rerun_overhead":
@@ -75,14 +79,14 @@ def arguments(name: str, quick: bool, keep: Path) -> list[str] | None:
         ).stdout
         return ["--quick"] if "--quick" in helptext else None
     if name == "delay_accuracy":
+        if not quick:  # its own buffered and on-arrival runs, back to back, as long
+            return ["--rt-t-end", "20"]
         reuse = ["--realtime-buffered", str(keep)] if (keep / "summary.json").exists() else []
-        if quick:
-            return ["--t-end", "1.5", "--rt-t-end", "2", "--scenarios", "paper_fig9", *reuse]
-        return ["--rt-t-end", "30", *reuse]
+        return ["--t-end", "1", "--rt-t-end", "1.5", "--scenarios", "paper_fig9", *reuse]
     raise ValueError(name)
 
 
-def run_one(name: str, quick: bool, out: Path, keep: Path) -> dict[str, Any]:
+def run_one(name: str, quick: bool, out: Path, keep: Path, timeout: float) -> dict[str, Any]:
     """Run one benchmark script; its JSON goes to out/results/<name>.json."""
     script = BENCH / f"{name}.py"
     if not script.exists():
@@ -92,16 +96,33 @@ def run_one(name: str, quick: bool, out: Path, keep: Path) -> dict[str, Any]:
         return {"status": "skipped", "note": "no --quick mode: runs in full mode only"}
     result_file = out / "results" / f"{name}.json"
     cmd = [sys.executable, str(script), *args, "--out", str(result_file)]
-    began = time.perf_counter()
-    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=3600)
+    result_file.unlink(missing_ok=True)
     entry: dict[str, Any] = {
         "command": " ".join(["python", f"bench/{name}.py", *args]).replace(str(keep), "RUN_DIR"),
-        "wall_s": time.perf_counter() - began,
+        "started": datetime.now(UTC).isoformat(timespec="seconds"),
+        "load_average_at_start": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
         "result_file": str(result_file.relative_to(out)),
     }
+    began = time.perf_counter()
+    # its own session, so a timeout ends the script and every process it started
+    proc = subprocess.Popen(
+        cmd,
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        log, _ = proc.communicate(timeout=timeout)
+        why = f"exit {proc.returncode}"
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        log, _ = proc.communicate()
+        why = f"timed out after {timeout:g} s"
+    entry["wall_s"] = time.perf_counter() - began
     if proc.returncode != 0 or not result_file.exists():
-        tail = (proc.stdout + proc.stderr)[-3000:]
-        return {**entry, "status": "failed", "note": f"exit {proc.returncode}", "log_tail": tail}
+        return {**entry, "status": "failed", "note": why, "log_tail": log[-3000:]}
     result = json.loads(result_file.read_text())
     try:
         rows = figures(name, result)
@@ -151,23 +172,35 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="seconds, not minutes")
     parser.add_argument("--out", type=Path, help="default bench/ (full) or bench/quick/")
-    parser.add_argument("--only", help="comma-separated benchmark names")
+    parser.add_argument(
+        "--only", help="comma-separated benchmark names; the others' results are kept"
+    )
+    parser.add_argument(
+        "--timeout", type=float, default=1800.0, help="s per benchmark (default 1800)"
+    )
     args = parser.parse_args(argv)
     out = (args.out or (BENCH / "quick" if args.quick else BENCH)).resolve()
     names = [n for n in ORDER if not args.only or n in args.only.split(",")]
+    mode = "quick" if args.quick else "full"
     report: dict[str, Any] = {
-        "mode": "quick" if args.quick else "full",
+        "mode": mode,
         "started": datetime.now(UTC).isoformat(timespec="seconds"),
         "machine": machine(),
         "git": git_state(),
         "benchmarks": {},
     }
+    previous = out / "results.json"
+    if args.only and previous.exists():  # keep the benchmarks not rerun
+        old = json.loads(previous.read_text())
+        if old.get("mode") == mode:
+            kept = {n: e for n, e in old["benchmarks"].items() if n not in names}
+            report["benchmarks"] = {n: kept.get(n) for n in ORDER if n in kept or n in names}
     began = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         keep = Path(tmp) / "realtime_run"
         for name in names:
             print(f"bench: {name} ...", file=sys.stderr, flush=True)
-            entry = run_one(name, args.quick, out, keep)
+            entry = run_one(name, args.quick, out, keep, args.timeout)
             report["benchmarks"][name] = entry
             status = entry["status"] + (f" ({entry['note']})" if entry.get("note") else "")
             print(f"bench: {name}: {status} in {entry.get('wall_s', 0):.1f} s", file=sys.stderr)
