@@ -131,20 +131,23 @@ def live_side_cost(scenario_path: Path, tmp: Path) -> dict:
     return result
 
 
-def realtime(scenario_path: Path, t_end: float, tmp: Path) -> dict:
-    out = {}
-    for sink in ("off", "save"):
-        target = tmp / f"rt-{sink}"
-        cmd = [sys.executable, "-m", "wavebed.cli", "run", str(scenario_path), "--quiet"]
-        cmd += ["--mode", "realtime", f"--set=t_end={t_end}", "--out", str(target)]
-        subprocess.run([*cmd, "--rerun", sink], cwd=ROOT, check=True, capture_output=True)
-        split = json.loads((target / "summary.json").read_text())["split"]
-        out[sink] = {
-            role: {**split[role]["timing"], "packets_late": split[role]["packets_late"]}
-            for role in ("robot", "controller")
-        }
-        if sink == "save":
-            out["rrd_bytes"] = (target / "run.rrd").stat().st_size
+def realtime(scenario_path: Path, t_end: float, repeats: int, tmp: Path) -> dict:
+    """Alternating off/save runs (so a busy machine hurts both alike); the last of each."""
+    out: dict = {"runs": []}
+    for i in range(repeats):
+        for sink in ("off", "save"):
+            target = tmp / f"rt-{sink}-{i}"
+            cmd = [sys.executable, "-m", "wavebed.cli", "run", str(scenario_path), "--quiet"]
+            cmd += ["--mode", "realtime", f"--set=t_end={t_end}", "--out", str(target)]
+            subprocess.run([*cmd, "--rerun", sink], cwd=ROOT, check=True, capture_output=True)
+            split = json.loads((target / "summary.json").read_text())["split"]
+            out[sink] = {
+                role: {**split[role]["timing"], "packets_late": split[role]["packets_late"]}
+                for role in ("robot", "controller")
+            }
+            out["runs"].append({"rerun": sink, **out[sink]})
+            if sink == "save":
+                out["rrd_bytes"] = (target / "run.rrd").stat().st_size
     return out
 
 
@@ -153,6 +156,7 @@ def main() -> None:
     parser.add_argument("--scenario", default="paper_fig9")
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--rt-t-end", type=float, default=60.0, help="0 skips the real-time part")
+    parser.add_argument("--rt-repeats", type=int, default=1)
     parser.add_argument("--out", type=Path, default=ROOT / "bench/results/rerun_overhead.json")
     args = parser.parse_args()
     scenario = ROOT / "scenarios" / f"{args.scenario}.toml"
@@ -166,7 +170,10 @@ def main() -> None:
             "live_side_log": live_side_cost(scenario, tmp),
         }
         if args.rt_t_end > 0:
-            result["realtime"] = {"t_end": args.rt_t_end, **realtime(scenario, args.rt_t_end, tmp)}
+            result["realtime"] = {
+                "t_end": args.rt_t_end,
+                **realtime(scenario, args.rt_t_end, args.rt_repeats, tmp),
+            }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2))
     ip = result["in_process"]
@@ -185,8 +192,9 @@ def main() -> None:
             f"live log {role:10}: {c['us_per_tick']:.1f} µs/tick, "
             f"longest poll {c['longest_poll_us']:.0f} µs"
         )
-    for sink in ("off", "save") if "realtime" in result else ():
-        for role, t in result["realtime"][sink].items():
+    for run in result["realtime"]["runs"] if "realtime" in result else ():
+        sink = run["rerun"]
+        for role, t in ((r, run[r]) for r in ("robot", "controller")):
             print(
                 f"realtime --rerun {sink:4} {role:10} within 0.5 ms "
                 f"{100 * t['within_0.5ms_fraction']:.2f} % | p50 {t['lateness_p50_us']:.0f} "

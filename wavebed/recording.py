@@ -128,9 +128,13 @@ def log_analysis(sink: str, run: str, scenario: Scenario, out: Path) -> None:
     close(rec)
 
 
-def close(rec) -> None:
-    """Flush and close every sink (a saved file gets its footer)."""
-    rec.flush()
+def close(rec, timeout_s: float = 5.0) -> None:
+    """Flush and close every sink (a saved file gets its footer); never hangs on a
+    viewer that is not there (gRPC: a warning, the data is dropped)."""
+    try:
+        rec.flush(timeout_sec=timeout_s)
+    except RuntimeError as err:
+        print(f"wavebed: rerun: {err}; the recording is incomplete", file=sys.stderr)
     rec.disconnect()
 
 

@@ -143,3 +143,13 @@ def test_sim_connect_streams_to_a_listening_viewer(tmp_path, scenarios_dir):
     ticks, values = rec.series("/robot/joint/2/q")
     assert np.array_equal(ticks, np.arange(TICKS))
     assert np.array_equal(values, sig["q"][:, 2])
+
+
+def test_sim_connect_to_no_viewer_warns_and_still_ends(tmp_path, scenarios_dir, capfd):
+    """A viewer that is not there must not hang the run at its end (bounded flush)."""
+    start = time.monotonic()
+    url = f"rerun+http://127.0.0.1:{_free_port()}/proxy"  # nothing listens there
+    _, sig = _sim(tmp_path, scenarios_dir / "paper_fig6.toml", f"--rerun=connect={url}")
+    assert time.monotonic() - start < 20
+    assert "recording is incomplete" in capfd.readouterr().err
+    assert len(sig["q"]) == TICKS  # the results are written all the same
