@@ -113,6 +113,7 @@ def live_side_cost(scenario_path: Path, tmp: Path) -> dict:
             used=np.maximum(np.arange(steps) - 150, -1),
             stats=SimpleNamespace(received=0, late=0, rejected={}),
             stop_at=steps,
+            lateness=np.zeros(steps),  # every tick on time
         )
         rec = open_stream(f"save={tmp / f'live-{role}.rrd'}", "bench-live", tmp / "x.rrd")
         assert isinstance(rec, rr.RecordingStream)

@@ -37,6 +37,8 @@ APP_ID = "wavebed"
 KINDS = ("off", "spawn", "connect", "save")
 WINDOW = 100  # ticks per send (100 ms at 1 kHz)
 GROUP = 4  # entities per real-time job (~130 µs: ~40 µs a call + ~25 µs an entity)
+LATE_S = 0.2e-3  # real time: a tick that started this late does no Rerun work...
+BACKLOG = 200  # ... unless this many jobs wait (about 20 windows)
 _META = {
     b"rerun:kind": b"data",
     b"rerun:component": b"Scalars:scalars",
@@ -155,9 +157,12 @@ class SideRecorder:
         send_scalars(rec, np.zeros(1), self.dt, zero)  # also warms up the Arrow path
 
     def poll(self, node) -> None:
-        if self.jobs and not self.drain:
-            self.jobs.pop(0)()
-            return
+        if not self.drain:  # real time: one job per tick, none in a tick that started late
+            if node.lateness[node.log.rows - 1] > LATE_S and len(self.jobs) < BACKLOG:
+                return
+            if self.jobs:
+                self.jobs.pop(0)()
+                return
         if node.log.rows - self.sent >= WINDOW:
             self._queue(node, node.log.rows)
         while self.drain and self.jobs:
