@@ -25,7 +25,7 @@ import numpy as np
 from wavebed import recording
 from wavebed.clock import raise_priority
 from wavebed.config import Scenario, load_scenario
-from wavebed.node import NodeOptions, PeerTimeout, install_stop_handlers, say
+from wavebed.node import NodeOptions, PeerTimeout, Stop, install_stop_handlers, say
 from wavebed.schema import ScenarioError
 
 STOP_GRACE_S = 3.0
@@ -53,7 +53,7 @@ def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
         except PeerTimeout as err:
             say(f"{role}: error: {err}")
             return 1
-        except KeyboardInterrupt:
+        except (KeyboardInterrupt, Stop):  # Ctrl-C, or SIGTERM (docker stop)
             return 130
         node.run(transport, subscription, start)
         report = node.save()
@@ -88,7 +88,7 @@ def _run_proxy(scenario: Scenario, options: NodeOptions, transport) -> int:
     except PeerTimeout as err:
         say(f"netem: error: {err}")
         code = 1
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, Stop):  # Ctrl-C, or SIGTERM (docker stop)
         code = 130
     finally:
         proxy.save()
