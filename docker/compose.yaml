@@ -13,10 +13,11 @@
 # Variables: SCENARIO (a scenarios/*.toml name, default paper_fig9), MODE
 # (realtime by default, or virtual), WAVEBED_ARGS (more options for all three
 # nodes, e.g. "--set t_end=5"), RERUN (the nodes' --rerun, default
-# connect=rerun+http://rerun:9876/proxy; off: no recording), RESULTS_DIR (results land in
-# $RESULTS_DIR/$SCENARIO, default ../results), SCENARIOS_DIR (default
-# ../scenarios), WAVEBED_UID/WAVEBED_GID (who owns the results; run.sh passes
-# yours), WAVEBED_IMAGE (default wavebed:latest, from docker/build.sh).
+# connect=rerun+http://rerun:9876/proxy; off: no recording), RESULTS_DIR
+# (results land in $RESULTS_DIR/$SCENARIO, default ../results), SCENARIOS_DIR
+# (default ../scenarios), SECRETS_DIR (default ./secrets, from make-secrets.sh),
+# WAVEBED_UID/WAVEBED_GID (who owns the results; run.sh passes yours),
+# WAVEBED_IMAGE (default wavebed:latest, from docker/build.sh).
 # Written in the compose file format 3.8, which docker-compose 1.29 and
 # `docker compose` both accept.
 version: "3.8"
@@ -26,7 +27,7 @@ x-node: &node
   user: "${WAVEBED_UID:-1000}:${WAVEBED_GID:-1000}"
   init: true
   cap_add: [SYS_NICE]  # real time: the nodes raise their priority
-  stop_grace_period: 10s
+  stop_grace_period: 30s  # time to write the results and merge, even on a busy host
   depends_on: [rerun]
 
 services:
@@ -52,7 +53,7 @@ services:
     volumes:
       - ${RESULTS_DIR:-../results}/${SCENARIO:-paper_fig9}:/results
       - ${SCENARIOS_DIR:-../scenarios}:/wavebed/scenarios:ro
-      - ./secrets/netem:/secrets:ro
+      - ${SECRETS_DIR:-./secrets}/netem:/secrets:ro
     networks: [robot_net, controller_net]
 
   robot:
@@ -64,7 +65,7 @@ services:
     volumes:
       - ${RESULTS_DIR:-../results}/${SCENARIO:-paper_fig9}:/results
       - ${SCENARIOS_DIR:-../scenarios}:/wavebed/scenarios:ro
-      - ./secrets/robot:/secrets:ro
+      - ${SECRETS_DIR:-./secrets}/robot:/secrets:ro
     networks: [robot_net]
 
   controller:
@@ -76,7 +77,7 @@ services:
     volumes:
       - ${RESULTS_DIR:-../results}/${SCENARIO:-paper_fig9}:/results
       - ${SCENARIOS_DIR:-../scenarios}:/wavebed/scenarios:ro
-      - ./secrets/controller:/secrets:ro
+      - ${SECRETS_DIR:-./secrets}/controller:/secrets:ro
     networks: [controller_net]
 
 networks:

@@ -27,6 +27,7 @@ export RESULTS_DIR="${RESULTS_DIR:-$ROOT/results}"
 RESULTS_DIR="$(mkdir -p "$RESULTS_DIR" && cd "$RESULTS_DIR" && pwd)"
 export WAVEBED_UID="${WAVEBED_UID:-$(id -u)}" WAVEBED_GID="${WAVEBED_GID:-$(id -g)}"
 export WAVEBED_IMAGE="${WAVEBED_IMAGE:-wavebed:latest}"
+export SECRETS_DIR="$(realpath -m "${SECRETS_DIR:-$HERE/secrets}")"
 export COMPOSE_PROJECT_NAME="${COMPOSE_PROJECT_NAME:-wavebed}"
 log() { echo "run: $*" >&2; }
 
@@ -65,7 +66,7 @@ ids=()
 for service in "${NODES[@]}"; do ids+=("$("${COMPOSE[@]}" ps -q "$service")"); done
 stop_nodes() {
     log "stopping the nodes (they write what they have; the last side merges)"
-    docker stop --time 10 "${ids[@]}" >/dev/null 2>&1 || true
+    docker stop --time 30 "${ids[@]}" >/dev/null 2>&1 || true
 }
 trap stop_nodes INT TERM
 # wait in the background: a trapped Ctrl-C interrupts `wait`, not `docker wait`

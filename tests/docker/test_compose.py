@@ -1,0 +1,128 @@
+"""Compose runs end to end: three containers, two networks, one result folder."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from tests.docker.helpers import compose_command, load_json, sh
+from tests.split.helpers import ROOT, load_signals, sim
+
+pytestmark = [pytest.mark.docker, pytest.mark.slow]
+
+PARTS = ("robot.json", "controller.json", "netem.json", "robot.npz", "controller.npz")
+MERGED = ("summary.json", "signals.npz", "figure.png")
+
+
+def _networks(project, service: str) -> set[str]:
+    container = project.compose("ps", "-q", service).stdout.strip()
+    info = json.loads(sh("docker", "inspect", container).stdout)[0]
+    return set(info["NetworkSettings"]["Networks"])
+
+
+def test_the_compose_file_is_accepted_and_its_node_networks_are_internal(project):
+    project.compose("config", "-q")
+    if compose_command()[:2] != ["docker", "compose"]:  # the other one too, where it exists
+        plugin = sh("docker", "compose", "version", check=False)
+        assert plugin.returncode != 0 or project.compose("config", "-q")
+    project.compose("up", "--no-start")
+    for net in ("robot_net", "controller_net"):
+        info = json.loads(sh("docker", "network", "inspect", project.network(net)).stdout)[0]
+        assert info["Internal"] is True, net
+
+
+def test_a_paper_scenario_runs_end_to_end_in_real_time_with_one_recording(project, tmp_path):
+    project.variables["WAVEBED_ARGS"] = "--set t_end=5"
+    began = time.monotonic()
+    done = project.run()
+    seconds = time.monotonic() - began
+    assert done.returncode == 0, done.stdout[-3000:]
+    out = project.out
+    for name in (*PARTS, *MERGED, "run.rrd"):
+        path = out / name
+        assert path.exists(), f"{name} missing; run.sh said:\n{done.stdout[-2000:]}"
+        assert (path.stat().st_uid, path.stat().st_gid) == (os.getuid(), os.getgid()), name
+    summary = load_json(out / "summary.json")
+    expected = json.loads((_sim_summary(tmp_path / "sim")).read_text())
+    assert summary["status"] == expected["status"] == "bounded"
+    assert summary["ended_by"] == "finished" and summary["steps"] == 5000
+    for role in ("robot", "controller"):
+        report = summary["split"][role]
+        assert report["mode"] == "realtime" and report["ended_by"] == "finished"
+    # where no packet came late, real time equals the in-process run bit for bit
+    lates = [summary["split"][r]["first_late_tick"] for r in ("robot", "controller")]
+    clean = min([t for t in lates if t is not None], default=5000)
+    got, want = load_signals(out), load_signals(tmp_path / "sim")
+    assert got["q"][:clean].tobytes() == want["q"][:clean].tobytes()
+    assert _rrd_top_entities(out / "run.rrd") >= {"robot", "controller", "netem"}
+    print(f"compose run of 5 s (real time): {seconds:.1f} s wall")
+
+
+def test_stopping_the_project_mid_run_leaves_readable_partial_results(project):
+    """Ctrl-C on run.sh: the nodes get SIGTERM, write what they have, the last side merges."""
+    project.variables["WAVEBED_ARGS"] = "--set t_end=60"
+    proc = project.start_run()
+    try:
+        robot = _wait_for_service(project, "robot")
+        _wait_for_log(robot, "robot t=  2.00 s", timeout=90)
+        # while they run: only the proxy (and the Rerun collector) is on both networks
+        robot_net, controller_net = project.network("robot_net"), project.network("controller_net")
+        assert _networks(project, "robot") == {robot_net}
+        assert _networks(project, "controller") == {controller_net}
+        assert _networks(project, "netem") == {robot_net, controller_net}
+        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C in the terminal that runs run.sh
+        began = time.monotonic()
+        output, _ = proc.communicate(timeout=90)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, output[-3000:]
+    assert time.monotonic() - began < 60
+    summary = load_json(project.out / "summary.json")
+    assert summary["ended_by"] == "interrupted"
+    assert 1000 < summary["steps"] < 60_000
+    assert np.isfinite(load_signals(project.out)["q"]).all()
+    for role in ("robot", "controller"):
+        assert load_json(project.out / f"{role}.json")["ended_by"] == "interrupted"
+    assert (project.out / "run.rrd").stat().st_size > 0
+    assert project.compose("ps", "-q").stdout.strip() == ""  # nothing left running
+
+
+def _sim_summary(out):
+    sim(ROOT / "scenarios" / "paper_fig9.toml", out, ["--set", "t_end=5"])
+    return out / "summary.json"
+
+
+def _rrd_top_entities(path) -> set[str]:
+    from rerun.chunk import RrdReader
+
+    tops = set()
+    for chunk in RrdReader(str(path)).stream():
+        parts = str(chunk.entity_path).strip("/").split("/")
+        tops.add(parts[0])
+    return tops
+
+
+def _wait_for_service(project, service: str, timeout: float = 90) -> str:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        container = project.compose("ps", "-q", service, check=False).stdout.strip()
+        if container:
+            return container
+        time.sleep(0.5)
+    raise AssertionError(f"{service} did not start")
+
+
+def _wait_for_log(container: str, text: str, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        done = sh("docker", "logs", container, check=False)
+        if text in done.stdout + done.stderr:
+            return
+        time.sleep(0.25)
+    raise AssertionError(f"{container} never said {text!r}")
