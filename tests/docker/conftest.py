@@ -40,19 +40,20 @@ def pytest_collection_modifyitems(config, items):
 
 
 @pytest.fixture(scope="session")
-def build_times() -> dict[str, float]:
+def build_log() -> dict[str, str]:
+    """What docker/build.sh said when the ``image`` fixture ran it."""
     return {}
 
 
 @pytest.fixture(scope="session")
-def image(build_times) -> str:
+def image(build_log) -> str:
     """The wavebed image, built by docker/build.sh (base image and wheels cached)."""
     began = time.monotonic()
-    done = sh(
-        str(DOCKER / "build.sh"), timeout=1800, check=False, env={**os.environ, "IMAGE": IMAGE}
-    )
-    build_times["build.sh"] = time.monotonic() - began
-    assert done.returncode == 0, done.stdout + done.stderr
+    env = {**os.environ, "IMAGE": IMAGE}
+    done = sh(str(DOCKER / "build.sh"), timeout=1800, check=False, env=env)
+    build_log["output"] = done.stdout + done.stderr
+    build_log["seconds"] = f"{time.monotonic() - began:.0f}"
+    assert done.returncode == 0, build_log["output"][-3000:]
     return IMAGE
 
 

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import time
 
 import numpy as np
 import pytest
 
-from tests.docker.helpers import compose_command, load_json, sh
+from tests.docker.helpers import COMPOSE_FILE, load_json, sh
 from tests.split.helpers import ROOT, load_signals, sim
 
 pytestmark = [pytest.mark.docker, pytest.mark.slow]
@@ -26,10 +27,13 @@ def _networks(project, service: str) -> set[str]:
 
 
 def test_the_compose_file_is_accepted_and_its_node_networks_are_internal(project):
-    project.compose("config", "-q")
-    if compose_command()[:2] != ["docker", "compose"]:  # the other one too, where it exists
-        plugin = sh("docker", "compose", "version", check=False)
-        assert plugin.returncode != 0 or project.compose("config", "-q")
+    tools = [["docker", "compose"], ["docker-compose"]]
+    present = [
+        t for t in tools if shutil.which(t[0]) and sh(*t, "version", check=False).returncode == 0
+    ]
+    assert present, "neither `docker compose` nor `docker-compose` is installed"
+    for tool in present:  # both, where both exist
+        sh(*tool, "-f", str(COMPOSE_FILE), "config", "-q", env=project.env())
     project.compose("up", "--no-start")
     for net in ("robot_net", "controller_net"):
         info = json.loads(sh("docker", "network", "inspect", project.network(net)).stdout)[0]

@@ -33,13 +33,14 @@ def test_base_image_is_imported_from_debootstrap_and_reused_by_its_recipe_hash()
     assert name == f"wavebed-base:{digest}"
 
 
-def test_the_image_is_built_on_the_local_base_with_no_network_and_runs_every_role(image):
+def test_the_image_is_built_on_the_local_base_with_no_network_and_runs_every_role(image, build_log):
     base, _ = _base_image()
     base_id = json.loads(sh("docker", "image", "inspect", base).stdout)[0]["Id"]
     layers = json.loads(sh("docker", "image", "inspect", image).stdout)[0]["RootFS"]["Layers"]
     base_layers = json.loads(sh("docker", "image", "inspect", base).stdout)[0]["RootFS"]["Layers"]
     assert layers[: len(base_layers)] == base_layers, f"{image} is not built on {base} ({base_id})"
-    assert '--network "$NETWORK"' in (DOCKER / "build.sh").read_text()
+    assert f"docker build {image} (network: none)" in build_log["output"]
+    assert json.loads(sh("docker", "image", "inspect", image).stdout)[0]["RepoDigests"] == []
     # every role's entry point works in the image, as any user
     user = ["--user", f"{os.getuid() + 1234}:{os.getgid() + 1234}"]
     for role in ("robot", "controller", "netem"):
