@@ -153,3 +153,8 @@ def test_sim_connect_to_no_viewer_warns_and_still_ends(tmp_path, scenarios_dir, 
     assert time.monotonic() - start < 20
     assert "recording is incomplete" in capfd.readouterr().err
     assert len(sig["q"]) == TICKS  # the results are written all the same
+
+
+def test_view_says_what_is_missing_when_a_directory_has_no_recording(tmp_path, capsys):
+    assert cli.main(["view", str(tmp_path)]) == 1
+    assert "--rerun save" in capsys.readouterr().err
