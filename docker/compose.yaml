@@ -9,6 +9,8 @@
 #   docker/run.sh                                   # = the lines below, plus exit codes
 #   SCENARIO=paper_fig8 WAVEBED_ARGS="--set t_end=5" docker/run.sh
 #   docker-compose -f docker/compose.yaml up        # or: docker compose -f ... up
+#       (after docker/make-secrets.sh, which also writes docker/.env with your
+#       user and group id; Ctrl-C once the nodes are done: the collector stays up)
 #
 # Variables: SCENARIO (a scenarios/*.toml name, default paper_fig9), MODE
 # (realtime by default, or virtual), WAVEBED_ARGS (more options for all three
@@ -36,9 +38,9 @@ services:
     user: "${WAVEBED_UID:-1000}:${WAVEBED_GID:-1000}"
     init: true
     entrypoint: ["rerun-collector"]
-    command: ["/results/run.rrd"]
+    command: ["/results/${SCENARIO:-paper_fig9}/run.rrd"]
     volumes:
-      - ${RESULTS_DIR:-../results}/${SCENARIO:-paper_fig9}:/results
+      - ${RESULTS_DIR:-../results}:/results
     # on both node networks, but it relays nothing to them: robot and
     # controller still cannot reach each other
     networks: [robot_net, controller_net, viewer_net]
@@ -47,11 +49,11 @@ services:
   netem:
     <<: *node
     command: >-
-      netem scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results
+      netem scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results/${SCENARIO:-paper_fig9}
       --mode ${MODE:-realtime} --listen tls/0.0.0.0:7447 --zenoh-config /secrets/zenoh.json5
       --rerun ${RERUN:-connect=rerun+http://rerun:9876/proxy} ${WAVEBED_ARGS:-}
     volumes:
-      - ${RESULTS_DIR:-../results}/${SCENARIO:-paper_fig9}:/results
+      - ${RESULTS_DIR:-../results}:/results
       - ${SCENARIOS_DIR:-../scenarios}:/wavebed/scenarios:ro
       - ${SECRETS_DIR:-./secrets}/netem:/secrets:ro
     networks: [robot_net, controller_net]
@@ -59,11 +61,11 @@ services:
   robot:
     <<: *node
     command: >-
-      robot scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results
+      robot scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results/${SCENARIO:-paper_fig9}
       --mode ${MODE:-realtime} --connect tls/netem:7447 --zenoh-config /secrets/zenoh.json5
       --rerun ${RERUN:-connect=rerun+http://rerun:9876/proxy} ${WAVEBED_ARGS:-}
     volumes:
-      - ${RESULTS_DIR:-../results}/${SCENARIO:-paper_fig9}:/results
+      - ${RESULTS_DIR:-../results}:/results
       - ${SCENARIOS_DIR:-../scenarios}:/wavebed/scenarios:ro
       - ${SECRETS_DIR:-./secrets}/robot:/secrets:ro
     networks: [robot_net]
@@ -71,11 +73,11 @@ services:
   controller:
     <<: *node
     command: >-
-      controller scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results
+      controller scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results/${SCENARIO:-paper_fig9}
       --mode ${MODE:-realtime} --connect tls/netem:7447 --zenoh-config /secrets/zenoh.json5
       --rerun ${RERUN:-connect=rerun+http://rerun:9876/proxy} ${WAVEBED_ARGS:-}
     volumes:
-      - ${RESULTS_DIR:-../results}/${SCENARIO:-paper_fig9}:/results
+      - ${RESULTS_DIR:-../results}:/results
       - ${SCENARIOS_DIR:-../scenarios}:/wavebed/scenarios:ro
       - ${SECRETS_DIR:-./secrets}/controller:/secrets:ro
     networks: [controller_net]

@@ -12,6 +12,9 @@
 #   secrets/controller/  ca.pem key.pem cert.pem zenoh.json5
 #   secrets/public/      ca.pem (what anyone may know; the tests' intruders get it)
 #
+# It also writes docker/.env (your user and group id, if there is none yet) so
+# that a plain `docker-compose -f docker/compose.yaml up` runs the nodes as you.
+#
 #   docker/make-secrets.sh [--force]     # keeps existing secrets unless --force
 #
 # Needs openssl. The CA key is thrown away once the certificates are signed:
@@ -23,6 +26,12 @@ OUT="${SECRETS_DIR:-$HERE/secrets}"
 DAYS="${CERT_DAYS:-825}"
 log() { echo "make-secrets: $*" >&2; }
 
+# plain `docker-compose -f docker/compose.yaml up` then runs the nodes as you, too
+if [[ -z "${SECRETS_DIR:-}" && ! -f "$HERE/.env" ]]; then
+    printf 'WAVEBED_UID=%s\nWAVEBED_GID=%s\n' "$(id -u)" "$(id -g)" >"$HERE/.env"
+    chmod 644 "$HERE/.env"
+    log "wrote $HERE/.env (your user and group id, for plain docker-compose)"
+fi
 if [[ -f "$OUT/netem/zenoh.json5" && "${1:-}" != "--force" ]]; then
     log "$OUT exists, kept (--force makes new secrets)"
     exit 0

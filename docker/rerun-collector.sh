@@ -10,6 +10,7 @@ set -eu
 out="${1:-/results/run.rrd}"
 [ $# -gt 0 ] && shift
 bin="$(python3 -c 'import os, rerun_cli; print(os.path.dirname(rerun_cli.__file__))')/rerun"
+mkdir -p "$(dirname "$out")"
 rm -f "$out"
 "$bin" --save "$out" --bind 0.0.0.0 --port 9876 "$@" &
 pid=$!
