@@ -41,7 +41,18 @@ def test_the_compose_file_is_accepted_and_its_node_networks_are_internal(project
 
 
 def test_a_paper_scenario_runs_end_to_end_in_real_time_with_one_recording(project, tmp_path):
+    """paper_fig9 for 5 s through compose; the results belong to the caller (as
+    root, the test calls as another user: the files must come out as that one)."""
     project.variables["WAVEBED_ARGS"] = "--set t_end=5"
+    owner = (os.getuid(), os.getgid())
+    if owner[0] == 0:
+        owner = (54321, 54321)
+        secrets = tmp_path / "secrets-of-54321"
+        shutil.copytree(project.secrets, secrets)
+        for path in (secrets, *secrets.rglob("*"), project.results, project.out):
+            os.chown(path, *owner)
+        project.secrets = secrets
+        project.variables |= {"WAVEBED_UID": str(owner[0]), "WAVEBED_GID": str(owner[1])}
     began = time.monotonic()
     done = project.run()
     seconds = time.monotonic() - began
@@ -50,7 +61,7 @@ def test_a_paper_scenario_runs_end_to_end_in_real_time_with_one_recording(projec
     for name in (*PARTS, *MERGED, "run.rrd"):
         path = out / name
         assert path.exists(), f"{name} missing; run.sh said:\n{done.stdout[-2000:]}"
-        assert (path.stat().st_uid, path.stat().st_gid) == (os.getuid(), os.getgid()), name
+        assert (path.stat().st_uid, path.stat().st_gid) == owner, name
     summary = load_json(out / "summary.json")
     expected = json.loads((_sim_summary(tmp_path / "sim")).read_text())
     assert summary["status"] == expected["status"] == "bounded"
