@@ -103,6 +103,8 @@ class SideNode:
             self.stats.peer_diverged = bool(frame.flags & Flag.DIVERGED)
             self.stop_at = min(self.stop_at, frame.send_tick + 1)
             self.horizon = NO_HORIZON
+            if frame.flags & Flag.STOP and self.ended_by == "finished":
+                self.ended_by = "interrupted"  # the peer was stopped, so this run was too
         elif frame.flags & Flag.HORIZON:
             self.horizon = max(self.horizon, frame.release_tick)
         elif frame.channel == self.in_channel:
@@ -174,7 +176,10 @@ class SideNode:
             transport.publish(key, message)
 
     def end_frame(self) -> Frame:
-        flags = Flag.END_OF_RUN | (Flag.DIVERGED if self.ended_by == "diverged" else Flag.NONE)
+        flags = Flag.END_OF_RUN | {"diverged": Flag.DIVERGED, "finished": Flag.NONE}.get(
+            self.ended_by,
+            Flag.STOP,  # stopped early: interrupted, peer lost, error
+        )
         return Frame(
             channel=self.out_channel,
             flags=flags,
