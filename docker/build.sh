@@ -12,7 +12,8 @@
 #    unchanged) and the project itself with `pip wheel` into docker/wheels/project;
 # 3. `docker build --network none` from a context of exactly the Dockerfile,
 #    the wheels and the scenarios (streamed as a tar, nothing else is sent;
-#    the layout is in the Dockerfile).
+#    the layout is in the Dockerfile); its dependency stage is tagged
+#    wavebed-deps:<hash>, so `docker image prune` keeps that slow layer.
 #
 # Environment: BASE_IMAGE, IMAGE (default wavebed:latest), PYTHON (the host
 # Python that runs pip, default: the project's .venv or python3), PIP_PLATFORMS
@@ -76,10 +77,18 @@ SOURCE_DATE_EPOCH=315532800 "$PYTHON" -m pip wheel --quiet --disable-pip-version
     --no-deps --wheel-dir "$WHEELS/project" "$SRC"
 
 # -- 3. the image, built with no network ----------------------------------------
+context() {
+    tar -c --owner=0 --group=0 \
+        -C "$HERE" Dockerfile rerun-collector.sh \
+        -C "$WHEELS" deps project \
+        -C "$ROOT" --transform 's,^scenarios,project/scenarios,' scenarios
+}
+build() { docker build --network "$NETWORK" --build-arg "BASE_IMAGE=$BASE_IMAGE" "$@" - >&2; }
+# the installed dependencies get a tag of their own, so `docker image prune`
+# keeps them (they are the slow layer: a rebuild of the project reuses them)
+DEPS_IMAGE="wavebed-deps:$(printf '%s %s' "$STAMP" "$BASE_IMAGE" | sha256sum | cut -c1-12)"
+log "docker build $DEPS_IMAGE (the dependencies, network: $NETWORK)"
+context | build --target deps --tag "$DEPS_IMAGE"
 log "docker build $IMAGE (network: $NETWORK)"
-tar -c --owner=0 --group=0 \
-    -C "$HERE" Dockerfile rerun-collector.sh \
-    -C "$WHEELS" deps project \
-    -C "$ROOT" --transform 's,^scenarios,project/scenarios,' scenarios |
-    docker build --network "$NETWORK" --build-arg "BASE_IMAGE=$BASE_IMAGE" --tag "$IMAGE" - >&2
+context | build --tag "$IMAGE"
 log "$IMAGE built in $((SECONDS - began)) s"

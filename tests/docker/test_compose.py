@@ -97,7 +97,9 @@ def test_stopping_the_project_mid_run_leaves_readable_partial_results(project):
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == 130, output[-3000:]
-    assert time.monotonic() - began < 60
+    stopped_in = time.monotonic() - began
+    assert stopped_in < 60
+    print(f"Ctrl-C to exit: {stopped_in:.1f} s")
     summary = load_json(project.out / "summary.json")
     assert summary["ended_by"] == "interrupted"
     assert 1000 < summary["steps"] < 60_000
