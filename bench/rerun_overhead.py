@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import statistics
 import subprocess
@@ -146,7 +147,8 @@ def realtime(scenario_path: Path, t_end: float, repeats: int, tmp: Path) -> dict
                 role: {**split[role]["timing"], "packets_late": split[role]["packets_late"]}
                 for role in ("robot", "controller")
             }
-            out["runs"].append({"rerun": sink, **out[sink]})
+            load = os.getloadavg()[0]  # a shared machine: say how busy it was
+            out["runs"].append({"rerun": sink, "load_1min": load, **out[sink]})
             if sink == "save":
                 out["rrd_bytes"] = (target / "run.rrd").stat().st_size
     return out
@@ -197,7 +199,7 @@ def main() -> None:
         sink = run["rerun"]
         for role, t in ((r, run[r]) for r in ("robot", "controller")):
             print(
-                f"realtime --rerun {sink:4} {role:10} within 0.5 ms "
+                f"realtime --rerun {sink:4} {role:10} (load {run['load_1min']:.1f}) within 0.5 ms "
                 f"{100 * t['within_0.5ms_fraction']:.2f} % | p50 {t['lateness_p50_us']:.0f} "
                 f"p99 {t['lateness_p99_us']:.0f} max {t['lateness_max_us']:.0f} µs | "
                 f"misses {t['deadline_misses']} | late packets {t['packets_late']}"

@@ -209,45 +209,55 @@ class SideRecorder:
 
 
 class ProxyRecorder:
-    """The proxy's log: per packet its release tick and delay; the counters."""
+    """The proxy's log: per packet its release tick and delay; the counters. In real
+    time the sends are jobs too, one per stamped packet, so no forward waits long."""
 
-    def __init__(self, rec, scenario: Scenario, proxy, delay_of: dict[str, str]):
+    def __init__(self, rec, scenario: Scenario, proxy, delay_of: dict[str, str], realtime: bool):
         self.rec, self.scenario, self.proxy = rec, scenario, proxy
         self.pending: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
         self.count = 0
-        self.delay_of = delay_of
+        self.delay_of, self.drain = delay_of, not realtime
+        self.jobs: list = []
         for role, direction in proxy.directions.items():
             direction.on_stamp = partial(self.stamped, role)
 
-    def stamped(self, role: str, sends: np.ndarray, releases: np.ndarray) -> None:
+    def stamped(self, role: str, sends, releases) -> None:
         self.pending.setdefault(role, []).append((np.array(sends), np.array(releases)))
         self.count += len(releases)
-        if self.count >= WINDOW:
-            self.flush()
+        if self.jobs and not self.drain:
+            self.jobs.pop(0)()
+        elif self.count >= WINDOW:
+            self._queue()
+        while self.drain and self.jobs:
+            self.jobs.pop(0)()
 
-    def flush(self) -> None:
+    def _queue(self) -> None:
         from wavebed.analysis import requested_delays
 
         dt, report = self.scenario.dt, self.proxy.report()["directions"]
         for role, parts in self.pending.items():
             ch = self.delay_of[role]
-            sends, releases = (np.concatenate(x) for x in zip(*parts, strict=True))
+            sends, releases = (np.concatenate(x).astype(np.int64) for x in zip(*parts, strict=True))
+            if not releases.size:
+                continue
             requested = requested_delays(self.scenario, releases * dt)[ch]
             applied = (releases - sends) * dt
             cols = {f"/netem/{ch}/requested": requested, f"/netem/{ch}/applied": applied}
-            send_scalars(self.rec, releases, dt, cols)
+            self.jobs.append(partial(send_scalars, self.rec, releases, dt, cols))
             counters = next(v for k, v in report.items() if k.startswith(f"{role}->"))
             counts = {
                 f"/netem/{ch}/packets/{k}": np.array([float(v)])
                 for k, v in counters.items()
                 if isinstance(v, int) and not k.endswith("_ticks")
             }
-            send_scalars(self.rec, releases[-1:], dt, counts)
+            self.jobs.append(partial(send_scalars, self.rec, releases[-1:], dt, counts))
         self.pending.clear()
         self.count = 0
 
     def close(self) -> None:
-        self.flush()
+        self._queue()
+        while self.jobs:
+            self.jobs.pop(0)()
         close(self.rec)
 
 
@@ -268,7 +278,7 @@ def proxy_recorder(proxy, scenario: Scenario, options) -> ProxyRecorder | None:
         return None
     from netem.node import DELAY_OF
 
-    return ProxyRecorder(rec, scenario, proxy, DELAY_OF)
+    return ProxyRecorder(rec, scenario, proxy, DELAY_OF, options.mode == "realtime")
 
 
 PARTS = ("robot", "controller", "netem", "analysis")
