@@ -1,0 +1,25 @@
+"""Numerics do not move: every shipped scenario gives the recorded bits.
+
+The reference hashes (``tests/reference/signal_hashes.json``) were recorded by
+``tests/reference/record_signal_hashes.py`` before the architecture was
+reshaped (issue #10), in-process and in split virtual time over Zenoh. A
+deliberate numeric change re-records them in its own commit and says why.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from tests.reference.record_signal_hashes import MODES, OUT, ROOT, run_mode
+
+REFERENCE = json.loads(OUT.read_text())
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", sorted(MODES))
+@pytest.mark.parametrize("name", sorted(REFERENCE))
+def test_shipped_scenario_signals_equal_the_recorded_hashes(name, mode, tmp_path):
+    scenario = ROOT / "scenarios" / f"{name}.toml"
+    assert run_mode(scenario, mode, tmp_path) == REFERENCE[name][mode]
