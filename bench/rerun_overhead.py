@@ -33,9 +33,9 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from wavebed.config import load_scenario
-from wavebed.results import write_run
-from wavebed.sim import simulate
+from wavebed.analysis.results import write_run
+from wavebed.core.scenario import load_scenario
+from wavebed.inprocess import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -45,7 +45,7 @@ TARGET_RATIO = 1.15
 def in_process(scenario_path: Path, repeats: int, tmp: Path) -> dict:
     import rerun  # noqa: F401  (the one-time import, outside the timed region)
 
-    from wavebed.recording import log_sim
+    from wavebed.recording.record import log_sim
 
     scenario = load_scenario(scenario_path)
     times: dict[str, list[float]] = {"off": [], "save": []}
@@ -97,8 +97,8 @@ def live_side_cost(scenario_path: Path, tmp: Path) -> dict:
     """Feed a real run's rows, tick by tick, to a real-time SideRecorder."""
     import rerun as rr
 
-    from wavebed.recording import SideRecorder, close, open_stream
-    from wavebed.signals import SignalLog
+    from wavebed.core.signals import SignalLog
+    from wavebed.recording.record import SideRecorder, close, open_stream
 
     scenario = load_scenario(scenario_path)
     raw = simulate(scenario)

@@ -16,8 +16,8 @@ import json
 import platform
 from pathlib import Path
 
-from wavebed.config import load_scenario
-from wavebed.sim import simulate
+from wavebed.core.scenario import load_scenario
+from wavebed.inprocess import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ("paper_fig6", "paper_fig7", "paper_fig8", "paper_fig9")

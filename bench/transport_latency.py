@@ -43,10 +43,12 @@ from typing import Any
 
 import numpy as np
 
-from wavebed.transport import Transport, TransportClosed, free_port, key
-from wavebed.transport_udp import UdpTransport
-from wavebed.transport_zenoh import ZenohTransport
-from wavebed.wire import Channel, Flag, Frame, encode, run_id_from_name
+from wavebed.core.run import run_id_from_name
+from wavebed.split.session import key
+from wavebed.split.wire import Channel, Flag, Frame, encode
+from wavebed.transport.base import Transport, TransportClosed, free_port
+from wavebed.transport.udp_transport import UdpTransport
+from wavebed.transport.zenoh_transport import ZenohTransport
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_OUT = ROOT / "bench" / "results" / "transport_latency.json"

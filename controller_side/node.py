@@ -5,14 +5,12 @@ from __future__ import annotations
 import numpy as np
 
 from controller_side.side import ControllerSide
-from robot_side.robots import load_model
-from wavebed.config import Scenario
-from wavebed.messages import uplink_width
+from wavebed.core.messages import uplink_width
+from wavebed.core.scenario import Scenario
 
 
-def build(scenario: Scenario):
-    """(block, width of what it receives, status text function)."""
-    n = load_model(scenario.robot.urdf).nv  # the controller needs the joint count only
+def build(scenario: Scenario, n: int):
+    """(block, width of what it receives, status text function) for ``n`` joints."""
     block = ControllerSide(scenario, n)
 
     def status() -> str:

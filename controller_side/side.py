@@ -16,8 +16,8 @@ import numpy as np
 
 from controller_side.controllers import PositionFeedbackController, StateController
 from controller_side.wave_end import ControllerWaveEnd
-from wavebed.config import Scenario, joint_vector
-from wavebed.loss import Reconstructor
+from wavebed.core.loss import Reconstructor
+from wavebed.core.scenario import Scenario, joint_vector
 
 
 class ControllerSide:

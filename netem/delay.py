@@ -19,8 +19,8 @@ from typing import Protocol
 
 import numpy as np
 
-from wavebed.config import DelayConfig
-from wavebed.schema import ScenarioError
+from wavebed.core.scenario import DelayConfig
+from wavebed.core.schema import ScenarioError
 
 
 class DelayModel(Protocol):

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 
-from wavebed.config import ImpairmentConfig
+from wavebed.core.scenario import ImpairmentConfig
 
 MASK = (1 << 64) - 1
 CHANNEL_CODE = {"T1": 1, "T2": 2}

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from netem.delay import make_delay
 from netem.impairments import Impairments
 from netem.release import ReleaseSchedule
-from wavebed.config import ImpairmentConfig, Scenario
+from wavebed.core.scenario import ImpairmentConfig, Scenario
 
 
 @dataclass

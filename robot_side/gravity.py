@@ -16,8 +16,8 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from wavebed.config import RobotConfig
-from wavebed.schema import ScenarioError
+from wavebed.core.scenario import RobotConfig
+from wavebed.core.schema import ScenarioError
 
 
 class ExactGravity:

@@ -6,13 +6,14 @@ import numpy as np
 
 from robot_side.robots import load_model
 from robot_side.side import RobotSide
-from wavebed.config import Scenario, joint_vector
-from wavebed.messages import downlink_width
+from wavebed.core.messages import downlink_width
+from wavebed.core.scenario import Scenario, joint_vector
 
 
-def build(scenario: Scenario):
+def build(scenario: Scenario, n: int):
     """(block, width of what it receives, status text function)."""
     model = load_model(scenario.robot.urdf)
+    assert model.nv == n, f"the robot model has {model.nv} joints, not {n}"
     block = RobotSide(scenario, model)
     qd = joint_vector(scenario.controller.qd, model.nv, "controller.qd")
 

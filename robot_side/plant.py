@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-INTEGRATORS = ("rk4", "semi_implicit_euler")  # the names robot.integrator accepts
+from wavebed.core.scenario import INTEGRATORS
 
 
 class Plant:
@@ -45,6 +45,8 @@ class Plant:
         self.damping = damping
         self.q = np.array(q0, dtype=float)
         self.v = np.array(v0, dtype=float)
+        if integrator not in INTEGRATORS:
+            raise ValueError(f"integrator {integrator!r}: expected one of {INTEGRATORS}")
         self._advance = self._rk4 if integrator == "rk4" else self._semi_implicit
 
     def step(self, tau: np.ndarray) -> None:

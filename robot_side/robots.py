@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pinocchio as pin
 
-from wavebed.schema import ScenarioError
+from wavebed.core.schema import ScenarioError
 
 SHIPPED = {"omni": Path(__file__).parent / "urdf" / "phantom_omni.urdf"}
 ERD_ALIASES = {"ur5": "ur5_robot", "ur3": "ur3_robot", "ur10": "ur10_robot"}

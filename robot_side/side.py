@@ -23,8 +23,8 @@ import pinocchio as pin
 from robot_side.gravity import make_compensation
 from robot_side.plant import Plant
 from robot_side.wave_end import ExternalTorque, RobotWaveEnd
-from wavebed.config import Scenario, joint_vector
-from wavebed.loss import Reconstructor
+from wavebed.core.loss import Reconstructor
+from wavebed.core.scenario import Scenario, joint_vector
 
 
 class RobotSide:

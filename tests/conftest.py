@@ -14,9 +14,10 @@ from typing import Any
 import numpy as np
 import pytest
 
-from wavebed.config import Scenario, joint_vector, load_scenario
-from wavebed.results import complete_signals, summarize
-from wavebed.sim import RawRun, simulate
+from wavebed.analysis.results import complete_signals, summarize
+from wavebed.core.run import RawRun
+from wavebed.core.scenario import Scenario, joint_vector, load_scenario
+from wavebed.inprocess import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"

@@ -1,4 +1,4 @@
-"""The tree stays clean under the project's linters (ruff, mypy)."""
+"""The tree stays clean under the project's linters (ruff, mypy, import-linter)."""
 
 import shutil
 import subprocess
@@ -31,3 +31,10 @@ def test_ruff_format_is_clean():
 def test_mypy_is_clean():
     result = _run(_tool("mypy"))
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_import_contracts_hold():
+    """Layers point one way (pyproject.toml [tool.importlinter], docs/DESIGN.md §1)."""
+    result = _run(_tool("lint-imports"))
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "0 broken" in result.stdout, result.stdout

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from controller_side.wave_end import ControllerWaveEnd
-from wavebed.scattering import waves
+from wavebed.core.scattering import waves
 
 # A few flops per output: errors are a few ulps of |yc| + b|uc| (measured
 # ≤ 5e-16 relative); 1e-13 leaves ample headroom.

@@ -26,7 +26,8 @@ from pathlib import Path
 import numpy as np
 import zenoh
 
-from wavebed import wire
+from wavebed.core.run import run_id_from_name
+from wavebed.split import wire
 
 ROBOT_IN_WIDTH = 3  # z1 of the 3-joint Omni
 CONTROLLER_IN_WIDTH = 6  # v1 and q, position feedback
@@ -34,7 +35,7 @@ CONTROLLER_IN_WIDTH = 6  # v1 and q, position feedback
 
 def frames(run: str, channel: wire.Channel, width: int) -> list[bytes]:
     """Frames for one inbox: four malformed, then one a receiver would use."""
-    run_id = wire.run_id_from_name(run)
+    run_id = run_id_from_name(run)
 
     def frame(run_id: int, value: float) -> bytes:
         return wire.encode(

@@ -88,7 +88,7 @@ def test_each_config_is_valid_for_zenoh_and_secures_the_link(made, role):
     else:
         assert f'"user":"{role}"' in usrpwd
     # our endpoint settings still apply: the file leaves them alone
-    from wavebed.transport_zenoh import zenoh_config
+    from wavebed.transport.zenoh_transport import zenoh_config
 
     merged = zenoh_config(["tls/0.0.0.0:7447"], [], made / role / "zenoh.json5")
     assert merged.get_json("listen/endpoints") == '["tls/0.0.0.0:7447"]'

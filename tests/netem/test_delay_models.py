@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from netem.delay import PAPER_PRESETS, SinusoidDelay, TraceDelay, make_delay
-from wavebed.config import DelayConfig
-from wavebed.schema import ScenarioError
+from wavebed.core.scenario import DelayConfig
+from wavebed.core.schema import ScenarioError
 
 T = np.linspace(0.0, 12.0, 12001)
 

@@ -11,7 +11,7 @@ from netem.delay import ConstantDelay, RandomDelay
 from netem.impairments import Impairments, uniform
 from netem.link import Link
 from netem.release import ReleaseSchedule
-from wavebed.config import BlackoutConfig, GilbertElliottConfig, ImpairmentConfig
+from wavebed.core.scenario import BlackoutConfig, GilbertElliottConfig, ImpairmentConfig
 
 DT = 0.001
 N = 100_000

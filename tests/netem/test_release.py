@@ -15,9 +15,9 @@ import math
 import numpy as np
 import pytest
 
-from netem.channel import Channel
 from netem.delay import PAPER_PRESETS, ConstantDelay, SinusoidDelay
 from netem.link import Link
+from netem.loopback import LoopbackChannel
 from netem.release import TICK_TOLERANCE, ReleaseSchedule
 
 DT = 0.001
@@ -47,7 +47,7 @@ def expected_send_tick(delay, k: int) -> int:
 
 def _seen_send_ticks(delay, send_first: bool = True) -> list[int]:
     """Drive a channel with payload = send tick + 1 and read back what is in use."""
-    channel = Channel(Link.delay_only(delay, DT), 1)
+    channel = LoopbackChannel(Link.delay_only(delay, DT), 1)
     seen = []
     for k in range(TICKS):
         if send_first:  # worst case for causality: the tick-k sample is already pushed
@@ -73,7 +73,7 @@ def test_receiver_sees_newest_sample_sent_at_or_before_k_minus_T_of_k(name, send
 @pytest.mark.parametrize("name", list(SLOW_DELAYS))
 def test_receiver_gets_zeros_before_the_first_release(name):
     delay = SLOW_DELAYS[name]
-    channel = Channel(Link.delay_only(delay, DT), 2)
+    channel = LoopbackChannel(Link.delay_only(delay, DT), 2)
     first = ReleaseSchedule(delay, DT).release_tick(0)
     for k in range(first + 1):
         channel.send(k, np.full(2, k + 1.0))

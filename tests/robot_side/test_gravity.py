@@ -9,8 +9,8 @@ import pytest
 
 from robot_side.gravity import ExactGravity, NoCompensation, Paper36Gravity, make_compensation
 from robot_side.robots import load_model
-from wavebed.config import Paper36Config, RobotConfig
-from wavebed.schema import ScenarioError
+from wavebed.core.scenario import Paper36Config, RobotConfig
+from wavebed.core.schema import ScenarioError
 
 
 def test_omni_model_gravity_equals_paper_formula_36_for_random_q():

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from robot_side.wave_end import ExternalTorque, RobotWaveEnd
-from wavebed.scattering import power_pair, waves
+from wavebed.core.scattering import power_pair, waves
 
 # A few flops from the inputs: a few ulps of |τs| + b|q̇| (measured ≤ 4e-16
 # relative); 1e-13 leaves ample headroom.

@@ -8,7 +8,7 @@ import shutil
 import pytest
 
 from robot_side.robots import load_model, urdf_path
-from wavebed.schema import ScenarioError
+from wavebed.core.schema import ScenarioError
 
 
 @pytest.mark.parametrize(("name", "nv"), [("omni", 3), ("ur5", 6), ("panda", 9)])

@@ -11,7 +11,7 @@ import numpy as np
 
 from tests.split.helpers import ROOT
 from tests.split.test_split_processes import finish, start
-from wavebed.launch import free_port
+from wavebed.transport.base import free_port
 
 SCENARIO = ROOT / "scenarios" / "paper_fig8.toml"
 

@@ -14,9 +14,10 @@ import numpy as np
 import pytest
 
 from tests.split.helpers import ROOT, load_signals, sim
-from wavebed import wire
-from wavebed.launch import free_port
-from wavebed.transport_zenoh import ZenohTransport
+from wavebed.core.run import run_id_from_name
+from wavebed.split import wire
+from wavebed.transport.base import free_port
+from wavebed.transport.zenoh_transport import ZenohTransport
 
 SCENARIO = ROOT / "scenarios" / "paper_fig8.toml"
 
@@ -155,7 +156,7 @@ def test_bad_frames_are_rejected_counted_and_never_reach_the_plant(tmp_path):
             *overrides,
         ),
     ]
-    frames = _bad_frames(wire.run_id_from_name(run))
+    frames = _bad_frames(run_id_from_name(run))
     sent = 0
     with ZenohTransport((), (f"tcp/127.0.0.1:{robot_port}",)) as attacker:
         time.sleep(1.0)  # the robot is up and waiting for the controller

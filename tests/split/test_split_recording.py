@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests.recording.rrd_helpers import read_rrd
 from tests.split.helpers import ROOT, load_signals, run_cli
-from tests.wavebed.rrd_helpers import read_rrd
-from wavebed import wire
+from wavebed.core.run import run_hex, run_id_from_name
 
 SCENARIO = ROOT / "scenarios" / "paper_fig9.toml"
 PROXY_ONLY = ("/netem/T1/applied", "/netem/T2/applied", "/netem/T1/packets/forwarded")
@@ -41,7 +41,7 @@ def test_split_run_merges_robot_controller_and_proxy_into_one_recording(tmp_path
     rec = read_rrd(tmp_path / "run.rrd")
     # one recording: the run's id, from all three processes (and the merge's analysis)
     assert [(r.application_id, r.recording_id) for r in rec.recordings] == [
-        ("wavebed", wire.run_hex(wire.run_id_from_name(run)))
+        ("wavebed", run_hex(run_id_from_name(run)))
     ]
     assert len(rec.blueprints) == 1  # sent by the robot node only
     for entity in ("/robot/joint/0/q", "/controller/joint/0/uc", *PROXY_ONLY, "/energy/S"):

@@ -1,0 +1,84 @@
+"""Analysis after the loop: wave energy in flight, the storage function, the verdict."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from wavebed.analysis.metrics import in_flight_energy, verdict
+from wavebed.core.scenario import scenario_from_dict
+
+QD = [0.4, 0.5, 0.3]
+
+
+def _scenario(**delay):
+    return scenario_from_dict({"controller": {"qd": QD}, "delay": delay})
+
+
+@pytest.mark.parametrize("ticks", [1, 7, 300])
+def test_in_flight_energy_of_a_constant_delay_is_the_last_T_seconds_of_samples(ticks):
+    # ½∫_{t−T}^{t}|x|² (Thm 1's storage): samples s in (k − D, k] are still on the wire
+    s = _scenario(T1={"value": ticks * 0.001})
+    sent = np.random.default_rng(5).normal(size=(1000, 3))
+    got = in_flight_energy(s, sent, "T1")
+    per_sample = 0.5 * 0.001 * np.sum(sent**2, axis=1)
+    expected = np.array([per_sample[max(0, k - ticks + 1) : k + 1].sum() for k in range(1000)])
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15)
+
+
+def test_in_flight_energy_follows_a_time_varying_delay():
+    # with (37), the samples on the wire at tick k are those sent after the one
+    # in use, k − σ(k) = T1_eff/dt, and T1(k) ≤ T1_eff < T1(k) + dt (release rule)
+    s = scenario_from_dict({"controller": {"qd": QD}, "delay": {"T1": {"kind": "paper37"}}})
+    ones = np.ones((6000, 1))
+    count = in_flight_energy(s, ones, "T1") / (0.5 * 0.001)  # samples in flight
+    t = np.arange(6000) * 0.001
+    ticks = (0.15 + 0.10 * np.sin(2 / 3 * np.pi * t)) / 0.001  # (37), in ticks
+    arrived = t >= 0.25  # T1(0) = 0.15 s; before the first release all samples are in flight
+    np.testing.assert_allclose(count[~arrived & (t < 0.15)], np.arange(150) + 1, rtol=1e-12)
+    assert np.all(count[arrived] >= ticks[arrived] - 1e-6)
+    assert np.all(count[arrived] < ticks[arrived] + 1 + 1e-6)
+
+
+def test_storage_terms_add_up_per_architecture(run_scenario):
+    for name, with_channel in (("paper_fig6", True), ("paper_fig7", True), ("paper_fig8", False)):
+        sig = run_scenario(name, "t_end=2").sig
+        parts = sig["kinetic_energy"] + sig["spring_energy"]
+        if with_channel:
+            parts = parts + sig["channel_energy"]
+        np.testing.assert_allclose(sig["S"], parts, rtol=1e-15, atol=0)
+
+
+def _signals(q_end, qdot_end, rows=100):
+    q = np.tile(np.array(QD) + 0.2, (rows, 1))
+    q[-10:] = q_end
+    qdot = np.zeros((rows, 3))
+    qdot[-1] = qdot_end
+    return {"q": q, "qdot": qdot, "S": np.linspace(1.0, 0.0, rows)}
+
+
+@pytest.mark.parametrize(
+    ("q_end", "qdot_end", "diverged", "status"),
+    [
+        (np.array(QD) + 0.009, 0.0, False, "converged"),  # converge_tol = 0.01 rad
+        (np.array(QD) + 0.011, 0.0, False, "bounded"),
+        (np.array(QD), 0.02, False, "bounded"),  # velocity_tol = 0.01 rad/s
+        (np.array(QD), 0.0, True, "diverged"),
+        (np.array([np.nan, 0.5, 0.3]), 0.0, False, "diverged"),
+    ],
+)
+def test_verdict_thresholds(q_end, qdot_end, diverged, status):
+    s = _scenario()
+    v = verdict(s, _signals(q_end, qdot_end), diverged)
+    assert v["status"] == status
+
+
+def test_verdict_reports_settling_time_and_storage_rise():
+    s = _scenario()
+    sig = _signals(np.array(QD), 0.0)
+    sig["S"] = np.array([1.0, 0.8, 0.9, 0.5] + [0.4] * 96)
+    v = verdict(s, sig, False)
+    assert v["settling_time"] == pytest.approx(0.090)  # error within 0.01 rad from tick 90
+    assert v["storage_max_rise"] == pytest.approx(0.1)  # 0.8 → 0.9
+    assert (v["storage_initial"], v["storage_final"]) == (1.0, 0.4)
+    assert v["final_error"] == [0.0, 0.0, 0.0]

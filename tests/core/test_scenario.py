@@ -1,0 +1,155 @@
+"""Scenario loading: typed frozen config, overrides, path resolution, one-line errors."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import pytest
+
+from wavebed.core.scenario import load_scenario, scenario_from_dict
+from wavebed.core.schema import ScenarioError, parse_override, set_path
+
+MINIMAL = {"controller": {"qd": [0.1, 0.2, 0.3]}}
+
+
+def test_every_shipped_scenario_loads(scenarios_dir):
+    names = sorted(p.stem for p in scenarios_dir.glob("*.toml"))
+    assert names == [
+        "lossy_fig8",
+        "paper_direct",
+        "paper_fig6",
+        "paper_fig6_offset",
+        "paper_fig7",
+        "paper_fig8",
+        "paper_fig9",
+    ]
+    for name in names:
+        s = load_scenario(scenarios_dir / f"{name}.toml")
+        assert s.name == name
+        assert s.controller.qd == (0.4, 0.5, 0.3)  # Sec. V: qd = [0.4, 0.5, 0.3] rad
+
+
+def test_paper_gains_are_in_si_units(scenarios_dir):
+    # Sec. V, mN·m → N·m: K1 = 40, K2 = diag(400, 600, 600), b = 40 for Fig. 6
+    s = load_scenario(scenarios_dir / "paper_fig6.toml")
+    assert (s.controller.K1, s.controller.K2, s.controller.b) == (0.040, (0.4, 0.6, 0.6), 0.040)
+    assert (s.delay.T1.value, s.delay.T2.value) == (0.3, 0.2)  # Sec. V: T1 = 0.3 s, T2 = 0.2 s
+
+
+def test_scenario_is_frozen():
+    s = scenario_from_dict(MINIMAL)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        s.t_end = 1.0  # type: ignore[misc]
+
+
+def test_overrides_are_toml_values_and_bare_strings(scenarios_dir):
+    s = load_scenario(
+        scenarios_dir / "paper_fig6.toml",
+        [
+            "t_end=2",
+            "robot.damping=0.1",
+            "robot.q0=[0, 0.1, 0]",
+            "controller.K2=0.3",
+            "delay.T1.kind=paper38",
+            "robot.gravity_compensation=paper36",  # bare string, no quotes
+            "name='renamed'",
+        ],
+    )
+    assert (s.t_end, s.steps) == (2.0, 2000)
+    assert s.robot.damping == 0.1
+    assert s.robot.q0 == (0.0, 0.1, 0.0)
+    assert s.controller.K2 == 0.3
+    assert s.delay.T1.kind == "paper38"
+    assert s.robot.gravity_compensation == "paper36"
+    assert s.name == "renamed"
+
+
+def test_parse_override_splits_at_the_first_equals_sign():
+    assert parse_override("robot.urdf=a=b.urdf") == ("robot.urdf", "a=b.urdf")
+    assert parse_override(" t_end = 5 ") == ("t_end", 5)
+
+
+def test_relative_paths_in_a_file_are_taken_from_its_folder(tmp_path, monkeypatch):
+    folder = tmp_path / "exp"
+    folder.mkdir()
+    (folder / "trace.csv").write_text("0,0.1\n1,0.2\n")
+    (folder / "s.toml").write_text(
+        '[controller]\nqd = [0.1]\n[delay.T1]\nkind = "trace"\nfile = "trace.csv"\n'
+    )
+    monkeypatch.chdir(tmp_path)  # not the scenario's folder
+    s = load_scenario("exp/s.toml")
+    assert s.delay.T1.file == str((folder / "trace.csv").resolve())
+
+
+def test_relative_paths_in_overrides_are_taken_from_the_working_directory(tmp_path, monkeypatch):
+    (tmp_path / "mine.urdf").write_text("<robot/>")
+    monkeypatch.chdir(tmp_path)
+    s = load_scenario(
+        _write(tmp_path / "s.toml", "[controller]\nqd = [0.1]\n"), ["robot.urdf=mine.urdf"]
+    )
+    assert s.robot.urdf == str(tmp_path / "mine.urdf")
+    # a robot name is not a path and stays as it is
+    assert load_scenario(tmp_path / "s.toml", ["robot.urdf=ur5"]).robot.urdf == "ur5"
+
+
+def _write(path, text):
+    path.write_text(text)
+    return path
+
+
+def _with(key: str, value):
+    """MINIMAL with one dotted key set."""
+    data = {"controller": dict(MINIMAL["controller"])}
+    set_path(data, key, value)
+    return data
+
+
+BAD_VALUES = [
+    ("robot.dampign", 0.1, "robot.dampign: unknown key (did you mean 'robot.damping'?)"),
+    ("t_ned", 1, "t_ned: unknown key (did you mean 't_end'?)"),
+    ("robot.damping", "lots", "robot.damping: expected a number, got string 'lots'"),
+    ("robot.damping", True, "robot.damping: expected a number, got boolean True"),
+    ("robot.substeps", 1.5, "robot.substeps: expected a whole number, got 1.5"),
+    ("robot.q0", 0.1, "robot.q0: expected a list of numbers, got 0.1"),
+    ("controller.qd", [0.1, "x"], "controller.qd[1]: expected a number, got string 'x'"),
+    ("controller.qd", [], "controller.qd: must be a list of joint angles"),
+    ("robot", 3, "robot: expected a table, got 3"),
+    ("delay.T1.value", -0.1, "delay.T1.value: must be >= 0 s"),
+    ("delay.T2.value", math.inf, "delay.T2.value: must be a finite number"),
+    (
+        "delay.T1",
+        {"kind": "sinusoid", "offset": 0.1, "amplitude": 0.2},
+        "delay.T1.offset: must be >= amplitude",
+    ),
+    ("delay.T1.kind", "trace", "delay.T1.file: must be a CSV file"),
+    ("delay.T1.kind", "gaussian", "delay.T1.kind: must be one of"),
+    ("controller.b", 0.0, "controller.b: must be > 0"),
+    ("controller.b", -0.04, "controller.b: must be > 0"),
+    ("controller.K2", [0.1, 0.0], "controller.K2: must be > 0"),
+    ("controller.d1", 1.2, "controller.d1: must be in (0, 1]"),
+    ("robot.damping", -0.1, "robot.damping: must be >= 0"),
+    ("architecture", "wave", "architecture: must be one of"),
+    ("dt", 0.0, "dt: must be a finite number > 0 s"),
+    ("t_end", math.inf, "t_end: must be a finite number > 0 s"),
+]
+
+
+@pytest.mark.parametrize(("key", "value", "message"), BAD_VALUES)
+def test_bad_scenario_raises_one_line_error_naming_the_key(key, value, message):
+    with pytest.raises(ScenarioError) as info:
+        scenario_from_dict(_with(key, value))
+    text = str(info.value)
+    assert text.startswith(message)
+    assert "\n" not in text
+
+
+def test_file_errors_name_the_file(tmp_path):
+    with pytest.raises(ScenarioError, match="no such scenario file"):
+        load_scenario(tmp_path / "missing.toml")
+    with pytest.raises(ScenarioError, match="not valid TOML"):
+        load_scenario(_write(tmp_path / "bad.toml", "t_end = = 3\n"))
+    with pytest.raises(ScenarioError, match=r"--set 'junk': expected KEY=VALUE"):
+        load_scenario(_write(tmp_path / "ok.toml", "[controller]\nqd = [0.1]\n"), ["junk"])
+    with pytest.raises(ScenarioError, match=r"robot\.q0: is a value, not a table"):
+        load_scenario(tmp_path / "ok.toml", ["robot.q0=[0]", "robot.q0.x=1"])

@@ -1,0 +1,155 @@
+"""Rerun recordings of in-process runs: real .rrd files written and read back.
+
+`wavebed sim --rerun save` logs the finished run in column batches; the file
+is read with rerun's own ``RrdReader`` and compared with ``signals.npz``.
+"""
+
+from __future__ import annotations
+
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from tests.recording.rrd_helpers import read_rrd
+from wavebed.cli import commands as cli
+from wavebed.core.run import run_id_from_name
+from wavebed.recording.record import parse_sink, recording_id
+from wavebed.recording.view import arm_ticks
+from wavebed.transport.base import free_port
+
+T_END = 2.0
+TICKS = 2000  # T_END / dt
+
+
+def _sim(tmp_path, scenario, *extra):
+    out = tmp_path / "out"
+    args = ["sim", str(scenario), "--out", str(out), "--quiet", "--no-figure"]
+    assert cli.main([*args, "--set", f"t_end={T_END}", *extra]) == 0
+    with np.load(out / "signals.npz") as data:
+        return out, {k: data[k] for k in data.files}
+
+
+@pytest.fixture(scope="module")
+def saved(tmp_path_factory, scenarios_dir):
+    out, sig = _sim(
+        tmp_path_factory.mktemp("sim"), scenarios_dir / "paper_fig8.toml", "--rerun=save"
+    )
+    return read_rrd(out / "run.rrd"), sig
+
+
+def test_sim_save_writes_one_recording_of_app_wavebed_with_its_blueprint(saved):
+    rec, _ = saved
+    assert [r.application_id for r in rec.recordings] == ["wavebed"]
+    assert len(rec.blueprints) == 1 and rec.blueprints[0].application_id == "wavebed"
+    entities = set(rec.rows)
+    for prefix in ("/robot/joint/", "/controller/joint/", "/netem/T1/", "/netem/T2/", "/energy/"):
+        assert any(e.startswith(prefix) for e in entities), prefix
+
+
+def test_sim_save_has_one_q_sample_per_tick_equal_to_signals_npz(saved):
+    rec, sig = saved
+    for j in range(3):
+        ticks, values = rec.series(f"/robot/joint/{j}/q")
+        assert np.array_equal(ticks, np.arange(TICKS))
+        assert np.array_equal(values, sig["q"][:, j])  # bit for bit
+    checks = {
+        "/robot/joint/1/tau_motor": sig["tau_motor"][:, 1],
+        "/controller/joint/2/z2": sig["z2"][:, 2],
+        "/netem/T2/requested": sig["T2"],
+        "/controller/T1_effective": sig["T1_effective"],
+        "/energy/S": sig["S"],
+        "/robot/energy/kinetic": sig["kinetic_energy"],
+    }
+    for entity, expected in checks.items():
+        _, values = rec.series(entity)
+        np.testing.assert_array_equal(values, expected, err_msg=entity)
+
+
+def test_sim_save_logs_the_set_point_next_to_q(saved, scenarios_dir):
+    from wavebed.core.scenario import load_scenario
+
+    qd = load_scenario(scenarios_dir / "paper_fig8.toml").controller.qd
+    for j, target in enumerate(qd):
+        _, values = saved[0].series(f"/controller/joint/{j}/qd")
+        assert len(values) == TICKS and np.all(values == target)
+
+
+def test_sim_save_draws_the_arm_at_50_hz(saved):
+    rec, _ = saved
+    expected = len(arm_ticks(0, TICKS, 0.001))
+    assert expected == TICKS // 20
+    assert rec.rows["/robot/arm/links"] == rec.rows["/robot/arm/joints"] == expected
+
+
+def test_sim_save_path_and_off_by_default(tmp_path, scenarios_dir):
+    target = tmp_path / "elsewhere" / "mine.rrd"
+    out, _ = _sim(tmp_path, scenarios_dir / "paper_fig6.toml", f"--rerun=save={target}")
+    assert target.stat().st_size > 0 and not (out / "run.rrd").exists()
+    out, _ = _sim(tmp_path / "off", scenarios_dir / "paper_fig6.toml")
+    assert not list(out.glob("*.rrd"))
+
+
+@pytest.mark.parametrize(
+    "good", ["off", "spawn", "connect", "connect=rerun+http://h:1/proxy", "save", "save=a/b.rrd"]
+)
+def test_parse_sink_accepts_the_four_sinks(good):
+    assert parse_sink(good) == good
+
+
+@pytest.mark.parametrize("bad", ["", "on", "save=", "spawn=x", "off=1", "safe"])
+def test_rerun_option_rejects_a_bad_sink_before_running(bad, scenarios_dir, capsys):
+    with pytest.raises(SystemExit):
+        cli.main(["sim", str(scenarios_dir / "paper_fig6.toml"), f"--rerun={bad}"])
+    assert "--rerun" in capsys.readouterr().err
+
+
+def test_recording_id_is_the_run_id_in_hex():
+
+    assert recording_id("lab-1") == f"{run_id_from_name('lab-1'):016x}"
+
+
+@pytest.mark.filterwarnings("ignore:RRD file has no footer")  # a live stream has none
+def test_sim_connect_streams_to_a_listening_viewer(tmp_path, scenarios_dir):
+    """A headless Rerun server (`rerun --port P --save FILE`) stands in for a viewer."""
+    port, received = free_port(), tmp_path / "received.rrd"
+    server = subprocess.Popen(
+        [sys.executable, "-m", "rerun", "--port", str(port), "--save", str(received)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline:
+            with socket.socket() as s:
+                if s.connect_ex(("127.0.0.1", port)) == 0:
+                    break
+            time.sleep(0.1)
+        url = f"rerun+http://127.0.0.1:{port}/proxy"
+        _, sig = _sim(tmp_path, scenarios_dir / "paper_fig9.toml", f"--rerun=connect={url}")
+        time.sleep(0.5)
+    finally:
+        server.send_signal(2)
+        server.wait(timeout=10)
+    rec = read_rrd(received)
+    ticks, values = rec.series("/robot/joint/2/q")
+    assert np.array_equal(ticks, np.arange(TICKS))
+    assert np.array_equal(values, sig["q"][:, 2])
+
+
+def test_sim_connect_to_no_viewer_warns_and_still_ends(tmp_path, scenarios_dir, capfd):
+    """A viewer that is not there must not hang the run at its end (bounded flush)."""
+    start = time.monotonic()
+    url = f"rerun+http://127.0.0.1:{free_port()}/proxy"  # nothing listens there
+    _, sig = _sim(tmp_path, scenarios_dir / "paper_fig6.toml", f"--rerun=connect={url}")
+    assert time.monotonic() - start < 20
+    assert "recording is incomplete" in capfd.readouterr().err
+    assert len(sig["q"]) == TICKS  # the results are written all the same
+
+
+def test_view_says_what_is_missing_when_a_directory_has_no_recording(tmp_path, capsys):
+    assert cli.main(["view", str(tmp_path)]) == 1
+    assert "--rerun save" in capsys.readouterr().err

@@ -1,0 +1,155 @@
+"""The theorems' conditions, evaluated for a scenario (``wavebed check``).
+
+- no wave reflection: K1 = b (Thm 1, Thm 3; [20]);
+- constant delays (Thm 1);
+- (19)/(20): Ṫ_i ≤ T̄_i < 1 and d_i² < 1 − T̄_i (Thm 2);
+- K2 < (K1 + Bn)/T_M with T_M = max_t (T1(t) + T2(t)) (Thm 3 with Bn = 0,
+  Corollary 1 with Bn > 0);
+- x_c(0) = q(0) for exact regulation (Thm 1; else lim q = qd − xc(0) + q(0), (18)).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from netem.delay import scenario_delay
+from wavebed.core.scenario import Scenario, joint_vector
+
+RELATIVE_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class Condition:
+    name: str
+    holds: bool
+    detail: str
+
+
+@dataclass(frozen=True)
+class Guarantee:
+    claim: str
+    applies: bool
+    conditions: tuple[Condition, ...]
+
+
+def _gain(value: float | tuple[float, ...], n: int, key: str) -> np.ndarray:
+    return joint_vector(value if isinstance(value, tuple) else (value,), n, key)
+
+
+def delay_bounds(scenario: Scenario) -> dict[str, float]:
+    """min and max T_i, max Ṫ_i and T_M = max(T1 + T2) over [0, t_end]."""
+    t = np.arange(scenario.steps + 1) * scenario.dt
+    t1, t2 = scenario_delay(scenario, "T1"), scenario_delay(scenario, "T2")
+    return {
+        "T1_min": t1.min_delay,
+        "T2_min": t2.min_delay,
+        "T1_max": t1.max_delay,
+        "T2_max": t2.max_delay,
+        "T1_rate": t1.max_rate,
+        "T2_rate": t2.max_rate,
+        "T_M": float(np.max(t1.over(t) + t2.over(t))),
+    }
+
+
+def conditions(scenario: Scenario, n: int) -> dict[str, Condition]:
+    """Every condition of the theorems, with the numbers behind it."""
+    c, bn = scenario.controller, scenario.robot.damping
+    K1, K2 = _gain(c.K1, n, "controller.K1"), _gain(c.K2, n, "controller.K2")
+    q0 = joint_vector(scenario.robot.q0, n, "robot.q0")
+    xc0 = joint_vector(c.xc0 or scenario.robot.q0, n, "controller.xc0")
+    d = delay_bounds(scenario)
+    out = {
+        "K1 = b": Condition(
+            "K1 = b (no wave reflection)",
+            bool(np.all(np.abs(K1 - c.b) <= RELATIVE_TOLERANCE * c.b)),
+            f"K1 = {_fmt(K1)}, b = {c.b:g}",
+        ),
+        "constant delays": Condition(
+            "constant delays",
+            # a falling trace has max Ṫ = 0 too: constant means min T = max T
+            d["T1_rate"] == 0
+            and d["T2_rate"] == 0
+            and d["T1_min"] == d["T1_max"]
+            and d["T2_min"] == d["T2_max"],
+            f"max|dT1/dt| = {d['T1_rate']:.4g}, max|dT2/dt| = {d['T2_rate']:.4g}, "
+            f"T1 in [{d['T1_min']:.4g}, {d['T1_max']:.4g}] s, "
+            f"T2 in [{d['T2_min']:.4g}, {d['T2_max']:.4g}] s",
+        ),
+        "xc(0) = q(0)": Condition(
+            "xc(0) = q(0)",
+            bool(np.array_equal(xc0, q0)),
+            f"xc(0) = {_fmt(xc0)}, q(0) = {_fmt(q0)}",
+        ),
+    }
+    for i, ch in ((1, "T1"), (2, "T2")):
+        rate, gain = d[f"{ch}_rate"], getattr(c, f"d{i}")
+        out[f"(20) d{i}"] = Condition(
+            f"(19)-(20): d{i}^2 < 1 - max dT{i}/dt",
+            rate < 1 and gain**2 < 1 - rate,
+            f"d{i}^2 = {gain**2:.4g}, 1 - max dT{i}/dt = {1 - rate:.4g}",
+        )
+    bound = (K1 + bn) / d["T_M"] if d["T_M"] > 0 else np.full(n, np.inf)
+    out["K2 bound"] = Condition(
+        "K2 < (K1 + Bn)/T_M",
+        bool(np.all(K2 < bound)),
+        f"K2 = {_fmt(K2)}, (K1 + Bn)/T_M = {_fmt(bound)} with Bn = {bn:g}, T_M = {d['T_M']:.4g} s",
+    )
+    return out
+
+
+def guarantees(scenario: Scenario, n: int) -> list[Guarantee]:
+    """Which of the paper's claims apply to this scenario."""
+    cond, arch = conditions(scenario, n), scenario.architecture
+    if arch == "direct":
+        return [
+            Guarantee("none: direct transmission has no delay-independent guarantee", False, ())
+        ]
+    if arch == "scattering":
+        base = (cond["K1 = b"], cond["constant delays"])
+        return [
+            Guarantee("Thm 1: passive; bounded; xc -> qd", _all(base), base),
+            Guarantee(
+                "Thm 1: q -> qd",
+                _all((*base, cond["xc(0) = q(0)"])),
+                (*base, cond["xc(0) = q(0)"]),
+            ),
+        ]
+    if arch == "scattering_gains":
+        gains = (cond["(20) d1"], cond["(20) d2"])
+        return [
+            Guarantee(
+                "Thm 2: passive; qdot and xc - qd bounded (no regulation)", _all(gains), gains
+            )
+        ]
+    pf = (cond["K1 = b"], cond["K2 bound"])
+    name = "Cor. 1" if scenario.robot.damping > 0 else "Thm 3"
+    return [Guarantee(f"{name}: bounded; qdot -> 0 and q -> qd", _all(pf), pf)]
+
+
+def report(scenario: Scenario, n: int) -> dict:
+    """Conditions and guarantees as plain data (for summary.json)."""
+    return {
+        "delay_bounds": delay_bounds(scenario),
+        "guarantees": [asdict(g) for g in guarantees(scenario, n)],
+    }
+
+
+def render(scenario: Scenario, n: int) -> str:
+    """Human-readable check, one guarantee per block."""
+    lines = [f"{scenario.name}: architecture {scenario.architecture}"]
+    for g in guarantees(scenario, n):
+        tag = "applies" if g.applies else ("none" if not g.conditions else "VIOLATED")
+        lines.append(f"  [{tag}] {g.claim}")
+        for c in g.conditions:
+            lines.append(f"      {'ok ' if c.holds else 'NO '} {c.name}: {c.detail}")
+    return "\n".join(lines)
+
+
+def _all(conds: tuple[Condition, ...]) -> bool:
+    return all(c.holds for c in conds)
+
+
+def _fmt(v: np.ndarray) -> str:
+    return "[" + ", ".join(f"{x:.4g}" for x in v) + "]"

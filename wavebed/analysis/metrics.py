@@ -1,0 +1,155 @@
+"""From raw per-tick signals to the theorem's storage function and a verdict.
+
+Runs after the loop, on the logged signals only, so every mode (in-process,
+split, real time) gets the same numbers from the same bits.
+
+Storage functions (with K2 = diag(K2_i)):
+- Thm 1 / Thm 2 (``scattering``, ``scattering_gains``):
+  S = ½q̇ᵀM(q)q̇ + ½(xc − qd)ᵀK2(xc − qd) + ½(∫_{t−T1}^t |v1|² + ∫_{t−T2}^t |z2|²);
+  the integrals are the wave energy in flight: dt·Σ|x_s|² over samples sent
+  at s ≤ k and not yet released at k.
+- Thm 3 / Cor. 1 (``position_feedback``): S = ½q̇ᵀM(q)q̇ + ½(q − qd)ᵀK2(q − qd).
+- ``direct`` (no theorem): ½q̇ᵀM(q)q̇ + ½(xc − qd)ᵀK2(xc − qd).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from netem.delay import scenario_delay
+from netem.link import Link
+from wavebed.core.scenario import Scenario, joint_vector
+
+STATUSES = ("converged", "bounded", "diverged")
+
+
+def storage_terms(scenario: Scenario, model: pin.Model, sig: dict[str, np.ndarray]) -> dict:
+    """Kinetic, spring and channel energies (J) and their sum S per tick."""
+    rows, n = sig["q"].shape
+    c = scenario.controller
+    K2 = joint_vector(c.K2 if isinstance(c.K2, tuple) else (c.K2,), n, "controller.K2")
+    qd = joint_vector(c.qd, n, "controller.qd")
+    data = model.createData()
+    kinetic = np.array(
+        [
+            pin.computeKineticEnergy(model, data, q, v)
+            for q, v in zip(sig["q"], sig["qdot"], strict=False)
+        ]
+    )
+    spring_state = sig["q"] if scenario.architecture == "position_feedback" else sig["xc"]
+    spring = 0.5 * np.sum(K2 * np.square(spring_state - qd), axis=1)
+    channel = np.zeros(rows)
+    if scenario.architecture != "direct":
+        channel = in_flight_energy(scenario, sig["v1"], "T1") + in_flight_energy(
+            scenario, sig["z2"], "T2"
+        )
+    with_channel = scenario.architecture in ("scattering", "scattering_gains")
+    storage = kinetic + spring + (channel if with_channel else 0.0)
+    return {
+        "kinetic_energy": kinetic,
+        "spring_energy": spring,
+        "channel_energy": channel,
+        "S": storage,
+    }
+
+
+def in_flight_energy(scenario: Scenario, sent: np.ndarray, channel: str) -> np.ndarray:
+    """½·dt·Σ|x_s|² over samples sent at s ≤ k and not yet delivered at k: the
+    link's first release of each sample (a lost one leaves at its undelayed
+    release: its energy is dissipated by the channel then)."""
+    rows, dt = sent.shape[0], scenario.dt
+    link = Link.for_channel(scenario, channel)
+    energy = 0.5 * dt * np.sum(np.square(sent), axis=1)
+    change = np.zeros(rows + 1)
+    change[:rows] += energy
+    leaves = np.array(
+        [min(link.releases(s), default=link.schedule.release_tick(s)) for s in range(rows)]
+    )
+    np.add.at(change, np.minimum(leaves, rows), -energy)
+    return np.cumsum(change)[:rows]
+
+
+def requested_delays(scenario: Scenario, t: np.ndarray) -> dict[str, np.ndarray]:
+    """T1(t), T2(t) as the scenario asks for them (s)."""
+    return {ch: scenario_delay(scenario, ch).over(t) for ch in ("T1", "T2")}
+
+
+def verdict(scenario: Scenario, sig: dict[str, np.ndarray], diverged: bool) -> dict:
+    """Status, final error, settling time and bounds of a finished run."""
+    ev, n = scenario.evaluation, sig["q"].shape[1]
+    qd = joint_vector(scenario.controller.qd, n, "controller.qd")
+    q_end, qdot_end = sig["q"][-1], sig["qdot"][-1]
+    finite = bool(np.all(np.isfinite(sig["q"])) and np.all(np.isfinite(sig["qdot"])))
+    error = np.max(np.abs(sig["q"] - qd), axis=1)
+    if diverged or not finite:
+        status = "diverged"
+    elif error[-1] <= ev.converge_tol and np.max(np.abs(qdot_end)) <= ev.velocity_tol:
+        status = "converged"
+    else:
+        status = "bounded"
+    above = np.nonzero(~(error <= ev.converge_tol))[0]
+    settled_at = 0 if above.size == 0 else int(above[-1]) + 1
+    storage = sig["S"]
+    rise = storage - np.minimum.accumulate(storage)
+    return {
+        "status": status,
+        "final_error": _floats(q_end - qd),
+        "final_velocity": _floats(qdot_end),
+        "max_abs_q": _num(np.max(np.abs(sig["q"]))),
+        "settling_time": None if settled_at >= len(error) else settled_at * scenario.dt,
+        "storage_initial": _num(storage[0]),
+        "storage_final": _num(storage[-1]),
+        "storage_max_rise": _num(np.max(rise)),
+    }
+
+
+def _num(x: float) -> float | None:
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _floats(v: np.ndarray) -> list[float | None]:
+    return [_num(x) for x in v]
+
+
+def channel_energy_balance(scenario: Scenario, sig: dict[str, np.ndarray]) -> np.ndarray:
+    """E(k), J: the energy the channel holds, from the power into it at both ports.
+
+    Wave architectures: E = dt·Σ ½(|v1|² − |z1|²) + ½(|z2|² − |v2|²), the power
+    into the channel at the robot port (τsᵀq̇, sent v1, received z1) plus at
+    the controller port (−ycᵀuc, sent z2, received v2, after the gains d of (21)).
+    ``direct`` has no waves: the same two port powers, dt·Σ τsᵀq̇ − ycᵀuc.
+    A passive channel keeps E ≥ 0; min E < 0 is energy the channel generated.
+    """
+    robot, controller = port_energies(scenario, sig)
+    return robot + controller
+
+
+def port_energies(scenario: Scenario, sig: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The passivity observer: energy into the channel so far at the robot port
+    and at the controller port, J (see :func:`channel_energy_balance`)."""
+    if scenario.architecture == "direct":
+        robot = np.sum(sig["tau_s"] * sig["qdot"], axis=1)
+        controller = -np.sum(sig["yc"] * sig["uc"], axis=1)
+    else:
+        robot = 0.5 * np.sum(np.square(sig["v1"]) - np.square(sig["z1"]), axis=1)
+        controller = 0.5 * np.sum(np.square(sig["z2"]) - np.square(sig["v2"]), axis=1)
+    return scenario.dt * np.cumsum(robot), scenario.dt * np.cumsum(controller)
+
+
+def safety(scenario: Scenario, sig: dict[str, np.ndarray]) -> dict:
+    """Safe-mode entries and time (s), from the robot's logged flag."""
+    safe = sig["safe_mode"] > 0.5
+    entries = int(np.sum(safe[1:] & ~safe[:-1]) + (safe[0] if safe.size else 0))
+    return {"safe_mode_entries": entries, "safe_mode_time_s": float(np.sum(safe)) * scenario.dt}
+
+
+def passivity(sig: dict[str, np.ndarray]) -> dict:
+    """Minimum energies of the passivity observer (negative: energy generated)."""
+    return {
+        name: _num(np.min(sig[name])) if sig[name].size else None
+        for name in ("channel_energy_balance", "robot_port_energy", "controller_port_energy")
+    }

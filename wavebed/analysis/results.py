@@ -1,0 +1,112 @@
+"""A run's result directory: summary.json, signals.npz, figure.png.
+
+Every file is written atomically (temporary file, then rename), so a run
+directory never holds half a file.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from wavebed.analysis import check
+from wavebed.analysis import metrics as analysis
+from wavebed.core.files import atomic_write
+from wavebed.core.run import RawRun
+from wavebed.core.scenario import Scenario
+
+
+def complete_signals(scenario: Scenario, raw: RawRun) -> dict[str, np.ndarray]:
+    """Raw signals plus time, requested delays and the storage terms."""
+    sig = dict(raw.signals)
+    t = np.arange(raw.steps) * scenario.dt
+    sig["t"] = t
+    sig.update(analysis.requested_delays(scenario, t))
+    sig.update(analysis.storage_terms(scenario, raw.model, sig))
+    sig["robot_port_energy"], sig["controller_port_energy"] = analysis.port_energies(scenario, sig)
+    sig["channel_energy_balance"] = sig["robot_port_energy"] + sig["controller_port_energy"]
+    return sig
+
+
+def summarize(scenario: Scenario, raw: RawRun, sig: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The summary.json content."""
+    summary: dict[str, Any] = {
+        "scenario": scenario.name,
+        "architecture": scenario.architecture,
+        **analysis.verdict(scenario, sig, raw.diverged),
+        "ended_by": raw.ended_by,
+        "t_end": raw.steps * scenario.dt,
+        "t_end_requested": scenario.t_end,
+        "steps": raw.steps,
+        "dt": scenario.dt,
+        "wall_time_s": raw.wall_time_s,
+        "real_time_factor": raw.steps * scenario.dt / raw.wall_time_s if raw.wall_time_s else None,
+        "robot_joints": int(sig["q"].shape[1]),
+        "passivity": analysis.passivity(sig),
+        "safety": analysis.safety(scenario, sig),
+        "network": raw.network,
+        "theory": check.report(scenario, int(sig["q"].shape[1])),
+        "config": scenario.to_dict(),
+    }
+    return summary
+
+
+def write_run(
+    out: Path,
+    scenario: Scenario,
+    raw: RawRun,
+    figure: bool = True,
+    extra: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Analyse a raw run and write its result directory; return the summary.
+
+    ``extra`` is merged into the summary (e.g. the split run's per-process reports).
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    sig = complete_signals(scenario, raw)
+    summary = {**summarize(scenario, raw, sig), **(extra or {})}
+    buffer = io.BytesIO()
+    np.savez(buffer, allow_pickle=False, **sig)
+    atomic_write(out / "signals.npz", buffer.getvalue())
+    if figure:
+        from wavebed.analysis.figure import paper_figure
+
+        atomic_write(out / "figure.png", paper_figure(scenario, sig, summary))
+    text = json.dumps(_clean(summary), indent=2, allow_nan=False)
+    atomic_write(out / "summary.json", text.encode())
+    return summary
+
+
+def _clean(value: Any) -> Any:
+    """Plain JSON: tuples and arrays as lists, NaN as null, ±inf as "inf"."""
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, list | tuple | np.ndarray):
+        return [_clean(v) for v in value]
+    if isinstance(value, float | np.floating):
+        if np.isnan(value):
+            return None
+        return float(value) if np.isfinite(value) else ("inf" if value > 0 else "-inf")
+    if isinstance(value, np.integer | np.bool_):
+        return value.item()
+    return value
+
+
+def human_summary(summary: dict[str, Any]) -> str:
+    """A few lines for the terminal."""
+    err = ", ".join("n/a" if e is None else f"{e:+.4f}" for e in summary["final_error"])
+    settle = summary["settling_time"]
+    lines = [
+        f"{summary['scenario']} [{summary['architecture']}]: {summary['status'].upper()}",
+        f"  t_end {summary['t_end']:.3f} s ({summary['steps']} ticks) in "
+        f"{summary['wall_time_s']:.2f} s wall = {summary['real_time_factor'] or 0:.0f}x real time",
+        f"  final error q - qd = [{err}] rad; max |q| = {summary['max_abs_q']}",
+        f"  settling (|q - qd| <= tol): {'never' if settle is None else f'{settle:.3f} s'}",
+    ]
+    for g in summary["theory"]["guarantees"]:
+        lines.append(f"  {'applies ' if g['applies'] else 'no      '} {g['claim']}")
+    return "\n".join(lines)

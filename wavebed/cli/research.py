@@ -1,0 +1,150 @@
+"""The research subcommands of ``wavebed``: sweep, compare, bench.
+
+wavebed sweep SCENARIO --grid KEY=start:stop:count [--grid ...] [--seeds N] [--jobs N]
+wavebed compare SCENARIO [--architectures a,b,c]
+wavebed bench [--quick] [--out DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+from wavebed.core.schema import ScenarioError
+
+COMMANDS = ("sweep", "compare", "bench")
+ROOT = Path(__file__).resolve().parents[2]  # the source checkout
+
+
+def add_commands(sub, scenario_args: Callable[[argparse.ArgumentParser], None]) -> None:
+    """Add the three subparsers to the ``wavebed`` parser."""
+    jobs = max(1, os.cpu_count() or 1)
+    sweep = sub.add_parser(
+        "sweep",
+        help="run a scenario over a parameter grid in parallel; writes sweep.csv and map.png",
+        description="Run the in-process engine over the product of the grids (and seeds) in "
+        "worker processes; write sweep.csv (one row per run) and map.png (a stability map "
+        "with the theorem's bound). Rerunning skips the rows already done.",
+    )
+    scenario_args(sweep)
+    sweep.add_argument(
+        "--grid",
+        action="append",
+        required=True,
+        metavar="KEY=start:stop:count",
+        help="a swept scenario key, e.g. controller.K2=0.1:0.6:6 or "
+        "delay.T1.value=0.05:0.5:4 (or KEY=v1,v2,...); repeatable",
+    )
+    sweep.add_argument("--seeds", type=int, default=1, help="seeds 0..N-1 per point (default 1)")
+    sweep.add_argument("--jobs", type=int, default=jobs, help=f"worker processes (default {jobs})")
+    sweep.add_argument("--out", type=Path, help="directory (default results/<name>_sweep)")
+    sweep.add_argument(
+        "--map",
+        default="",
+        metavar="X,Y",
+        help="map axes: two grid keys or T_M (default: the first two grid keys)",
+    )
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    compare = sub.add_parser(
+        "compare",
+        help="run one scenario under each architecture; writes a table and a figure",
+        description="Run the same robot, gains and network with each architecture and "
+        "write compare.md, compare.csv and compare.png.",
+    )
+    scenario_args(compare)
+    compare.add_argument(
+        "--architectures",
+        metavar="a,b,c",
+        help="comma-separated (default: direct,scattering,scattering_gains,position_feedback)",
+    )
+    compare.add_argument(
+        "--jobs", type=int, default=jobs, help=f"worker processes (default {jobs})"
+    )
+    compare.add_argument("--out", type=Path, help="directory (default results/<name>_compare)")
+    compare.add_argument("--quiet", action="store_true", help="do not print the table")
+    bench = sub.add_parser(
+        "bench",
+        help="run every benchmark; writes bench/results.json and bench/results.md",
+        description="Run bench/run.py (needs the source checkout): every benchmark, "
+        "each figure beside its target.",
+    )
+    bench.add_argument("--quick", action="store_true", help="seconds, not minutes")
+    bench.add_argument("--out", type=Path, help="directory for results.json and results.md")
+
+
+def main(args: argparse.Namespace) -> int:
+    if args.command == "sweep":
+        return _sweep(args)
+    if args.command == "compare":
+        return _compare(args)
+    return _bench(args)
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from wavebed.core.scenario import load_scenario
+    from wavebed.research.sweep import parse_grid, run_sweep
+
+    if args.seeds < 1 or args.jobs < 1:
+        raise ScenarioError("--seeds and --jobs must be >= 1")
+    grids = [parse_grid(g) for g in args.grid]
+    scenario = load_scenario(args.scenario, args.overrides)
+    out = args.out or Path("results") / f"{scenario.name}_sweep"
+    axes = tuple(a.strip() for a in args.map.split(",") if a.strip())
+    try:
+        result = run_sweep(
+            args.scenario,
+            args.overrides,
+            grids,
+            out,
+            seeds=args.seeds,
+            jobs=args.jobs,
+            map_axes=axes,
+            progress=not args.quiet,
+        )
+    except KeyboardInterrupt:
+        print("\nsweep interrupted: finished rows are kept; rerun to resume", file=sys.stderr)
+        return 130
+    if not args.quiet:
+        counts: dict[str, int] = {}
+        for row in result["rows"]:
+            counts[row["status"]] = counts.get(row["status"], 0) + 1
+        tally = ", ".join(f"{v} {k}" for k, v in sorted(counts.items()))
+        print(
+            f"{scenario.name}: {result['runs']} runs ({result['skipped']} already done, "
+            f"{result['ran']} run now): {tally}"
+        )
+        print(f"  results in {out}/ (sweep.csv, map.png)")
+    return 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from wavebed.core.scenario import load_scenario
+    from wavebed.research.compare import compare, markdown, parse_architectures
+
+    if args.jobs < 1:
+        raise ScenarioError("--jobs must be >= 1")
+    architectures = parse_architectures(args.architectures)
+    scenario = load_scenario(args.scenario, args.overrides)
+    out = args.out or Path("results") / f"{scenario.name}_compare"
+    results = compare(args.scenario, args.overrides, architectures, out, jobs=args.jobs)
+    if not args.quiet:
+        print(markdown(scenario, results), end="")
+        print(f"results in {out}/ (compare.md, compare.csv, compare.png)")
+    return 0
+
+
+def _bench(args: argparse.Namespace) -> int:
+    script = ROOT / "bench" / "run.py"
+    if not script.exists():
+        print(
+            f"wavebed: error: {script} not found (bench needs the source checkout)", file=sys.stderr
+        )
+        return 2
+    cmd = [sys.executable, str(script), *(["--quick"] if args.quick else [])]
+    if args.out:
+        cmd += ["--out", str(args.out)]
+    return subprocess.call(cmd, cwd=ROOT)

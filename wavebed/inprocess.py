@@ -1,0 +1,49 @@
+"""``wavebed sim``: the blocks of a scenario wired together in one process.
+
+The robot side, the controller side and the two netem links are built from
+the scenario and stepped by the core loop (:mod:`wavebed.core.loop`) over
+in-process channels: the same blocks and the same link as the split
+processes, so every mode gives the same bits.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from controller_side.side import ControllerSide
+from netem.link import Link, link_report
+from netem.loopback import LoopbackChannel
+from robot_side.robots import load_model
+from robot_side.side import RobotSide
+from wavebed.core.loop import run_loop
+from wavebed.core.messages import downlink_width, uplink_width, wave_width
+from wavebed.core.run import EndedBy, RawRun
+from wavebed.core.scenario import Scenario
+
+
+def simulate(scenario: Scenario, progress: Callable[[int, int], None] | None = None) -> RawRun:
+    """Run the scenario to t_end (or divergence) in one process."""
+    model = load_model(scenario.robot.urdf)
+    n, arch = model.nv, scenario.architecture
+    robot, controller = RobotSide(scenario, model), ControllerSide(scenario, n)
+    waves = wave_width(arch, n)
+    uplink = LoopbackChannel(Link.for_channel(scenario, "T1"), uplink_width(arch, n), waves)
+    downlink = LoopbackChannel(Link.for_channel(scenario, "T2"), downlink_width(arch, n), waves)
+    result = run_loop(
+        robot,
+        controller,
+        uplink,
+        downlink,
+        scenario.steps,
+        scenario.dt,
+        scenario.evaluation.divergence_limit,
+        progress,
+    )
+    network = {
+        name: {**link_report(ch.link), "late": 0, "stale_dropped": ch.buffer.stale_dropped}
+        for name, ch in (("T1", uplink), ("T2", downlink))
+    }
+    diverged = result.ended_by == EndedBy.DIVERGED
+    return RawRun(
+        result.signals, result.rows, diverged, result.wall_time_s, result.ended_by, model, network
+    )

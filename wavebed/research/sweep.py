@@ -1,0 +1,277 @@
+"""Parameter sweeps: the in-process engine over a grid, in parallel, resumable.
+
+``wavebed sweep SCENARIO --grid KEY=start:stop:count [--grid ...] [--seeds N]``
+runs every grid point (the product of the grids) for seeds 0..N-1 and writes,
+in the output directory:
+
+- ``sweep.csv``: one row per run, appended (and flushed) as each run finishes:
+  the grid values, seed, status, final error, settling time, max |q|, min
+  channel energy (``analysis.channel_energy_balance``), T_M and the K2 bound
+  of Thm 3 / Cor. 1, wall time and the pid of the process that ran it;
+- ``sweep.json``: what was swept (scenario file and its hash, fixed overrides);
+- ``map.png``: the stability map over two grid keys (``wavebed.sweep_map``).
+
+Rerunning the same command skips the rows already in ``sweep.csv``, so a sweep
+stopped by Ctrl-C (or a crash) resumes where it was. A grid is
+``KEY=start:stop:count`` (``count`` values, ends included) or ``KEY=v1,v2,...``
+(TOML values, e.g. ``architecture=scattering,position_feedback``).
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import itertools
+import json
+import math
+import multiprocessing as mp
+import os
+import signal
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from wavebed.core.scenario import load_scenario
+from wavebed.core.schema import ScenarioError, parse_override
+from wavebed.research.progress import Progress
+
+RESULT_COLUMNS = (
+    "seed",
+    "status",
+    "final_error",
+    "settling_time",
+    "max_abs_q",
+    "min_channel_energy",
+    "T_M",
+    "K2_bound",
+    "ended_by",
+    "wall_s",
+    "pid",
+)
+STATUS_ORDER = {"converged": 0, "bounded": 1, "diverged": 2}
+
+
+@dataclass(frozen=True)
+class Grid:
+    """One swept key and its values as TOML text (what ``--set`` would get)."""
+
+    key: str
+    values: tuple[str, ...]
+
+
+def parse_grid(spec: str) -> Grid:
+    """``KEY=start:stop:count`` or ``KEY=v1,v2,...`` → Grid; ScenarioError if malformed."""
+    key, sep, text = spec.partition("=")
+    key = key.strip()
+    if not sep or not key or not text.strip():
+        raise ScenarioError(f"--grid {spec!r}: expected KEY=start:stop:count or KEY=v1,v2,...")
+    parts = text.split(":")
+    if len(parts) == 1:
+        return Grid(key, tuple(v.strip() for v in text.split(",")))
+    if len(parts) != 3:
+        raise ScenarioError(f"--grid {spec!r}: expected KEY=start:stop:count")
+    try:
+        start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
+    except ValueError:
+        raise ScenarioError(
+            f"--grid {spec!r}: start and stop are numbers, count a whole number"
+        ) from None
+    if count < 1 or not (math.isfinite(start) and math.isfinite(stop)):
+        raise ScenarioError(f"--grid {spec!r}: count must be >= 1, start and stop finite")
+    whole = all("." not in p and "e" not in p.lower() for p in parts[:2])
+    values = np.linspace(start, stop, count)
+    if whole and all(float(v).is_integer() for v in values):
+        return Grid(key, tuple(str(int(v)) for v in values))
+    return Grid(key, tuple(f"{v:.12g}" for v in values))
+
+
+@dataclass(frozen=True)
+class Task:
+    """One run of a sweep: the point (grid values as TOML text) and a seed."""
+
+    scenario: str
+    overrides: tuple[str, ...]
+    keys: tuple[str, ...]
+    point: tuple[str, ...]
+    seed: int
+
+    @property
+    def row_key(self) -> tuple[str, ...]:
+        return (*self.point, str(self.seed))
+
+    def all_overrides(self) -> list[str]:
+        point = [f"{k}={v}" for k, v in zip(self.keys, self.point, strict=True)]
+        return [*self.overrides, *point, f"seed={self.seed}"]
+
+
+def run_task(task: Task) -> dict[str, Any]:
+    """Simulate one point in this process and return its CSV row."""
+    from robot_side.robots import load_model
+    from wavebed.analysis import check
+    from wavebed.analysis import metrics as analysis
+    from wavebed.analysis.results import complete_signals
+    from wavebed.core.scenario import joint_vector
+    from wavebed.inprocess import simulate
+
+    scenario = load_scenario(task.scenario, task.all_overrides())
+    raw = simulate(scenario)
+    if raw.ended_by == "interrupted":  # never record a run cut short
+        raise KeyboardInterrupt
+    sig = complete_signals(scenario, raw)
+    verdict = analysis.verdict(scenario, sig, raw.diverged)
+    energy = analysis.channel_energy_balance(scenario, sig)
+    n = load_model(scenario.robot.urdf).nv
+    c, t_m = scenario.controller, check.delay_bounds(scenario)["T_M"]
+    k1 = joint_vector(c.K1 if isinstance(c.K1, tuple) else (c.K1,), n, "controller.K1")
+    bound = float(np.min(k1 + scenario.robot.damping) / t_m) if t_m > 0 else math.inf
+    errors = [abs(e) if e is not None else math.inf for e in verdict["final_error"]]
+    row: dict[str, Any] = dict(zip(task.keys, task.point, strict=True))
+    row.update(
+        seed=task.seed,
+        status=verdict["status"],
+        final_error=_fmt(max(errors)),
+        settling_time=_fmt(verdict["settling_time"]),
+        max_abs_q=_fmt(verdict["max_abs_q"]),
+        min_channel_energy=_fmt(float(np.min(energy)) if energy.size else None),
+        T_M=_fmt(t_m),
+        K2_bound=_fmt(bound),
+        ended_by=raw.ended_by,
+        wall_s=f"{raw.wall_time_s:.3f}",
+        pid=os.getpid(),
+    )
+    return row
+
+
+def _fmt(x: float | None) -> str:
+    return "" if x is None else f"{x:.6g}"
+
+
+def plan(scenario: Path, overrides: list[str], grids: list[Grid], seeds: int) -> list[Task]:
+    """Every (point, seed) of the sweep; each point is checked up front."""
+    keys = tuple(g.key for g in grids)
+    if len(set(keys)) != len(keys):
+        raise ScenarioError("--grid: a key is swept twice")
+    for g in grids:
+        for value in g.values:
+            parse_override(f"{g.key}={value}")
+    tasks = []
+    for point in itertools.product(*(g.values for g in grids)):
+        for seed in range(seeds):
+            task = Task(str(scenario.resolve()), tuple(overrides), keys, point, seed)
+            load_scenario(task.scenario, task.all_overrides())  # fails now, not mid-sweep
+            tasks.append(task)
+    return tasks
+
+
+def read_rows(path: Path, columns: list[str]) -> list[dict[str, str]]:
+    """The complete rows of an existing sweep.csv (a torn last line is dropped)."""
+    if not path.exists():
+        return []
+    with open(path, newline="") as f:
+        reader = csv.reader(f)
+        header = next(reader, None)
+        if header is None:
+            return []
+        if header != columns:
+            raise ScenarioError(
+                f"{path}: columns {header} differ from this sweep's {columns}; "
+                "use another --out or delete the file"
+            )
+        return [
+            dict(zip(columns, r, strict=True))
+            for r in reader
+            if len(r) == len(columns) and r[columns.index("status")] in STATUS_ORDER
+        ]
+
+
+def _meta(scenario: Path, overrides: list[str]) -> dict[str, Any]:
+    return {
+        "scenario": str(scenario.resolve()),
+        "scenario_sha256": hashlib.sha256(scenario.read_bytes()).hexdigest(),
+        "overrides": list(overrides),
+    }
+
+
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+
+
+def run_sweep(
+    scenario: Path,
+    overrides: list[str],
+    grids: list[Grid],
+    out: Path,
+    seeds: int = 1,
+    jobs: int = 1,
+    map_axes: tuple[str, ...] = (),
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Run (or resume) a sweep into ``out``; returns counts. KeyboardInterrupt propagates
+    after the finished rows are safely on disk."""
+    tasks = plan(scenario, overrides, grids, seeds)
+    columns = [*(g.key for g in grids), *RESULT_COLUMNS]
+    out.mkdir(parents=True, exist_ok=True)
+    meta_path, csv_path = out / "sweep.json", out / "sweep.csv"
+    meta = _meta(scenario, overrides)
+    if meta_path.exists() and csv_path.exists():
+        old = json.loads(meta_path.read_text())
+        if {k: old.get(k) for k in meta} != meta:
+            raise ScenarioError(
+                f"{out}: holds a sweep of another scenario or other --set values; "
+                "use another --out or delete it"
+            )
+    rows = read_rows(csv_path, columns)
+    meta_path.write_text(json.dumps({**meta, "grid": [g.__dict__ for g in grids]}, indent=2))
+    done = {_row_key(r, grids) for r in rows}
+    todo = [t for t in tasks if t.row_key not in done]
+    skipped = len(tasks) - len(todo)
+    _rewrite(csv_path, columns, rows)  # drops a torn last line before appending
+    bar = Progress(len(tasks), skipped, enabled=progress)
+    with open(csv_path, "a", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=columns)
+
+        def record(row: dict[str, Any]) -> None:
+            writer.writerow(row)
+            f.flush()
+            os.fsync(f.fileno())
+            rows.append({k: str(v) for k, v in row.items()})
+            bar.advance()
+
+        if jobs <= 1 or len(todo) <= 1:
+            for task in todo:
+                record(run_task(task))
+        else:
+            pool = mp.get_context("spawn").Pool(min(jobs, len(todo)), initializer=_ignore_sigint)
+            try:
+                for row in pool.imap_unordered(run_task, todo):
+                    record(row)
+                pool.close()
+            except BaseException:
+                pool.terminate()
+                raise
+            finally:
+                pool.join()
+    bar.finish()
+    from wavebed.research.sweep_map import write_map
+
+    current = {t.row_key for t in tasks}
+    in_grid = [r for r in rows if _row_key(r, grids) in current]
+    write_map(out / "map.png", scenario, overrides, grids, in_grid, map_axes)
+    return {"runs": len(tasks), "skipped": skipped, "ran": len(todo), "rows": in_grid}
+
+
+def _row_key(row: dict[str, str], grids: list[Grid]) -> tuple[str, ...]:
+    return (*(row[g.key] for g in grids), row["seed"])
+
+
+def _rewrite(path: Path, columns: list[str], rows: list[dict[str, str]]) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=columns)
+        writer.writeheader()
+        writer.writerows(rows)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)

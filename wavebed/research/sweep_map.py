@@ -1,0 +1,231 @@
+"""The stability map of a sweep: status over two grid keys, the theorem's bound on it.
+
+Each cell is one grid point, coloured by its worst status over the seeds
+(converged < bounded < diverged). An axis is a grid key or ``T_M`` (each
+row's max(T1 + T2), from ``check.delay_bounds``). The bound drawn is the
+condition of the guarantee the scenario's architecture has:
+
+- ``position_feedback`` (Thm 3 / Cor. 1): K2 = (K1 + Bn)/T_M, for the
+  smallest K1 over the joints; the theorem holds on the side of smaller K2;
+- ``scattering_gains`` (Thm 2, (20)): d_i² = 1 − max Ṫ_i;
+- ``scattering`` and ``direct``: none (Thm 1 holds for any constant delay).
+
+With ``controller.K2`` (or ``T_M`` against K2) on an axis the bound is the
+curve K2*(other axis), evaluated on 200 values; otherwise the zero contour of
+the condition's margin on a 40 × 40 grid. Grid keys that are not on the map
+take their first value there.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from wavebed.core.files import atomic_write
+from wavebed.core.scenario import Scenario, joint_vector, load_scenario
+from wavebed.core.schema import ScenarioError
+
+COLORS = {"converged": "#2ca02c", "bounded": "#ff7f0e", "diverged": "#d62728"}
+ORDER = ("converged", "bounded", "diverged")
+K2 = "controller.K2"
+
+
+def margin(s: Scenario, n: int) -> float:
+    """How far inside the guarantee's condition s is (> 0 inside); NaN if it has none."""
+    from wavebed.analysis import check
+
+    d = check.delay_bounds(s)
+    c = s.controller
+    if s.architecture == "position_feedback":
+        k1 = joint_vector(c.K1 if isinstance(c.K1, tuple) else (c.K1,), n, "controller.K1")
+        k2 = joint_vector(c.K2 if isinstance(c.K2, tuple) else (c.K2,), n, "controller.K2")
+        bound = (k1 + s.robot.damping) / d["T_M"] if d["T_M"] > 0 else np.full(n, np.inf)
+        return float(np.min(bound - k2))
+    if s.architecture == "scattering_gains":
+        return min(1 - d["T1_rate"] - c.d1**2, 1 - d["T2_rate"] - c.d2**2)
+    return math.nan
+
+
+def bound_label(s: Scenario) -> str | None:
+    theorem = "Cor. 1" if s.robot.damping > 0 else "Thm 3"
+    return {
+        "position_feedback": f"K2 = (K1 + Bn)/T_M; {theorem} holds on the shaded side",
+        "scattering_gains": "d² = 1 − max dT/dt, (20); Thm 2 holds inside",
+    }.get(s.architecture)
+
+
+def write_map(
+    path: Path,
+    scenario: Path,
+    overrides: list[str],
+    grids: list,
+    rows: list[dict[str, str]],
+    axes: tuple[str, ...] = (),
+) -> None:
+    """Draw map.png from the sweep's rows."""
+    keys = [g.key for g in grids]
+    chosen = [*axes, *(k for k in keys if k not in axes)]
+    x_key, y_key = [*chosen, "", ""][:2]
+    for key in (x_key, y_key):
+        if key and key != "T_M" and key not in keys:
+            raise ScenarioError(f"--map: {key} is not a grid key (nor T_M)")
+    base = load_scenario(scenario, overrides)
+    fig, ax = plt.subplots(figsize=(9.0, 5.2))
+    one_axis = y_key == x_key or not y_key
+    cells = _cells(rows, x_key, "final_error" if one_axis else y_key)
+    size = 60.0 if one_axis else _marker_size(cells)
+    for status in ORDER:
+        pts = [(x, y) for (x, y), st in cells.items() if st == status]
+        if pts:
+            xs, ys = zip(*pts, strict=True)
+            ax.scatter(xs, ys, s=size, marker="s", color=COLORS[status], label=status)
+    if cells:
+        ax.set_xlim(*_pad(_span([x for x, _ in cells])))
+        if not one_axis:
+            ax.set_ylim(*_pad(_span([y for _, y in cells])))
+    label = bound_label(base)
+    if label and not one_axis:
+        drawn = _draw_bound(ax, scenario, overrides, grids, x_key, y_key, rows, base)
+        if drawn:
+            ax.plot([], [], "k-", linewidth=2, label=label)
+    ax.set_xlabel(_axis_label(x_key))
+    ax.set_ylabel("final error |q − qd|∞ (rad)" if one_axis else _axis_label(y_key))
+    if one_axis and cells and min(y for _, y in cells) > 0:
+        ax.set_yscale("log")
+    seeds = len({r["seed"] for r in rows})
+    ax.set_title(
+        f"{base.name} [{base.architecture}]: stability map, {len(rows)} runs, {seeds} seed(s)",
+        fontsize="medium",
+    )
+    legend = ax.legend(
+        loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small", borderaxespad=0.0
+    )
+    for handle in legend.legend_handles:
+        set_sizes = getattr(handle, "set_sizes", None)
+        if set_sizes is not None:
+            set_sizes([40.0])
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=110)
+    plt.close(fig)
+    atomic_write(path, buffer.getvalue())
+
+
+def _axis_label(key: str) -> str:
+    return "T_M = max(T1 + T2) (s)" if key == "T_M" else key
+
+
+def _cells(rows: list[dict[str, str]], x_key: str, y_key: str) -> dict[tuple[float, float], str]:
+    """(x, y) → worst status over the seeds."""
+    worst: dict[tuple[float, float], str] = {}
+    for r in rows:
+        try:
+            xy = (float(r[x_key]), float(r[y_key]) if r[y_key] else math.inf)
+        except (KeyError, ValueError):
+            continue
+        if not all(math.isfinite(v) for v in xy):
+            continue
+        if xy not in worst or ORDER.index(r["status"]) > ORDER.index(worst[xy]):
+            worst[xy] = r["status"]
+    return worst
+
+
+def _marker_size(cells: dict) -> float:
+    return float(np.clip(9000 / max(len(cells), 1), 12, 900))
+
+
+def _draw_bound(ax, scenario, overrides, grids, x_key, y_key, rows, base) -> bool:
+    """Draw the guarantee's boundary; False where it cannot be computed."""
+    n = _joints(base)
+    first = {g.key: g.values[0] for g in grids}
+    xs = [float(r[x_key]) for r in rows if r.get(x_key)]
+    ys = [float(r[y_key]) for r in rows if r.get(y_key)]
+    if not xs or not ys:
+        return False
+    x_range, y_range = _span(xs), _span(ys)
+    if base.architecture == "position_feedback" and K2 in (x_key, y_key):
+        other = y_key if x_key == K2 else x_key
+        values = np.linspace(*_pad(y_range if other == y_key else x_range), 200)
+        k1 = joint_vector(
+            base.controller.K1 if isinstance(base.controller.K1, tuple) else (base.controller.K1,),
+            n,
+            "controller.K1",
+        )
+        if other == "T_M":
+            curve = float(np.min(k1) + base.robot.damping) / values
+        else:
+            curve = np.array([_pf_bound(scenario, overrides, first, other, v, n) for v in values])
+        if other == x_key:
+            ax.plot(values, curve, "k-", linewidth=2)
+            ax.fill_between(values, ax.get_ylim()[0], curve, color="k", alpha=0.07, lw=0)
+        else:
+            ax.plot(curve, values, "k-", linewidth=2)
+            ax.fill_betweenx(values, ax.get_xlim()[0], curve, color="k", alpha=0.07, lw=0)
+        return True
+    if "T_M" in (x_key, y_key):
+        return False
+    gx, gy = np.linspace(*_pad(x_range), 40), np.linspace(*_pad(y_range), 40)
+    field = np.array(
+        [
+            [_margin_at(scenario, overrides, {**first, x_key: x, y_key: y}, n) for x in gx]
+            for y in gy
+        ]
+    )
+    if not np.any(np.isfinite(field)) or np.nanmin(field) > 0 or np.nanmax(field) < 0:
+        return bool(np.any(np.isfinite(field)))
+    ax.contour(gx, gy, field, levels=[0.0], colors="k", linewidths=2)
+    ax.contourf(gx, gy, field, levels=[0.0, np.inf], colors="k", alpha=0.07)
+    return True
+
+
+def _pf_bound(scenario, overrides, first, key, value, n) -> float:
+    """K2* = min over joints of (K1 + Bn)/T_M with ``key`` at ``value``."""
+    from wavebed.analysis import check
+
+    try:
+        s = load_scenario(scenario, [*overrides, *_sets({**first, key: value}, skip=K2)])
+    except ScenarioError:
+        return math.nan
+    c, t_m = s.controller, check.delay_bounds(s)["T_M"]
+    k1 = joint_vector(c.K1 if isinstance(c.K1, tuple) else (c.K1,), n, "controller.K1")
+    return float(np.min(k1 + s.robot.damping) / t_m) if t_m > 0 else math.inf
+
+
+def _margin_at(scenario, overrides, values: dict[str, Any], n: int) -> float:
+    try:
+        return margin(load_scenario(scenario, [*overrides, *_sets(values)]), n)
+    except ScenarioError:
+        return math.nan
+
+
+def _sets(values: dict[str, Any], skip: str = "") -> list[str]:
+    return [
+        f"{k}={v:.12g}" if isinstance(v, float) else f"{k}={v}"
+        for k, v in values.items()
+        if k != skip
+    ]
+
+
+def _span(values: list[float]) -> tuple[float, float]:
+    lo, hi = min(values), max(values)
+    return (lo, hi) if hi > lo else (lo - 0.5 * abs(lo or 1), hi + 0.5 * abs(hi or 1))
+
+
+def _pad(span: tuple[float, float]) -> tuple[float, float]:
+    width = span[1] - span[0]
+    return span[0] - 0.08 * width, span[1] + 0.08 * width
+
+
+def _joints(s: Scenario) -> int:
+    from robot_side.robots import load_model
+
+    return int(load_model(s.robot.urdf).nv)

@@ -1,0 +1,377 @@
+"""The wire format every wavebed process speaks (DESIGN §5).
+
+A message holds one or more *frames*. A frame is a fixed 48-byte header and
+``count`` float64 values, all little-endian:
+
+| offset | size | field        | type | meaning                                      |
+|-------:|-----:|--------------|------|----------------------------------------------|
+|      0 |    2 | magic        | 2s   | ``b"WB"``                                    |
+|      2 |    1 | version      | u8   | :data:`VERSION` (bumped on any layout change) |
+|      3 |    1 | channel      | u8   | :class:`Channel`                             |
+|      4 |    2 | flags        | u16  | :class:`Flag` bits                           |
+|      6 |    2 | reserved     | u16  | zero on encode, ignored on decode            |
+|      8 |    4 | count        | u32  | number of float64 values that follow         |
+|     12 |    4 | reserved     | u32  | zero on encode, ignored on decode            |
+|     16 |    8 | run          | u64  | run id, :func:`run_id_from_name`             |
+|     24 |    8 | seq          | u64  | per-channel sequence number, from 0          |
+|     32 |    8 | send_tick    | i64  | tick k (time k·dt) the sample was sent at    |
+|     40 |    8 | release_tick | i64  | tick the proxy releases it at; −1 unstamped  |
+|     48 |  8·n | payload      | f64  | the sample (see :mod:`wavebed.messages`)     |
+
+The header is 48 bytes so the payload is 8-byte aligned; a 6-float sample
+(position feedback, 3 joints) is a 96-byte frame.
+
+Channels (who sends → who receives, DESIGN §4):
+
+- ``ROBOT_OUT``: robot → proxy (v1, q; uplink before delay T1)
+- ``CONTROLLER_IN``: proxy → controller (the same, release-stamped)
+- ``CONTROLLER_OUT``: controller → proxy (z2 or yc; downlink before T2)
+- ``ROBOT_IN``: proxy → robot (the same, release-stamped)
+- ``CONTROL``: hello/ready/start/stop handshakes between any processes; the
+  :class:`Flag` bits say which, the payload is free (e.g. a start epoch).
+
+Decoding checks, in this order, and rejects with the first failing reason:
+``short`` (fewer bytes than a header), ``magic``, ``version``, ``channel``
+(unknown value, or not the one expected), ``length`` (bytes ≠ header +
+8·count), ``run`` (not the expected run id), ``non_finite`` (NaN/±inf in the
+payload). A rejected frame never becomes a :class:`Frame`.
+
+Batches (virtual-time mode, DESIGN §4): a batch is the frames concatenated
+(each frame's ``count`` delimits it). :func:`decode_batch` keeps the good
+frames and counts the bad ones: a frame whose header is intact but whose run,
+channel or payload is bad is skipped alone; a broken header (short, magic,
+version, length) loses the frame boundaries, so the rest of the message is
+rejected once with that reason. :func:`encode_batches` splits a long run of
+frames into messages no larger than a transport's ``max_message``.
+"""
+
+from __future__ import annotations
+
+import enum
+import struct
+from collections.abc import Iterable, Iterator, Mapping
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from wavebed.core.run import run_hex
+
+MAGIC = b"WB"
+VERSION = 1
+HEADER = struct.Struct("<2sBBHHII QQqq")
+HEADER_SIZE = HEADER.size  # 48 bytes
+UNSTAMPED = -1  # release_tick before the proxy stamps it
+_U64 = 1 << 64
+_I64 = 1 << 63
+_COUNT_OFFSET = 8
+_F64 = np.dtype("<f8")
+
+
+class Channel(enum.IntEnum):
+    """Which hop a frame travels; the u8 at offset 3."""
+
+    ROBOT_OUT = 1
+    CONTROLLER_IN = 2
+    CONTROLLER_OUT = 3
+    ROBOT_IN = 4
+    CONTROL = 5
+
+
+class Flag(enum.IntFlag):
+    """The u16 flag bits at offset 4.
+
+    END_OF_RUN: the sender's last frame. DIVERGED: the sender stopped because
+    its state left the bounds (EvaluationConfig.divergence_limit).
+    HORIZON: a null message for conservative synchronisation: it carries no
+    sample and promises no further frame on the channel with release (or,
+    unstamped, send) tick ≤ its own. HELLO/READY/START/STOP: handshake kinds
+    on the CONTROL channel.
+    """
+
+    NONE = 0
+    END_OF_RUN = 1 << 0
+    DIVERGED = 1 << 1
+    HORIZON = 1 << 2
+    HELLO = 1 << 8
+    READY = 1 << 9
+    START = 1 << 10
+    STOP = 1 << 11
+
+
+class Reason(enum.StrEnum):
+    """Why a frame was rejected (the keys of :class:`RejectCounter`)."""
+
+    SHORT = "short"
+    MAGIC = "magic"
+    VERSION = "version"
+    RUN = "run"
+    CHANNEL = "channel"
+    LENGTH = "length"
+    NON_FINITE = "non_finite"
+
+
+class FrameRejected(ValueError):
+    """A received frame failed validation; ``reason`` says which check."""
+
+    def __init__(self, reason: Reason, detail: str = ""):
+        super().__init__(f"{reason.value}: {detail}" if detail else reason.value)
+        self.reason = reason
+
+
+def _readonly_f64(values: object) -> np.ndarray:
+    array = np.array(values, dtype=np.float64).reshape(-1)
+    array.setflags(write=False)
+    return array
+
+
+@dataclass(frozen=True, eq=False, kw_only=True)
+class Frame:
+    """One sample on one channel; construct with keywords.
+
+    ``payload`` is stored as a read-only 1-D float64 copy. Frames compare equal
+    when every header field and every payload value match.
+    """
+
+    channel: Channel
+    flags: Flag = Flag.NONE
+    run: int
+    seq: int
+    send_tick: int
+    release_tick: int = UNSTAMPED
+    payload: np.ndarray = field(default_factory=lambda: _readonly_f64(()))
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "channel", Channel(self.channel))
+        object.__setattr__(self, "flags", Flag(self.flags))
+        object.__setattr__(self, "payload", _readonly_f64(self.payload))
+
+    def stamped(self, release_tick: int, channel: Channel | None = None) -> Frame:
+        """This frame with its release tick set (and, for the proxy, its new channel)."""
+        return replace(
+            self, release_tick=release_tick, channel=self.channel if channel is None else channel
+        )
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Frame):
+            return NotImplemented
+        return self._header() == other._header() and np.array_equal(self.payload, other.payload)
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def _header(self) -> tuple[int, ...]:
+        return (self.channel, self.flags, self.run, self.seq, self.send_tick, self.release_tick)
+
+
+def encode(frame: Frame) -> bytes:
+    """The frame's bytes. Raises ValueError for a non-finite payload or an
+    out-of-range integer field (the sender's bug, caught before the wire)."""
+    _check_ranges(frame)
+    payload = frame.payload
+    if not np.isfinite(payload).all():
+        raise ValueError("payload is not finite (NaN or inf)")
+    header = HEADER.pack(
+        MAGIC,
+        VERSION,
+        frame.channel,
+        frame.flags,
+        0,
+        payload.size,
+        0,
+        frame.run,
+        frame.seq,
+        frame.send_tick,
+        frame.release_tick,
+    )
+    return header + payload.astype(_F64, copy=False).tobytes()
+
+
+def encode_batch(frames: Iterable[Frame]) -> bytes:
+    """Several frames in one message (at least one)."""
+    parts = [encode(f) for f in frames]
+    if not parts:
+        raise ValueError("a batch holds at least one frame")
+    return b"".join(parts)
+
+
+def encode_batches(frames: Iterable[Frame], max_bytes: int) -> Iterator[bytes]:
+    """The frames, in order, packed greedily into messages of at most ``max_bytes``.
+
+    A frame larger than ``max_bytes`` on its own raises ValueError.
+    """
+    parts: list[bytes] = []
+    size = 0
+    for frame in frames:
+        data = encode(frame)
+        if len(data) > max_bytes:
+            raise ValueError(f"a {len(data)}-byte frame does not fit in {max_bytes} bytes")
+        if size + len(data) > max_bytes:
+            yield b"".join(parts)
+            parts, size = [], 0
+        parts.append(data)
+        size += len(data)
+    if parts:
+        yield b"".join(parts)
+
+
+def decode(data: bytes, expected_run: int, expected_channel: Channel | None = None) -> Frame:
+    """The one frame in ``data``, or FrameRejected (see the module doc for the checks)."""
+    frame, end = _decode_at(memoryview(data), 0, expected_run, expected_channel)
+    if end != len(data):
+        raise FrameRejected(Reason.LENGTH, f"{len(data) - end} bytes after the frame")
+    return frame
+
+
+def decode_batch(
+    data: bytes,
+    expected_run: int,
+    expected_channel: Channel | None = None,
+    rejects: RejectCounter | None = None,
+) -> list[Frame]:
+    """The good frames of a batch, in order; bad ones are counted in ``rejects``."""
+    frames: list[Frame] = []
+    view = memoryview(data)
+    if not view and rejects is not None:
+        rejects.add(Reason.SHORT)
+    offset = 0
+    while offset < len(view):
+        try:
+            frame, offset = _decode_at(view, offset, expected_run, expected_channel)
+            frames.append(frame)
+        except _Skipped as skip:
+            offset = skip.end
+            if rejects is not None:
+                rejects.add(skip.reason)
+        except FrameRejected as err:
+            if rejects is not None:
+                rejects.add(err.reason)
+            break
+    return frames
+
+
+def try_decode(
+    data: bytes,
+    expected_run: int,
+    expected_channel: Channel | None,
+    rejects: RejectCounter,
+) -> Frame | None:
+    """:func:`decode`, but a rejection is counted and gives None."""
+    try:
+        return decode(data, expected_run, expected_channel)
+    except FrameRejected as err:
+        rejects.add(err.reason)
+        return None
+
+
+class _Skipped(FrameRejected):
+    """A bad frame with an intact header: the batch continues at ``end``."""
+
+    def __init__(self, reason: Reason, detail: str, end: int):
+        super().__init__(reason, detail)
+        self.end = end
+
+
+def _decode_at(
+    view: memoryview, offset: int, expected_run: int, expected_channel: Channel | None
+) -> tuple[Frame, int]:
+    if len(view) - offset < HEADER_SIZE:
+        raise FrameRejected(Reason.SHORT, f"{len(view) - offset} < {HEADER_SIZE} bytes")
+    magic, version, channel, flags, _, count, _, run, seq, send, release = HEADER.unpack_from(
+        view, offset
+    )
+    if magic != MAGIC:
+        raise FrameRejected(Reason.MAGIC, repr(bytes(magic)))
+    if version != VERSION:
+        raise FrameRejected(Reason.VERSION, f"{version} != {VERSION}")
+    if channel not in _CHANNELS:
+        raise FrameRejected(Reason.CHANNEL, f"unknown channel {channel}")
+    end = offset + HEADER_SIZE + 8 * count
+    if end > len(view):
+        raise FrameRejected(Reason.LENGTH, f"count {count} needs {end - len(view)} more bytes")
+    if run != expected_run:
+        raise _Skipped(Reason.RUN, f"{run_hex(run)} != {run_hex(expected_run)}", end)
+    if expected_channel is not None and channel != expected_channel:
+        raise _Skipped(Reason.CHANNEL, f"{Channel(channel).name} != {expected_channel.name}", end)
+    payload = np.ndarray((count,), _F64, view, offset + HEADER_SIZE).copy()
+    if not np.isfinite(payload).all():
+        raise _Skipped(Reason.NON_FINITE, "NaN or inf in payload", end)
+    payload.setflags(write=False)
+    return _trusted_frame(_CHANNELS[channel], _flag(flags), run, seq, send, release, payload), end
+
+
+_CHANNELS = {c.value: c for c in Channel}
+_FLAGS: dict[int, Flag] = {}
+
+
+def _flag(bits: int) -> Flag:
+    flag = _FLAGS.get(bits)
+    if flag is None:
+        flag = _FLAGS.setdefault(bits, Flag(bits)) if len(_FLAGS) < 256 else Flag(bits)
+    return flag
+
+
+def _trusted_frame(
+    channel: Channel,
+    flags: Flag,
+    run: int,
+    seq: int,
+    send: int,
+    release: int,
+    payload: np.ndarray,
+) -> Frame:
+    """A Frame from already-checked parts, skipping __post_init__ (decode's hot path)."""
+    frame = object.__new__(Frame)
+    for name, value in (
+        ("channel", channel),
+        ("flags", flags),
+        ("run", run),
+        ("seq", seq),
+        ("send_tick", send),
+        ("release_tick", release),
+        ("payload", payload),
+    ):
+        object.__setattr__(frame, name, value)
+    return frame
+
+
+def _check_ranges(frame: Frame) -> None:
+    for name, value, low, high in (
+        ("run", frame.run, 0, _U64),
+        ("seq", frame.seq, 0, _U64),
+        ("send_tick", frame.send_tick, -_I64, _I64),
+        ("release_tick", frame.release_tick, -_I64, _I64),
+        ("flags", int(frame.flags), 0, 1 << 16),
+    ):
+        if not low <= value < high:
+            raise ValueError(f"{name} = {value} is out of range [{low}, {high})")
+
+
+class RejectCounter(Mapping[str, int]):
+    """Rejected frames per :class:`Reason` (every reason present, zero or not).
+
+    Read it like a dict (``counter["run"]``, ``dict(counter)`` for summary.json).
+    """
+
+    def __init__(self) -> None:
+        self._counts = {reason.value: 0 for reason in Reason}
+
+    def add(self, reason: Reason | str, n: int = 1) -> None:
+        """Count ``n`` rejections for ``reason``."""
+        self._counts[Reason(reason).value] += n
+
+    @property
+    def total(self) -> int:
+        """All rejections, whatever the reason."""
+        return sum(self._counts.values())
+
+    def __getitem__(self, reason: str) -> int:
+        return self._counts[Reason(reason).value]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._counts)
+
+    def __len__(self) -> int:
+        return len(self._counts)
+
+    def __repr__(self) -> str:
+        nonzero = {k: v for k, v in self._counts.items() if v}
+        return f"RejectCounter({nonzero})"
