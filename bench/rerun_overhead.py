@@ -34,7 +34,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from wavebed.analysis.results import write_run
-from wavebed.core.scenario import load_scenario
+from wavebed.core.scenario_load import load_scenario
 from wavebed.inprocess import simulate
 
 ROOT = Path(__file__).resolve().parent.parent

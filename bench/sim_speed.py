@@ -16,7 +16,7 @@ import json
 import platform
 from pathlib import Path
 
-from wavebed.core.scenario import load_scenario
+from wavebed.core.scenario_load import load_scenario
 from wavebed.inprocess import simulate
 
 ROOT = Path(__file__).resolve().parent.parent

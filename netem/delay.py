@@ -212,8 +212,26 @@ class RandomDelay:
 
 
 def scenario_delay(scenario, channel: str) -> DelayModel:
-    """The delay model of a scenario's channel "T1" or "T2" (seeded)."""
-    return make_delay(getattr(scenario.delay, channel), channel, scenario.seed)
+    """The delay model of a scenario's channel "T1" or "T2" (seeded), bounded by the run."""
+    model = make_delay(getattr(scenario.delay, channel), channel, scenario.seed)
+    check_within_run(model, scenario.t_end, f"delay.{channel}")
+    return model
+
+
+def check_within_run(model: DelayModel, t_end: float, key: str) -> None:
+    """Refuse a delay that reaches t_end (ScenarioError naming ``key``).
+
+    A sample delayed that long cannot arrive within the run, and its release
+    tick (``netem.release``) takes T/dt steps to find: a constant 1e6 s at
+    dt = 1 ms, 1e9 steps, hung a 0.5 s run. So every value of T(t) must stay
+    below t_end (DESIGN §3); the scenario file says how long the run is.
+    """
+    if not model.max_delay < t_end:
+        raise ScenarioError(
+            f"{key}: the delay must stay below t_end ({t_end:g} s) but reaches "
+            f"{model.max_delay:g} s: a sample delayed that long cannot arrive within the run "
+            "(lengthen t_end or shorten the delay)"
+        )
 
 
 def make_delay(config: DelayConfig, channel: str, seed: int = 0) -> DelayModel:

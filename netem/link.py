@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from netem.delay import make_delay
+from netem.delay import scenario_delay
 from netem.impairments import Impairments
 from netem.release import ReleaseSchedule
 from wavebed.core.scenario import ImpairmentConfig, Scenario
@@ -37,7 +37,7 @@ class Link:
 
     @classmethod
     def for_channel(cls, scenario: Scenario, channel: str) -> Link:
-        delay = make_delay(getattr(scenario.delay, channel), channel, scenario.seed)
+        delay = scenario_delay(scenario, channel)  # refuses a delay not below t_end
         impairment = getattr(scenario.impairments, channel)
         return cls(
             ReleaseSchedule(delay, scenario.dt),

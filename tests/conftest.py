@@ -16,7 +16,8 @@ import pytest
 
 from wavebed.analysis.results import complete_signals, summarize
 from wavebed.core.run import RawRun
-from wavebed.core.scenario import Scenario, joint_vector, load_scenario
+from wavebed.core.scenario import Scenario, joint_vector
+from wavebed.core.scenario_load import load_scenario
 from wavebed.inprocess import simulate
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -7,7 +7,7 @@ import math
 import pytest
 
 from wavebed.analysis import check
-from wavebed.core.scenario import load_scenario
+from wavebed.core.scenario_load import load_scenario
 
 
 def _load(scenarios_dir, name, *overrides):

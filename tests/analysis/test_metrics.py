@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from wavebed.analysis.metrics import in_flight_energy, verdict
-from wavebed.core.scenario import scenario_from_dict
+from wavebed.core.scenario_load import scenario_from_dict
 
 QD = [0.4, 0.5, 0.3]
 

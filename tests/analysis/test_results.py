@@ -7,7 +7,7 @@ import json
 import numpy as np
 
 from wavebed.analysis.results import human_summary, write_run
-from wavebed.core.scenario import load_scenario
+from wavebed.core.scenario_load import load_scenario
 from wavebed.inprocess import simulate
 
 

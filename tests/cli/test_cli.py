@@ -86,7 +86,7 @@ def test_sim_writes_summary_signals_and_figure(tmp_path, scenarios_dir, name, st
 
 
 def test_sim_without_figure_writes_no_png(tmp_path, scenarios_dir):
-    _sim_in_process(tmp_path, scenarios_dir / "paper_fig8.toml", "t_end=0.1")
+    _sim_in_process(tmp_path, scenarios_dir / "paper_fig8.toml", "t_end=0.3")  # > T_M = 0.25 s
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["signals.npz", "summary.json"]
 
 
@@ -239,14 +239,14 @@ def test_overrides_take_effect_in_summary_and_signals(
         "robot.damping=0.07",
         "robot.q0=[0.1, -0.2, 0.3]",
         "controller.xc0=[0.05, 0.0, -0.05]",
-        "t_end=0.25",
+        "t_end=0.35",  # longer than T1 = 0.3 s
     )
     config = summary["config"]
     assert config["robot"]["urdf"] == str(tmp_path / "omni_copy.urdf")
     assert config["robot"]["damping"] == 0.07
     assert config["robot"]["q0"] == [0.1, -0.2, 0.3]
     assert config["controller"]["xc0"] == [0.05, 0.0, -0.05]
-    assert (summary["t_end"], summary["steps"], sig["t"].shape) == (0.25, 250, (250,))
+    assert (summary["t_end"], summary["steps"], sig["t"].shape) == (0.35, 350, (350,))
     np.testing.assert_array_equal(sig["q"][0], [0.1, -0.2, 0.3])  # q(0) is the override
     np.testing.assert_array_equal(sig["xc"][0], [0.05, 0.0, -0.05])  # xc(0) too
     # an identical URDF copy gives the very same run as the shipped model
@@ -256,7 +256,7 @@ def test_overrides_take_effect_in_summary_and_signals(
         "robot.damping=0.07",
         "robot.q0=[0.1, -0.2, 0.3]",
         "controller.xc0=[0.05, 0.0, -0.05]",
-        "t_end=0.25",
+        "t_end=0.35",
     )
     np.testing.assert_array_equal(sig["q"], reference["q"])
 

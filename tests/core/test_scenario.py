@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from wavebed.core.scenario import load_scenario, scenario_from_dict
+from wavebed.core.scenario_load import load_scenario, scenario_from_dict
 from wavebed.core.schema import ScenarioError, parse_override, set_path
 
 MINIMAL = {"controller": {"qd": [0.1, 0.2, 0.3]}}
@@ -131,7 +131,34 @@ BAD_VALUES = [
     ("robot.damping", -0.1, "robot.damping: must be >= 0"),
     ("architecture", "wave", "architecture: must be one of"),
     ("dt", 0.0, "dt: must be a finite number > 0 s"),
-    ("t_end", math.inf, "t_end: must be a finite number > 0 s"),
+    ("t_end", math.inf, "t_end: must be a finite number, got inf"),
+    # issue #11: inf was accepted for these (exit 0 with RuntimeWarnings)
+    ("controller.K2", math.inf, "controller.K2: must be a finite number, got inf"),
+    ("controller.K2", [0.4, math.inf, 0.6], "controller.K2[1]: must be a finite number, got inf"),
+    ("controller.qd", [math.inf], "controller.qd[0]: must be a finite number, got inf"),
+    ("robot.q0", [0.0, -math.inf, 0.0], "robot.q0[1]: must be a finite number, got -inf"),
+    ("controller.b", math.inf, "controller.b: must be a finite number, got inf"),
+    ("robot.damping", math.inf, "robot.damping: must be a finite number, got inf"),
+    ("robot.watchdog", math.inf, "robot.watchdog: must be a finite number, got inf"),
+    ("robot.damping", 10**400, "robot.damping: must be a finite number, got inf"),
+    ("evaluation.divergence_limit", -math.inf, "evaluation.divergence_limit: must be > 0"),
+    ("robot.torque_limit", 0.0, "robot.torque_limit: must be > 0 N·m (inf: no limit)"),
+    # issue #11: t_end = 1e-6 gave an IndexError (zero ticks)
+    ("t_end", 1e-6, "t_end: must be >= dt (0.001 s): a run has at least one tick"),
+    # issue #11: blackout end = inf gave an OverflowError traceback
+    (
+        "impairments.T1.blackout",
+        [{"start": 1.0, "end": math.inf}],
+        "impairments.T1.blackout[0].end: must be a finite number, got inf",
+    ),
+    (
+        "impairments.T2.blackout",
+        [{"start": 1.0, "end": 20.0}],
+        "impairments.T2.blackout[0]: must be 0 <= start <= end <= t_end (10 s), "
+        "got start = 1, end = 20",
+    ),
+    ("impairments.T1.blackout", [{"start": 2.0, "end": 1.0}], "impairments.T1.blackout[0]: must"),
+    ("robot.external_torque.duration", -1.0, "robot.external_torque.duration: must be >= 0 s"),
 ]
 
 
@@ -144,11 +171,35 @@ def test_bad_scenario_raises_one_line_error_naming_the_key(key, value, message):
     assert "\n" not in text
 
 
+@pytest.mark.parametrize(
+    ("key", "value"),
+    [("robot.torque_limit", math.inf), ("evaluation.divergence_limit", math.inf)],
+)
+def test_inf_means_no_limit_where_the_field_says_so(key, value):
+    s = scenario_from_dict(_with(key, value))
+    section, name = key.split(".")
+    assert getattr(getattr(s, section), name) == math.inf
+
+
+def test_t_end_of_one_tick_is_enough():
+    assert scenario_from_dict(_with("t_end", 0.001)).steps == 1
+
+
+def test_a_blackout_may_reach_the_end_of_the_run():
+    s = scenario_from_dict(_with("impairments.T1.blackout", [{"start": 9.0, "end": 10.0}]))
+    assert s.impairments.T1.blackout[0].end == s.t_end == 10.0
+
+
 def test_file_errors_name_the_file(tmp_path):
     with pytest.raises(ScenarioError, match="no such scenario file"):
         load_scenario(tmp_path / "missing.toml")
     with pytest.raises(ScenarioError, match="not valid TOML"):
         load_scenario(_write(tmp_path / "bad.toml", "t_end = = 3\n"))
+    with pytest.raises(ScenarioError, match="is a directory, not a scenario file"):
+        load_scenario(tmp_path)
+    (tmp_path / "latin1.toml").write_bytes(b"name = '\xe9'\n")
+    with pytest.raises(ScenarioError, match="not valid TOML: not UTF-8 text"):
+        load_scenario(tmp_path / "latin1.toml")
     with pytest.raises(ScenarioError, match=r"--set 'junk': expected KEY=VALUE"):
         load_scenario(_write(tmp_path / "ok.toml", "[controller]\nqd = [0.1]\n"), ["junk"])
     with pytest.raises(ScenarioError, match=r"robot\.q0: is a value, not a table"):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from wavebed.analysis.results import write_run
-from wavebed.core.scenario import load_scenario
+from wavebed.core.scenario_load import load_scenario
 from wavebed.inprocess import simulate
 
 # wall-clock fields are the only ones allowed to differ between two runs

@@ -11,7 +11,7 @@ from robot_side.robots import load_model
 from robot_side.side import RobotSide
 from tests.split.helpers import ROOT
 from wavebed.analysis.results import complete_signals, summarize
-from wavebed.core.scenario import load_scenario
+from wavebed.core.scenario_load import load_scenario
 from wavebed.inprocess import simulate
 
 SEEDS = range(20)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from wavebed.analysis import check
-from wavebed.core.scenario import load_scenario
+from wavebed.core.scenario_load import load_scenario
 
 # -- Theorem 1: scattering, constant delays -----------------------------------
 

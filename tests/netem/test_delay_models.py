@@ -7,8 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from netem.delay import PAPER_PRESETS, SinusoidDelay, TraceDelay, make_delay
+from netem.delay import PAPER_PRESETS, SinusoidDelay, TraceDelay, make_delay, scenario_delay
+from netem.link import Link
 from wavebed.core.scenario import DelayConfig
+from wavebed.core.scenario_load import scenario_from_dict
 from wavebed.core.schema import ScenarioError
 
 T = np.linspace(0.0, 12.0, 12001)
@@ -154,3 +156,47 @@ def test_missing_trace_file_is_a_scenario_error_naming_the_file(tmp_path):
 def test_looped_trace_needs_a_positive_period():
     with pytest.raises(ScenarioError, match="last time > 0"):
         TraceDelay([0.0], [0.1], loop=True)
+
+
+# -- a delay is bounded by the run (issue #11) -----------------------------
+
+
+@pytest.mark.parametrize(
+    ("delay", "reaches"),
+    [
+        # a constant 1e6 s hung a 0.5 s run: 1e9 steps to find the first release tick
+        ({"kind": "constant", "value": 1e6}, "1e+06"),
+        ({"kind": "sinusoid", "offset": 0.3, "amplitude": 0.25, "frequency": 1.0}, "0.55"),
+        ({"kind": "paper38"}, "0.42"),  # T2 = 0.23 + 0.19 at its peak, eq. (38)
+    ],
+)
+def test_a_delay_that_reaches_t_end_is_refused(delay, reaches):
+
+    scenario = scenario_from_dict(
+        {"t_end": 0.4, "controller": {"qd": [0.1]}, "delay": {"T2": delay}}
+    )
+    with pytest.raises(ScenarioError) as info:
+        scenario_delay(scenario, "T2")
+    assert str(info.value) == (
+        f"delay.T2: the delay must stay below t_end (0.4 s) but reaches {reaches} s: a sample "
+        "delayed that long cannot arrive within the run (lengthen t_end or shorten the delay)"
+    )
+
+
+def test_a_trace_that_reaches_t_end_is_refused(tmp_path):
+
+    (tmp_path / "trace.csv").write_text("0,0.1\n1,5.0\n")
+    config = {"kind": "trace", "file": str(tmp_path / "trace.csv")}
+    scenario = scenario_from_dict(
+        {"t_end": 2.0, "controller": {"qd": [0.1]}, "delay": {"T1": config}}
+    )
+    with pytest.raises(ScenarioError, match=r"^delay.T1: .* but reaches 5 s"):
+        scenario_delay(scenario, "T1")
+
+
+def test_a_delay_below_t_end_is_kept_and_builds_the_link():
+
+    scenario = scenario_from_dict(
+        {"t_end": 0.4, "controller": {"qd": [0.1]}, "delay": {"T1": {"value": 0.399}}}
+    )
+    assert Link.for_channel(scenario, "T1").schedule.release_tick(0) == 399

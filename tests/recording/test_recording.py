@@ -70,7 +70,7 @@ def test_sim_save_has_one_q_sample_per_tick_equal_to_signals_npz(saved):
 
 
 def test_sim_save_logs_the_set_point_next_to_q(saved, scenarios_dir):
-    from wavebed.core.scenario import load_scenario
+    from wavebed.core.scenario_load import load_scenario
 
     qd = load_scenario(scenarios_dir / "paper_fig8.toml").controller.qd
     for j, target in enumerate(qd):

@@ -202,7 +202,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _sim(args: argparse.Namespace) -> int:
     from wavebed.analysis.results import human_summary, write_run
-    from wavebed.core.scenario import load_scenario
+    from wavebed.core.scenario_load import load_scenario
     from wavebed.inprocess import simulate
 
     scenario = load_scenario(args.scenario, args.overrides)
@@ -226,7 +226,7 @@ def _sim(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     from wavebed.analysis.results import human_summary
     from wavebed.cli.launch import default_run_name, run_split
-    from wavebed.core.scenario import load_scenario
+    from wavebed.core.scenario_load import load_scenario
 
     scenario = load_scenario(args.scenario, args.overrides)
     options = _node_options(args, scenario, default_run_name(scenario))
@@ -242,7 +242,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def _node(args: argparse.Namespace) -> int:
     from wavebed.cli.launch import run_node
-    from wavebed.core.scenario import load_scenario
+    from wavebed.core.scenario_load import load_scenario
 
     scenario = load_scenario(args.scenario, args.overrides)
     return run_node(args.command, scenario, _node_options(args, scenario, scenario.name))
@@ -255,7 +255,7 @@ def _progress(tick: int, steps: int) -> None:
 def _check(args: argparse.Namespace) -> int:
     from robot_side.robots import load_model
     from wavebed.analysis.check import render
-    from wavebed.core.scenario import load_scenario
+    from wavebed.core.scenario_load import load_scenario
 
     scenario = load_scenario(args.scenario, args.overrides)
     print(render(scenario, load_model(scenario.robot.urdf).nv))

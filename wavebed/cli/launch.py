@@ -18,7 +18,8 @@ import sys
 import time
 from pathlib import Path
 
-from wavebed.core.scenario import Scenario, load_scenario
+from wavebed.core.scenario import Scenario
+from wavebed.core.scenario_load import load_scenario
 from wavebed.core.schema import ScenarioError
 from wavebed.recording import record as recording
 from wavebed.split.clock import raise_priority

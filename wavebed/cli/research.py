@@ -85,7 +85,7 @@ def main(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from wavebed.core.scenario import load_scenario
+    from wavebed.core.scenario_load import load_scenario
     from wavebed.research.sweep import parse_grid, run_sweep
 
     if args.seeds < 1 or args.jobs < 1:
@@ -122,7 +122,7 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from wavebed.core.scenario import load_scenario
+    from wavebed.core.scenario_load import load_scenario
     from wavebed.research.compare import compare, markdown, parse_architectures
 
     if args.jobs < 1:

@@ -1,9 +1,16 @@
-"""Scenario configuration: frozen dataclasses loaded once from TOML.
+"""The scenario model: frozen dataclasses, one per TOML table.
 
 A scenario file is plain TOML whose tables mirror the dataclasses below
-(`[robot]`, `[controller]`, `[delay.T1]`, ...). Every value is checked on
-load; a bad one raises :class:`ScenarioError` with a one-line message that
+(`[robot]`, `[controller]`, `[delay.T1]`, ...). Loading it, with ``--set``
+overrides, is :mod:`wavebed.core.scenario_load`; the typed building is
+:mod:`wavebed.core.schema` and the checks of the values are
+:mod:`wavebed.core.scenario_checks`. A bad value raises
+:class:`~wavebed.core.schema.ScenarioError` with a one-line message that
 names the key, e.g. ``robot.damping: expected a number, got 'lots'``.
+
+Every number must be finite; only the fields marked ``NO_LIMIT``
+(``robot.torque_limit``, ``evaluation.divergence_limit``) accept ``inf``,
+which means "no limit" there.
 
 Units are SI throughout (rad, rad/s, N·m, s). The paper's experiment gains
 are in mN·m: its K1 = 40 is 0.040 N·m·s/rad here.
@@ -13,14 +20,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from wavebed.core.schema import ScenarioError, build, parse_override, set_path
+from wavebed.core.schema import NO_LIMIT, ScenarioError
 
 ARCHITECTURES = ("direct", "scattering", "scattering_gains", "position_feedback")
 DELAY_KINDS = ("constant", "sinusoid", "trace", "random", "paper37", "paper38")
@@ -42,6 +47,8 @@ class DelayConfig:
     linear through seeded knots every ``interval`` s in offset ± amplitude,
     |Ṫ| ≤ ``rate`` < 1 so it stays causal), or the paper's presets
     ``paper37`` / ``paper38`` (eqs. (37), (38); the channel picks T1 or T2).
+    Every value of T stays below t_end: a longer delay is refused when the
+    delay model is built (``netem.delay.scenario_delay``, DESIGN §3).
     """
 
     kind: str = "constant"
@@ -77,7 +84,10 @@ class GilbertElliottConfig:
 
 @dataclass(frozen=True)
 class BlackoutConfig:
-    """The link is down on [start, end) s: every packet sent then is lost."""
+    """The link is down on [start, end) s: every packet sent then is lost.
+
+    0 <= start <= end <= t_end: a window lies within the run (to cut the
+    link for the rest of the run, end = t_end)."""
 
     start: float = 0.0
     end: float = 0.0
@@ -132,7 +142,8 @@ class RobotConfig:
     default). integrator: ``rk4`` (default, 4th order) or
     ``semi_implicit_euler`` (faster, first order; see robot_side/plant.py).
     gravity_compensation: ``exact`` (from the model), ``paper36`` (eq. (36),
-    Omni only) or ``none``. torque_limit: |motor torque| bound per joint, N·m.
+    Omni only) or ``none``. torque_limit: |motor torque| bound per joint, N·m
+    (``inf``, the default: no limit).
     loss_policy: what a tick without a new downlink sample uses: ``zero``
     (passive: zero wave, pure damping b), ``hold`` (the last sample, as the
     paper's (5)/(21)/(25) read literally; not passive in general) or
@@ -149,7 +160,7 @@ class RobotConfig:
     integrator: str = "rk4"
     gravity_compensation: str = "exact"
     paper36: Paper36Config = field(default_factory=Paper36Config)
-    torque_limit: float = math.inf
+    torque_limit: float = field(default=math.inf, metadata=NO_LIMIT)  # inf: no limit
     external_torque: ExternalTorqueConfig = field(default_factory=ExternalTorqueConfig)
     loss_policy: str = "zero"
     watchdog: float = 0.05
@@ -180,11 +191,12 @@ class ControllerConfig:
 class EvaluationConfig:
     """How a run is judged: `converged` if at t_end |q − qd|∞ ≤ converge_tol
     and |q̇|∞ ≤ velocity_tol; `diverged` (and stopped) once |q|∞ exceeds
-    divergence_limit or a state is not finite; `bounded` otherwise."""
+    divergence_limit (``inf``: never, only a non-finite state stops it) or a
+    state is not finite; `bounded` otherwise."""
 
     converge_tol: float = 0.01
     velocity_tol: float = 0.01
-    divergence_limit: float = 2 * math.pi
+    divergence_limit: float = field(default=2 * math.pi, metadata=NO_LIMIT)  # inf: none
 
 
 @dataclass(frozen=True)
@@ -211,129 +223,6 @@ class Scenario:
     def to_dict(self) -> dict[str, Any]:
         """The scenario as plain data (for summary.json)."""
         return dataclasses.asdict(self)
-
-
-PATH_KEYS = ("robot.urdf", "delay.T1.file", "delay.T2.file")
-
-
-def load_scenario(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
-    """Load a scenario file and apply ``KEY=VALUE`` overrides (TOML values).
-
-    Relative paths in the file are taken from the file's folder; relative
-    paths in overrides from the working directory.
-    """
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ScenarioError(f"{path}: no such scenario file") from None
-    except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(f"{path}: not valid TOML: {err}") from None
-    _resolve_paths(data, path.parent)
-    for item in overrides:
-        key, value = parse_override(item)
-        if key in PATH_KEYS and isinstance(value, str):
-            value = _resolved(value, Path.cwd())
-        set_path(data, key, value)
-    data.setdefault("name", path.stem)
-    return validate(build(Scenario, data))
-
-
-def scenario_from_dict(data: dict[str, Any]) -> Scenario:
-    """Build and validate a scenario from plain data (tests, sweeps)."""
-    return validate(build(Scenario, data))
-
-
-def _resolved(value: str, base: Path) -> str:
-    looks_like_path = value.endswith((".urdf", ".csv")) or "/" in value
-    if not looks_like_path or Path(value).is_absolute():
-        return value
-    return str((base / value).resolve())
-
-
-def _resolve_paths(data: dict[str, Any], base: Path) -> None:
-    for key in PATH_KEYS:
-        node: Any = data
-        *parents, leaf = key.split(".")
-        for part in parents:
-            node = node.get(part) if isinstance(node, dict) else None
-        if isinstance(node, dict) and isinstance(node.get(leaf), str):
-            node[leaf] = _resolved(node[leaf], base)
-
-
-def validate(s: Scenario) -> Scenario:
-    """Check the values that the types alone do not; raise ScenarioError."""
-    _require(s.architecture in ARCHITECTURES, "architecture", f"one of {ARCHITECTURES}")
-    _require(math.isfinite(s.dt) and s.dt > 0, "dt", "a finite number > 0 s")
-    _require(math.isfinite(s.t_end) and s.t_end > 0, "t_end", "a finite number > 0 s")
-    _require(s.robot.substeps >= 1, "robot.substeps", ">= 1")
-    _require(s.robot.integrator in INTEGRATORS, "robot.integrator", f"one of {INTEGRATORS}")
-    _require(s.robot.damping >= 0, "robot.damping", ">= 0 N·m·s/rad")
-    _require(s.robot.torque_limit > 0, "robot.torque_limit", "> 0 N·m")
-    _require(
-        s.robot.gravity_compensation in COMPENSATIONS,
-        "robot.gravity_compensation",
-        f"one of {COMPENSATIONS}",
-    )
-    c = s.controller
-    _require(c.b > 0, "controller.b", "> 0 (the wave impedance)")
-    for name in ("K1", "K2"):
-        gains = getattr(c, name)
-        values = gains if isinstance(gains, tuple) else (gains,)
-        _require(all(g > 0 for g in values), f"controller.{name}", "> 0")
-    _require(len(c.qd) > 0, "controller.qd", "a list of joint angles (rad)")
-    for name in ("d1", "d2"):
-        _require(0 < getattr(c, name) <= 1, f"controller.{name}", "in (0, 1]")
-    for side, policy in (("robot", s.robot.loss_policy), ("controller", c.loss_policy)):
-        _require(policy in LOSS_POLICIES, f"{side}.loss_policy", f"one of {LOSS_POLICIES}")
-    _require(s.robot.watchdog > 0, "robot.watchdog", "> 0 s")
-    for channel in ("T1", "T2"):
-        _validate_delay(getattr(s.delay, channel), f"delay.{channel}")
-        _validate_impairment(getattr(s.impairments, channel), f"impairments.{channel}")
-    return s
-
-
-def _validate_delay(d: DelayConfig, key: str) -> None:
-    _require(d.kind in DELAY_KINDS, f"{key}.kind", f"one of {DELAY_KINDS}")
-    for name in ("value", "offset", "amplitude", "frequency", "phase"):
-        _require(math.isfinite(getattr(d, name)), f"{key}.{name}", "a finite number")
-    if d.kind == "constant":
-        _require(d.value >= 0, f"{key}.value", ">= 0 s (a delay cannot be negative)")
-    elif d.kind == "sinusoid":
-        _require(d.amplitude >= 0, f"{key}.amplitude", ">= 0 s")
-        _require(d.frequency >= 0, f"{key}.frequency", ">= 0 Hz")
-        _require(
-            d.offset - d.amplitude >= 0,
-            f"{key}.offset",
-            f">= amplitude ({d.amplitude} s) so the delay is never negative",
-        )
-    elif d.kind == "random":
-        _require(d.offset - abs(d.amplitude) >= 0, f"{key}.offset", ">= amplitude (never negative)")
-        _require(0 <= d.rate < 1, f"{key}.rate", "in [0, 1) s/s (causal: Ṫ < 1)")
-        _require(d.interval > 0, f"{key}.interval", "> 0 s")
-    elif d.kind == "trace":
-        _require(bool(d.file), f"{key}.file", "a CSV file of t,delay rows")
-
-
-def _validate_impairment(m: ImpairmentConfig, key: str) -> None:
-    ge = m.gilbert_elliott
-    for name, value in (
-        ("loss", m.loss),
-        ("duplicate", m.duplicate),
-        ("gilbert_elliott.p_enter_bad", ge.p_enter_bad),
-        ("gilbert_elliott.p_leave_bad", ge.p_leave_bad),
-        ("gilbert_elliott.loss_good", ge.loss_good),
-        ("gilbert_elliott.loss_bad", ge.loss_bad),
-    ):
-        _require(0 <= value <= 1, f"{key}.{name}", "a probability in [0, 1]")
-    _require(math.isfinite(m.jitter) and m.jitter >= 0, f"{key}.jitter", "a finite number >= 0 s")
-    for i, window in enumerate(m.blackout):
-        _require(window.end >= window.start >= 0, f"{key}.blackout[{i}]", "0 <= start <= end (s)")
-
-
-def _require(ok: bool, key: str, expected: str) -> None:
-    if not ok:
-        raise ScenarioError(f"{key}: must be {expected}")
 
 
 def joint_vector(values: tuple[float, ...], n: int, key: str, default: float = 0.0) -> np.ndarray:

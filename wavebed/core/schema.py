@@ -1,7 +1,9 @@
 """Typed building of frozen config dataclasses from plain TOML data.
 
-One mechanism for every config table: unknown keys and wrong types raise
-:class:`ScenarioError` naming the dotted key, never a traceback.
+One mechanism for every config table: unknown keys, wrong types and
+non-finite numbers raise :class:`ScenarioError` naming the dotted key,
+never a traceback. ``inf`` is accepted only by a field whose metadata is
+:data:`NO_LIMIT` (it means "no limit" there); ``nan`` never.
 """
 
 from __future__ import annotations
@@ -17,29 +19,36 @@ from typing import Any, TypeVar, Union
 T = TypeVar("T")
 
 
+NO_LIMIT: dict[str, Any] = {"inf": "no limit"}  # field metadata: inf allowed, meaning no limit
+
+
 class ScenarioError(ValueError):
     """A scenario that cannot be run; the message names the offending key."""
 
 
-def build(cls: type[T], data: Any, prefix: str = "") -> T:
-    """Construct dataclass ``cls`` from a mapping, checking keys and types."""
+def dataclass_from_data(cls: type[T], data: Any, prefix: str = "") -> T:
+    """Construct dataclass ``cls`` from a mapping, checking keys, types and finiteness."""
     where = prefix.rstrip(".") or "scenario"
     if not isinstance(data, dict):
         raise ScenarioError(f"{where}: expected a table, got {_show(data)}")
     hints = typing.get_type_hints(cls)
-    names = [f.name for f in dataclasses.fields(cls)]  # type: ignore[arg-type]
+    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    names = list(fields)
     for key in data:
         if key not in names:
             close = difflib.get_close_matches(key, names, n=1)
             hint = f" (did you mean '{prefix}{close[0]}'?)" if close else ""
             raise ScenarioError(f"{prefix}{key}: unknown key{hint}")
-    values = {key: _coerce(hints[key], value, prefix + key) for key, value in data.items()}
+    values = {
+        key: _coerce(hints[key], value, prefix + key, fields[key].metadata == NO_LIMIT)
+        for key, value in data.items()
+    }
     return cls(**values)
 
 
-def _coerce(hint: Any, value: Any, key: str) -> Any:
+def _coerce(hint: Any, value: Any, key: str, inf_ok: bool = False) -> Any:
     if isinstance(hint, type) and dataclasses.is_dataclass(hint):
-        return build(hint, value, key + ".")
+        return dataclass_from_data(hint, value, key + ".")
     origin = typing.get_origin(hint)
     if origin in (Union, types.UnionType):
         return _coerce_union(typing.get_args(hint), value, key)
@@ -49,7 +58,7 @@ def _coerce(hint: Any, value: Any, key: str) -> Any:
             return _coerce_tables(item, value, key)
         return _coerce_vector(value, key)
     if hint is float:
-        return _coerce_number(value, key)
+        return _coerce_number(value, key, inf_ok=inf_ok)
     if hint is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ScenarioError(f"{key}: expected a whole number, got {_show(value)}")
@@ -76,15 +85,19 @@ def _coerce_union(options: tuple[Any, ...], value: Any, key: str) -> Any:
 def _coerce_tables(item: type, value: Any, key: str) -> tuple[Any, ...]:
     if not isinstance(value, list):
         raise ScenarioError(f"{key}: expected a list of tables, got {_show(value)}")
-    return tuple(build(item, v, f"{key}[{i}].") for i, v in enumerate(value))
+    return tuple(dataclass_from_data(item, v, f"{key}[{i}].") for i, v in enumerate(value))
 
 
-def _coerce_number(value: Any, key: str, expected: str = "a number") -> float:
+def _coerce_number(value: Any, key: str, expected: str = "a number", inf_ok: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ScenarioError(f"{key}: expected {expected}, got {_show(value)}")
-    if math.isnan(value):
-        raise ScenarioError(f"{key}: expected {expected}, got nan")
-    return float(value)
+    try:
+        number = float(value)
+    except OverflowError:  # an integer beyond float range
+        number = math.inf
+    if math.isnan(number) or (math.isinf(number) and not inf_ok):
+        raise ScenarioError(f"{key}: must be a finite number, got {number}")
+    return number
 
 
 def _coerce_vector(value: Any, key: str) -> tuple[float, ...]:

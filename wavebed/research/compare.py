@@ -32,7 +32,8 @@ from typing import Any
 import numpy as np
 
 from wavebed.core.files import atomic_write
-from wavebed.core.scenario import ARCHITECTURES, Scenario, joint_vector, load_scenario
+from wavebed.core.scenario import ARCHITECTURES, Scenario, joint_vector
+from wavebed.core.scenario_load import load_scenario
 from wavebed.core.schema import ScenarioError
 
 COLUMNS = (

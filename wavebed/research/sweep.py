@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from wavebed.core.scenario import load_scenario
+from wavebed.core.scenario_load import load_scenario
 from wavebed.core.schema import ScenarioError, parse_override
 from wavebed.research.progress import Progress
 

@@ -30,7 +30,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from wavebed.core.files import atomic_write
-from wavebed.core.scenario import Scenario, joint_vector, load_scenario
+from wavebed.core.scenario import Scenario, joint_vector
+from wavebed.core.scenario_load import load_scenario
 from wavebed.core.schema import ScenarioError
 
 COLORS = {"converged": "#2ca02c", "bounded": "#ff7f0e", "diverged": "#d62728"}

@@ -1,0 +1,122 @@
+"""The checks of a scenario's values that their types alone do not make.
+
+:func:`validate` runs after :func:`wavebed.core.schema.dataclass_from_data`
+(which already refused unknown keys, wrong types, ``nan``, and ``inf``
+outside the ``NO_LIMIT`` fields) and raises :class:`ScenarioError` with one
+line naming the key and what it must be.
+
+Bounded by the run: ``t_end >= dt`` (at least one tick) and every blackout
+window within [0, t_end]. The delay's bound, T(t) < t_end, needs the delay
+model (paper presets, trace files) and is checked where it is built
+(``netem.delay.scenario_delay``); the memory a run needs is checked before
+its signal logs are allocated (:mod:`wavebed.core.memory`).
+"""
+
+from __future__ import annotations
+
+from wavebed.core.scenario import (
+    ARCHITECTURES,
+    COMPENSATIONS,
+    DELAY_KINDS,
+    INTEGRATORS,
+    LOSS_POLICIES,
+    DelayConfig,
+    ImpairmentConfig,
+    Scenario,
+)
+from wavebed.core.schema import ScenarioError
+
+
+def validate(s: Scenario) -> Scenario:
+    """Check the values that the types alone do not; raise ScenarioError."""
+    _require(s.architecture in ARCHITECTURES, "architecture", f"one of {ARCHITECTURES}")
+    _require(s.dt > 0, "dt", "a finite number > 0 s")
+    _require(s.t_end > 0, "t_end", "a finite number > 0 s")
+    _require(s.t_end >= s.dt, "t_end", f">= dt ({s.dt:g} s): a run has at least one tick")
+    _validate_robot(s)
+    _validate_controller(s)
+    ev = s.evaluation
+    _require(ev.converge_tol >= 0, "evaluation.converge_tol", ">= 0 rad")
+    _require(ev.velocity_tol >= 0, "evaluation.velocity_tol", ">= 0 rad/s")
+    _require(ev.divergence_limit > 0, "evaluation.divergence_limit", "> 0 rad (inf: none)")
+    for channel in ("T1", "T2"):
+        _validate_delay(getattr(s.delay, channel), f"delay.{channel}")
+        _validate_impairment(getattr(s.impairments, channel), f"impairments.{channel}", s.t_end)
+    return s
+
+
+def _validate_robot(s: Scenario) -> None:
+    r = s.robot
+    _require(r.substeps >= 1, "robot.substeps", ">= 1")
+    _require(r.integrator in INTEGRATORS, "robot.integrator", f"one of {INTEGRATORS}")
+    _require(r.damping >= 0, "robot.damping", ">= 0 N·m·s/rad")
+    _require(r.torque_limit > 0, "robot.torque_limit", "> 0 N·m (inf: no limit)")
+    _require(
+        r.gravity_compensation in COMPENSATIONS,
+        "robot.gravity_compensation",
+        f"one of {COMPENSATIONS}",
+    )
+    _require(r.loss_policy in LOSS_POLICIES, "robot.loss_policy", f"one of {LOSS_POLICIES}")
+    _require(r.watchdog > 0, "robot.watchdog", "> 0 s")
+    push = r.external_torque
+    _require(push.start >= 0, "robot.external_torque.start", ">= 0 s")
+    _require(push.duration >= 0, "robot.external_torque.duration", ">= 0 s")
+
+
+def _validate_controller(s: Scenario) -> None:
+    c = s.controller
+    _require(c.b > 0, "controller.b", "> 0 (the wave impedance)")
+    for name in ("K1", "K2"):
+        gains = getattr(c, name)
+        values = gains if isinstance(gains, tuple) else (gains,)
+        _require(all(g > 0 for g in values), f"controller.{name}", "> 0")
+    _require(len(c.qd) > 0, "controller.qd", "a list of joint angles (rad)")
+    for name in ("d1", "d2"):
+        _require(0 < getattr(c, name) <= 1, f"controller.{name}", "in (0, 1]")
+    _require(c.loss_policy in LOSS_POLICIES, "controller.loss_policy", f"one of {LOSS_POLICIES}")
+
+
+def _validate_delay(d: DelayConfig, key: str) -> None:
+    _require(d.kind in DELAY_KINDS, f"{key}.kind", f"one of {DELAY_KINDS}")
+    if d.kind == "constant":
+        _require(d.value >= 0, f"{key}.value", ">= 0 s (a delay cannot be negative)")
+    elif d.kind == "sinusoid":
+        _require(d.amplitude >= 0, f"{key}.amplitude", ">= 0 s")
+        _require(d.frequency >= 0, f"{key}.frequency", ">= 0 Hz")
+        _require(
+            d.offset - d.amplitude >= 0,
+            f"{key}.offset",
+            f">= amplitude ({d.amplitude} s) so the delay is never negative",
+        )
+    elif d.kind == "random":
+        _require(d.offset - abs(d.amplitude) >= 0, f"{key}.offset", ">= amplitude (never negative)")
+        _require(0 <= d.rate < 1, f"{key}.rate", "in [0, 1) s/s (causal: Ṫ < 1)")
+        _require(d.interval > 0, f"{key}.interval", "> 0 s")
+    elif d.kind == "trace":
+        _require(bool(d.file), f"{key}.file", "a CSV file of t,delay rows")
+
+
+def _validate_impairment(m: ImpairmentConfig, key: str, t_end: float) -> None:
+    ge = m.gilbert_elliott
+    for name, value in (
+        ("loss", m.loss),
+        ("duplicate", m.duplicate),
+        ("gilbert_elliott.p_enter_bad", ge.p_enter_bad),
+        ("gilbert_elliott.p_leave_bad", ge.p_leave_bad),
+        ("gilbert_elliott.loss_good", ge.loss_good),
+        ("gilbert_elliott.loss_bad", ge.loss_bad),
+    ):
+        _require(0 <= value <= 1, f"{key}.{name}", "a probability in [0, 1]")
+    _require(m.jitter >= 0, f"{key}.jitter", "a finite number >= 0 s")
+    for i, window in enumerate(m.blackout):
+        _require(
+            t_end >= window.end >= window.start >= 0,
+            f"{key}.blackout[{i}]",
+            f"0 <= start <= end <= t_end ({t_end:g} s), got start = {window.start:g}, "
+            f"end = {window.end:g} (the rest of the run: end = t_end)",
+        )
+
+
+def _require(ok: bool, key: str, expected: str) -> None:
+    if not ok:
+        raise ScenarioError(f"{key}: must be {expected}")

@@ -1,0 +1,75 @@
+"""Loading a scenario: a TOML file, ``--set KEY=VALUE`` overrides, relative paths.
+
+``load_scenario`` is the one entry point of every command: it reads the
+file, applies the overrides, builds the frozen :class:`Scenario` with
+:func:`wavebed.core.schema.dataclass_from_data` and checks it with
+:func:`wavebed.core.scenario_checks.validate`. Any problem is a
+:class:`ScenarioError` with one line naming the file or the key.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from wavebed.core.scenario import Scenario
+from wavebed.core.scenario_checks import validate
+from wavebed.core.schema import ScenarioError, dataclass_from_data, parse_override, set_path
+
+PATH_KEYS = ("robot.urdf", "delay.T1.file", "delay.T2.file")
+
+
+def load_scenario(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
+    """Load a scenario file and apply ``KEY=VALUE`` overrides (TOML values).
+
+    Relative paths in the file are taken from the file's folder; relative
+    paths in overrides from the working directory.
+    """
+    path = Path(path)
+    data = _read_toml(path)
+    _resolve_paths(data, path.parent)
+    for item in overrides:
+        key, value = parse_override(item)
+        if key in PATH_KEYS and isinstance(value, str):
+            value = _resolved(value, Path.cwd())
+        set_path(data, key, value)
+    data.setdefault("name", path.stem)
+    return validate(dataclass_from_data(Scenario, data))
+
+
+def scenario_from_dict(data: dict[str, Any]) -> Scenario:
+    """Build and validate a scenario from plain data (tests, sweeps)."""
+    return validate(dataclass_from_data(Scenario, data))
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: no such scenario file") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"{path}: is a directory, not a scenario file") from None
+    except OSError as err:
+        raise ScenarioError(f"{path}: cannot read the scenario file: {err.strerror}") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{path}: not valid TOML: not UTF-8 text") from None
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"{path}: not valid TOML: {err}") from None
+
+
+def _resolved(value: str, base: Path) -> str:
+    looks_like_path = value.endswith((".urdf", ".csv")) or "/" in value
+    if not looks_like_path or Path(value).is_absolute():
+        return value
+    return str((base / value).resolve())
+
+
+def _resolve_paths(data: dict[str, Any], base: Path) -> None:
+    for key in PATH_KEYS:
+        node: Any = data
+        *parents, leaf = key.split(".")
+        for part in parents:
+            node = node.get(part) if isinstance(node, dict) else None
+        if isinstance(node, dict) and isinstance(node.get(leaf), str):
+            node[leaf] = _resolved(node[leaf], base)
