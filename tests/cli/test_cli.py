@@ -239,14 +239,14 @@ def test_overrides_take_effect_in_summary_and_signals(
         "robot.damping=0.07",
         "robot.q0=[0.1, -0.2, 0.3]",
         "controller.xc0=[0.05, 0.0, -0.05]",
-        "t_end=0.35",  # longer than T1 = 0.3 s
+        "t_end=0.4",  # longer than T1 = 0.3 s
     )
     config = summary["config"]
     assert config["robot"]["urdf"] == str(tmp_path / "omni_copy.urdf")
     assert config["robot"]["damping"] == 0.07
     assert config["robot"]["q0"] == [0.1, -0.2, 0.3]
     assert config["controller"]["xc0"] == [0.05, 0.0, -0.05]
-    assert (summary["t_end"], summary["steps"], sig["t"].shape) == (0.35, 350, (350,))
+    assert (summary["t_end"], summary["steps"], sig["t"].shape) == (0.4, 400, (400,))
     np.testing.assert_array_equal(sig["q"][0], [0.1, -0.2, 0.3])  # q(0) is the override
     np.testing.assert_array_equal(sig["xc"][0], [0.05, 0.0, -0.05])  # xc(0) too
     # an identical URDF copy gives the very same run as the shipped model
@@ -256,7 +256,7 @@ def test_overrides_take_effect_in_summary_and_signals(
         "robot.damping=0.07",
         "robot.q0=[0.1, -0.2, 0.3]",
         "controller.xc0=[0.05, 0.0, -0.05]",
-        "t_end=0.35",
+        "t_end=0.4",
     )
     np.testing.assert_array_equal(sig["q"], reference["q"])
 

@@ -11,8 +11,12 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from wavebed.cli import checks
+from wavebed.cli.checks import BadOption, OneLineParser
+from wavebed.core.scenario import Scenario
 from wavebed.core.schema import ScenarioError
 from wavebed.split.session import DEFAULT_ENDPOINT
+from wavebed.transport.base import TransportSetupError
 
 EPILOG = """\
 examples:
@@ -22,11 +26,17 @@ examples:
       --set controller.K2=0.4 --set controller.qd=[0.1]   (one value: every joint)
   wavebed run scenarios/paper_fig9.toml --mode realtime
   wavebed check scenarios/paper_fig8.toml
+
+exit codes:
+  0    a complete run, whatever its status (converged, bounded or diverged)
+  1    an error, or a peer lost (a side or the proxy stopped answering)
+  2    bad input: a scenario value, a command-line option, a file, a port in use
+  130  interrupted (Ctrl-C, SIGTERM)
 """
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="wavebed",
         description="Robot control over delayed networks with scattering (wave) variables.",
         epilog=EPILOG,
@@ -40,7 +50,9 @@ def build_parser() -> argparse.ArgumentParser:
         "and figure.png to the output directory.",
     )
     _scenario_args(sim)
-    sim.add_argument("--out", type=Path, help="result directory (default: results/<scenario name>)")
+    sim.add_argument(
+        "--out", type=checks.output_dir, help="result directory (default: results/<scenario name>)"
+    )
     sim.add_argument("--no-figure", action="store_true", help="skip figure.png")
     sim.add_argument("--quiet", action="store_true", help="print nothing but errors")
     _rerun_arg(sim, "OUT/run.rrd")
@@ -68,7 +80,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="open a finished run's Rerun recording (DIR/run.rrd, or every DIR/*.rrd)",
         description="Open a run saved with --rerun save in the Rerun viewer.",
     )
-    view.add_argument("path", type=Path, help="a result directory or an .rrd file")
+    view.add_argument("path", type=checks.existing_path, help="a result directory or an .rrd file")
     from wavebed.cli import research as research_cli
 
     research_cli.add_commands(sub, _scenario_args)
@@ -118,20 +130,27 @@ def _node_args(parser: argparse.ArgumentParser, endpoints: bool) -> None:
         "of wall clock",
     )
     parser.add_argument(
-        "--run", help="run name shared by the three processes (default: the scenario name)"
+        "--run",
+        type=checks.run_name,
+        help="run name shared by the three processes (default: the scenario name)",
     )
     parser.add_argument(
-        "--out", type=Path, help="result directory (default: results/<scenario name>)"
+        "--out", type=checks.output_dir, help="result directory (default: results/<scenario name>)"
     )
     parser.add_argument(
-        "--zenoh-config", help="a Zenoh json5 config file applied first (TLS, auth, ACL)"
+        "--zenoh-config",
+        type=checks.existing_file,
+        help="a Zenoh json5 config file applied first (TLS, auth, ACL)",
     )
     parser.add_argument(
-        "--peer-timeout", type=float, default=30.0, help="s to wait for the peers (default 30)"
+        "--peer-timeout",
+        type=checks.positive_seconds,
+        default=30.0,
+        help="s to wait for the peers (default 30)",
     )
     parser.add_argument(
         "--margin",
-        type=float,
+        type=checks.nonnegative_seconds,
         default=0.005,
         help="real time: s before its release tick that netem forwards a packet (default 0.005)",
     )
@@ -143,17 +162,22 @@ def _node_args(parser: argparse.ArgumentParser, endpoints: bool) -> None:
             help="do not write the merged results when both sides are done (wavebed run merges)",
         )
         parser.add_argument(
-            "--listen", action="append", default=[], help="Zenoh endpoint to listen on"
+            "--listen",
+            action="append",
+            default=[],
+            type=checks.endpoint,
+            help=f"Zenoh endpoint to listen on (netem default {DEFAULT_ENDPOINT})",
         )
         parser.add_argument(
             "--connect",
             action="append",
             default=[],
+            type=checks.endpoint,
             help=f"Zenoh endpoint to connect to (robot/controller default {DEFAULT_ENDPOINT})",
         )
 
 
-def _node_options(args: argparse.Namespace, scenario, default_run: str):
+def _node_options(args: argparse.Namespace, out: Path, default_run: str):
     from wavebed.split.session import NodeOptions
 
     listen = tuple(getattr(args, "listen", ()) or ())
@@ -168,7 +192,7 @@ def _node_options(args: argparse.Namespace, scenario, default_run: str):
         listen=listen,
         connect=connect,
         zenoh_config=args.zenoh_config,
-        out=args.out or Path("results") / scenario.name,
+        out=out,
         peer_timeout=args.peer_timeout,
         margin=args.margin,
         status=not args.quiet,
@@ -178,35 +202,53 @@ def _node_options(args: argparse.Namespace, scenario, default_run: str):
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    """The ``wavebed`` command; its exit code (EPILOG: 0, 1, 2 or 130)."""
     try:
-        if args.command == "sim":
-            return _sim(args)
-        if args.command == "run":
-            return _run(args)
-        if args.command in NODE_HELP:
-            return _node(args)
-        if args.command == "view":
-            from wavebed.recording.record import view
+        args = build_parser().parse_args(argv)
+    except SystemExit as done:  # --help (0) or a bad option (2, one line already printed)
+        return done.code if isinstance(done.code, int) else 2
+    try:
+        return _dispatch(args)
+    except (ScenarioError, BadOption, TransportSetupError) as err:
+        return checks.say_error(str(err))
+    except KeyboardInterrupt:
+        print("wavebed: interrupted", file=sys.stderr)
+        return 130
 
-            return view(args.path)
-        if args.command in ("sweep", "compare", "bench"):
-            from wavebed.cli import research as research_cli
 
-            return research_cli.main(args)
-        return _check(args)
-    except ScenarioError as err:
-        print(f"wavebed: error: {err}", file=sys.stderr)
-        return 2
+def _dispatch(args: argparse.Namespace) -> int:
+    if args.command == "sim":
+        return _sim(args)
+    if args.command == "run":
+        return _run(args)
+    if args.command in NODE_HELP:
+        return _node(args)
+    if args.command == "view":
+        from wavebed.recording.record import view
+
+        return view(args.path)
+    if args.command in ("sweep", "compare", "bench"):
+        from wavebed.cli import research as research_cli
+
+        return research_cli.main(args)
+    return _check(args)
+
+
+def _load_run(args: argparse.Namespace) -> tuple[Scenario, Path]:
+    """The scenario and result folder of a run, every check passed, nothing started."""
+    from wavebed.core.scenario_load import load_scenario
+
+    scenario = load_scenario(args.scenario, args.overrides)
+    out = args.out or checks.check_output_dir(Path("results") / scenario.name, "--out (default)")
+    checks.check_run(scenario)
+    return scenario, out
 
 
 def _sim(args: argparse.Namespace) -> int:
     from wavebed.analysis.results import human_summary, write_run
-    from wavebed.core.scenario_load import load_scenario
     from wavebed.inprocess import simulate
 
-    scenario = load_scenario(args.scenario, args.overrides)
-    out = args.out or Path("results") / scenario.name
+    scenario, out = _load_run(args)
     show = sys.stderr.isatty() and not args.quiet
     raw = simulate(scenario, progress=_progress if show else None)
     if show:
@@ -226,10 +268,9 @@ def _sim(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     from wavebed.analysis.results import human_summary
     from wavebed.cli.launch import default_run_name, run_split
-    from wavebed.core.scenario_load import load_scenario
 
-    scenario = load_scenario(args.scenario, args.overrides)
-    options = _node_options(args, scenario, default_run_name(scenario))
+    scenario, out = _load_run(args)
+    options = _node_options(args, out, default_run_name(scenario))
     code = run_split(args.scenario, args.overrides, options)
     summary_path = options.out / "summary.json"
     if summary_path.exists() and not args.quiet:
@@ -242,10 +283,9 @@ def _run(args: argparse.Namespace) -> int:
 
 def _node(args: argparse.Namespace) -> int:
     from wavebed.cli.launch import run_node
-    from wavebed.core.scenario_load import load_scenario
 
-    scenario = load_scenario(args.scenario, args.overrides)
-    return run_node(args.command, scenario, _node_options(args, scenario, scenario.name))
+    scenario, out = _load_run(args)
+    return run_node(args.command, scenario, _node_options(args, out, scenario.name))
 
 
 def _progress(tick: int, steps: int) -> None:

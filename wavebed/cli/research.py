@@ -14,7 +14,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from wavebed.core.schema import ScenarioError
+from wavebed.cli import checks
 
 COMMANDS = ("sweep", "compare", "bench")
 ROOT = Path(__file__).resolve().parents[2]  # the source checkout
@@ -39,9 +39,15 @@ def add_commands(sub, scenario_args: Callable[[argparse.ArgumentParser], None]) 
         help="a swept scenario key, e.g. controller.K2=0.1:0.6:6 or "
         "delay.T1.value=0.05:0.5:4 (or KEY=v1,v2,...); repeatable",
     )
-    sweep.add_argument("--seeds", type=int, default=1, help="seeds 0..N-1 per point (default 1)")
-    sweep.add_argument("--jobs", type=int, default=jobs, help=f"worker processes (default {jobs})")
-    sweep.add_argument("--out", type=Path, help="directory (default results/<name>_sweep)")
+    sweep.add_argument(
+        "--seeds", type=checks.at_least_one, default=1, help="seeds 0..N-1 per point (default 1)"
+    )
+    sweep.add_argument(
+        "--jobs", type=checks.at_least_one, default=jobs, help=f"worker processes (default {jobs})"
+    )
+    sweep.add_argument(
+        "--out", type=checks.output_dir, help="directory (default results/<name>_sweep)"
+    )
     sweep.add_argument(
         "--map",
         default="",
@@ -62,9 +68,11 @@ def add_commands(sub, scenario_args: Callable[[argparse.ArgumentParser], None]) 
         help="comma-separated (default: direct,scattering,scattering_gains,position_feedback)",
     )
     compare.add_argument(
-        "--jobs", type=int, default=jobs, help=f"worker processes (default {jobs})"
+        "--jobs", type=checks.at_least_one, default=jobs, help=f"worker processes (default {jobs})"
     )
-    compare.add_argument("--out", type=Path, help="directory (default results/<name>_compare)")
+    compare.add_argument(
+        "--out", type=checks.output_dir, help="directory (default results/<name>_compare)"
+    )
     compare.add_argument("--quiet", action="store_true", help="do not print the table")
     bench = sub.add_parser(
         "bench",
@@ -73,7 +81,9 @@ def add_commands(sub, scenario_args: Callable[[argparse.ArgumentParser], None]) 
         "each figure beside its target.",
     )
     bench.add_argument("--quick", action="store_true", help="seconds, not minutes")
-    bench.add_argument("--out", type=Path, help="directory for results.json and results.md")
+    bench.add_argument(
+        "--out", type=checks.output_dir, help="directory for results.json and results.md"
+    )
 
 
 def main(args: argparse.Namespace) -> int:
@@ -88,11 +98,12 @@ def _sweep(args: argparse.Namespace) -> int:
     from wavebed.core.scenario_load import load_scenario
     from wavebed.research.sweep import parse_grid, run_sweep
 
-    if args.seeds < 1 or args.jobs < 1:
-        raise ScenarioError("--seeds and --jobs must be >= 1")
     grids = [parse_grid(g) for g in args.grid]
     scenario = load_scenario(args.scenario, args.overrides)
-    out = args.out or Path("results") / f"{scenario.name}_sweep"
+    out = args.out or checks.check_output_dir(
+        Path("results") / f"{scenario.name}_sweep", "--out (default)"
+    )
+    checks.check_run(scenario)
     axes = tuple(a.strip() for a in args.map.split(",") if a.strip())
     try:
         result = run_sweep(
@@ -125,11 +136,12 @@ def _compare(args: argparse.Namespace) -> int:
     from wavebed.core.scenario_load import load_scenario
     from wavebed.research.compare import compare, markdown, parse_architectures
 
-    if args.jobs < 1:
-        raise ScenarioError("--jobs must be >= 1")
     architectures = parse_architectures(args.architectures)
     scenario = load_scenario(args.scenario, args.overrides)
-    out = args.out or Path("results") / f"{scenario.name}_compare"
+    out = args.out or checks.check_output_dir(
+        Path("results") / f"{scenario.name}_compare", "--out (default)"
+    )
+    checks.check_run(scenario)
     results = compare(args.scenario, args.overrides, architectures, out, jobs=args.jobs)
     if not args.quiet:
         print(markdown(scenario, results), end="")

@@ -317,7 +317,7 @@ def view(path: Path) -> int:
         files = sorted(path.glob("*.rrd"))
     if not files:
         print(f"wavebed view: no .rrd in {path} (run with --rerun save)", file=sys.stderr)
-        return 1
+        return 2  # bad input (README "Exit codes")
     return subprocess.call([sys.executable, "-m", "rerun", *map(str, files)])
 
 

@@ -25,6 +25,11 @@ class TransportClosed(ConnectionError):
     """The transport or subscription was closed while (or before) receiving."""
 
 
+class TransportSetupError(RuntimeError):
+    """The transport cannot open: an endpoint in use or malformed, a bad config
+    file. The message is one line that says what to change (bad input: exit 2)."""
+
+
 class Subscription(Protocol):
     """Messages published on one key, in arrival order."""
 

@@ -14,6 +14,10 @@ and more while smaller ones never went missing, BLOCK or not. So with
 ValueError; split batches with :func:`wavebed.wire.encode_batches` and
 ``transport.max_message``. Without it messages of any size arrive.
 
+Opening errors (an endpoint in use or malformed, a config file that is
+missing or not json5) raise :class:`TransportSetupError` with one line that
+says what to change, e.g. a port in use suggests another ``--listen``.
+
 Subscribers use a bounded FIFO channel that ``recv()`` reads, never a Python
 callback (a never-closed callback subscriber can hang the process at exit).
 ``recv(None)`` blocks in Zenoh, woken by a message or by the session
@@ -32,13 +36,14 @@ import contextlib
 import json
 import os
 import queue
+import re
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
 import zenoh
 
-from wavebed.transport.base import Transport, TransportClosed
+from wavebed.transport.base import Transport, TransportClosed, TransportSetupError
 
 _yield_cpu = getattr(os, "sched_yield", lambda: time.sleep(0))
 SPIN_S = 0.0  # s a recv polls, yielding the CPU, before it blocks or sleeps
@@ -64,7 +69,10 @@ def zenoh_config(
     default when it sets a default value, hence the explicit ``low_latency``
     switch: False keeps Zenoh's or the file's transport settings.)
     """
-    config = zenoh.Config.from_file(str(config_file)) if config_file else zenoh.Config()
+    try:
+        config = zenoh.Config.from_file(str(config_file)) if config_file else zenoh.Config()
+    except zenoh.ZError as err:
+        raise TransportSetupError(f"Zenoh config {config_file}: {zenoh_message(err)}") from None
     default = zenoh.Config()
 
     def file_sets(*keys: str) -> bool:
@@ -80,12 +88,46 @@ def zenoh_config(
     }
     for k, value in ours.items():
         if not file_sets(k):
-            config.insert_json5(k, value)
+            try:
+                config.insert_json5(k, value)
+            except zenoh.ZError as err:
+                raise TransportSetupError(f"Zenoh {k}: {zenoh_message(err)}") from None
     latency_keys = ("transport/unicast/lowlatency", "transport/unicast/qos/enabled")
     if low_latency and not file_sets(*latency_keys):
         config.insert_json5("transport/unicast/qos/enabled", "false")
         config.insert_json5("transport/unicast/lowlatency", "true")
     return config
+
+
+def open_session(config: zenoh.Config, endpoints: Sequence[str] = ()) -> zenoh.Session:
+    """``zenoh.open``, its errors as one-line TransportSetupError (naming ``endpoints``)."""
+    try:
+        return zenoh.open(config)
+    except zenoh.ZError as err:
+        text = zenoh_message(err)
+        in_use = re.search(r"bound to (\S+?):? \[.*Address already in use", text)
+        if in_use:
+            taken = in_use.group(1)
+            raise TransportSetupError(
+                f"{taken}: the port is in use (another wavebed netem?); listen on a free one "
+                f"with --listen, e.g. --listen {_next_port(taken)}, and give the robot and the "
+                "controller the same --connect"
+            ) from None
+        where = f" on {', '.join(endpoints)}" if endpoints else ""
+        raise TransportSetupError(f"cannot open the Zenoh session{where}: {text}") from None
+
+
+def _next_port(endpoint: str) -> str:
+    """``tcp/127.0.0.1:7447`` → ``tcp/127.0.0.1:7448`` (a suggestion)."""
+    host, colon, port = endpoint.rpartition(":")
+    return f"{host}:{int(port) + 1}" if colon and port.isdigit() else "tcp/127.0.0.1:7448"
+
+
+def zenoh_message(err: Exception) -> str:
+    """A Zenoh error on one line, without its Rust source locations."""
+    text = re.sub(r" at /\S+?\.rs:\d+\.?", "", str(err))
+    json5 = re.search(r'msg: "(.*?)"', text)  # Json5Err(Message { msg: "...", location: ... })
+    return " ".join((json5.group(1) if json5 else text).split())
 
 
 class QueueSubscription:
@@ -227,7 +269,7 @@ class ZenohTransport(Transport):
         spin_s: float = SPIN_S,
     ):
         config = zenoh_config(endpoints_listen, endpoints_connect, config_file, low_latency)
-        self._session = zenoh.open(config)
+        self._session = open_session(config, [*endpoints_listen, *endpoints_connect])
         self.max_message = LOW_LATENCY_MAX_MESSAGE if low_latency else UNLIMITED
         self._express = express
         self._capacity = fifo_capacity
