@@ -7,7 +7,9 @@ or a failure after the whole run. Nothing is written before the checks pass.
 
 from __future__ import annotations
 
+import json
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -304,6 +306,22 @@ def test_a_complete_run_exits_0_whatever_its_status(tmp_path, capsys):
         "evaluation.divergence_limit=0.7",
     ]
     assert main(argv) == 0
-    import json
-
     assert json.loads((tmp_path / "summary.json").read_text())["status"] == "diverged"
+
+
+def test_sigterm_ends_a_sim_like_ctrl_c_with_exit_130_and_results(tmp_path):
+    # a sim killed by SIGTERM (docker stop) died with 143 and no result files
+    cmd = [sys.executable, "-m", "wavebed", "sim", FIG6, "--out", str(tmp_path), "--quiet"]
+    proc = subprocess.Popen(
+        [*cmd, "--no-figure", "--set", "t_end=400"],  # ~1 min of work: still running below
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(8)  # imports and model loading are done well before this
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["ended_by"] == "interrupted" and 0 < summary["steps"] < 400_000

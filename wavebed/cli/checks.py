@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import NoReturn
@@ -167,9 +166,3 @@ def check_run(scenario: Scenario) -> None:
     for channel in ("T1", "T2"):
         scenario_delay(scenario, channel)
     check_run_memory(scenario.steps, scenario.dt, robot.widths(), controller.widths())
-
-
-def say_error(message: str) -> int:
-    """Print ``wavebed: error: message`` (one line) on stderr; the exit code 2."""
-    print(f"wavebed: error: {' '.join(message.split())}", file=sys.stderr)
-    return 2

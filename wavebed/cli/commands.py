@@ -11,7 +11,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from wavebed.cli import checks
+from wavebed.cli import checks, exits
 from wavebed.cli.checks import BadOption, OneLineParser
 from wavebed.core.scenario import Scenario
 from wavebed.core.schema import ScenarioError
@@ -27,11 +27,6 @@ examples:
   wavebed run scenarios/paper_fig9.toml --mode realtime
   wavebed check scenarios/paper_fig8.toml
 
-exit codes:
-  0    a complete run, whatever its status (converged, bounded or diverged)
-  1    an error, or a peer lost (a side or the proxy stopped answering)
-  2    bad input: a scenario value, a command-line option, a file, a port in use
-  130  interrupted (Ctrl-C, SIGTERM)
 """
 
 
@@ -39,7 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog="wavebed",
         description="Robot control over delayed networks with scattering (wave) variables.",
-        epilog=EPILOG,
+        epilog=EPILOG + exits.HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -202,18 +197,19 @@ def _node_options(args: argparse.Namespace, out: Path, default_run: str):
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """The ``wavebed`` command; its exit code (EPILOG: 0, 1, 2 or 130)."""
+    """The ``wavebed`` command; its exit code (:mod:`wavebed.cli.exits`)."""
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as done:  # --help (0) or a bad option (2, one line already printed)
-        return done.code if isinstance(done.code, int) else 2
+        return done.code if isinstance(done.code, int) else exits.BAD_INPUT
     try:
-        return _dispatch(args)
+        with exits.sigterm_as_ctrl_c():
+            return _dispatch(args)
     except (ScenarioError, BadOption, TransportSetupError) as err:
-        return checks.say_error(str(err))
+        return exits.bad_input(str(err))
     except KeyboardInterrupt:
         print("wavebed: interrupted", file=sys.stderr)
-        return 130
+        return exits.INTERRUPTED
 
 
 def _dispatch(args: argparse.Namespace) -> int:
@@ -262,7 +258,7 @@ def _sim(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(human_summary(summary))
         print(f"  results in {out}/")
-    return 130 if raw.ended_by == "interrupted" else 0
+    return exits.INTERRUPTED if raw.ended_by == "interrupted" else exits.COMPLETE
 
 
 def _run(args: argparse.Namespace) -> int:

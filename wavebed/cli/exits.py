@@ -1,0 +1,49 @@
+"""The exit codes of every ``wavebed`` command, and what maps onto them.
+
+0 a complete run, whatever its status; 1 an error or a peer lost; 2 bad input
+(one line on stderr, :func:`bad_input`); 130 interrupted, by Ctrl-C or by
+SIGTERM, which :func:`sigterm_as_ctrl_c` turns into the same
+KeyboardInterrupt (the nodes install their own handler: ``session.Stop``).
+README "Exit codes" says the same.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import sys
+import threading
+from collections.abc import Iterator
+
+COMPLETE, FAILED, BAD_INPUT, INTERRUPTED = 0, 1, 2, 130
+
+HELP = """\
+exit codes:
+  0    a complete run, whatever its status (converged, bounded or diverged)
+  1    an error, or a peer lost (a side or the proxy stopped answering)
+  2    bad input: a scenario value, a command-line option, a file, a port in use
+  130  interrupted (Ctrl-C, SIGTERM)
+"""
+
+
+def bad_input(message: str) -> int:
+    """Print ``wavebed: error: message`` as one line on stderr; BAD_INPUT."""
+    print(f"wavebed: error: {' '.join(message.split())}", file=sys.stderr)
+    return BAD_INPUT
+
+
+@contextlib.contextmanager
+def sigterm_as_ctrl_c() -> Iterator[None]:
+    """While inside, SIGTERM (docker stop, kill) raises KeyboardInterrupt (main thread)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame) -> None:
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
