@@ -139,3 +139,14 @@ def test_sigint_mid_sweep_keeps_finished_rows_and_a_rerun_only_runs_the_rest(tmp
     assert all(r["ended_by"] == "finished" for r in after)
     assert (out / "map.png").read_bytes().startswith(PNG_MAGIC)
     assert os.path.getsize(out / "map.png") > 10_000
+
+
+def test_a_grid_point_whose_delay_reaches_t_end_fails_before_any_run(tmp_path, capsys):
+    # issue #11: such a delay hung the run; in a sweep it must fail up front, not mid-sweep
+    out = tmp_path / "sweep"
+    argv = ["sweep", str(FIG6), "--set=t_end=1", "--grid=delay.T1.value=0.1,1e6", f"--out={out}"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("wavebed: error: delay.T1: the delay must stay below t_end (1 s)")
+    assert err.count("\n") == 1
+    assert not (out / "sweep.csv").exists()

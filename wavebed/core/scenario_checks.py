@@ -8,8 +8,9 @@ line naming the key and what it must be.
 Bounded by the run: ``t_end >= dt`` (at least one tick) and every blackout
 window within [0, t_end]. The delay's bound, T(t) < t_end, needs the delay
 model (paper presets, trace files) and is checked where it is built
-(``netem.delay.scenario_delay``); the memory a run needs is checked before
-its signal logs are allocated (:mod:`wavebed.core.memory`).
+(``netem.delay.scenario_delay``); the memory a run needs
+(:mod:`wavebed.core.memory`) needs the blocks' signal widths. The command
+line checks both before a run starts (``wavebed.cli.checks.check_run``).
 """
 
 from __future__ import annotations

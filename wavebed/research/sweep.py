@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from netem.delay import scenario_delay
 from wavebed.core.scenario_load import load_scenario
 from wavebed.core.schema import ScenarioError, parse_override
 from wavebed.research.progress import Progress
@@ -160,7 +161,9 @@ def plan(scenario: Path, overrides: list[str], grids: list[Grid], seeds: int) ->
     for point in itertools.product(*(g.values for g in grids)):
         for seed in range(seeds):
             task = Task(str(scenario.resolve()), tuple(overrides), keys, point, seed)
-            load_scenario(task.scenario, task.all_overrides())  # fails now, not mid-sweep
+            point_scenario = load_scenario(task.scenario, task.all_overrides())  # fails now,
+            for channel in ("T1", "T2"):  # not mid-sweep; so does a delay reaching t_end
+                scenario_delay(point_scenario, channel)
             tasks.append(task)
     return tasks
 
