@@ -252,6 +252,11 @@ def test_an_endpoint_zenoh_refuses_is_one_line(tmp_path):
         (["compare", FIG6, "--jobs", "two"], "argument --jobs: expected a whole number"),
         (["compare", FIG6, "--architectures", "wave"], "--architectures: 'wave' is not one of"),
         (["sweep", FIG6, "--grid", "K2"], "--grid 'K2': expected KEY=start:stop:count"),
+        # --map was checked only after the whole sweep had run
+        (
+            ["sweep", FIG6, "--grid", "controller.K2=0.1:0.2:2", "--map", "robot.damping"],
+            "--map: robot.damping is not a grid key (nor T_M)",
+        ),
     ],
 )
 def test_a_bad_option_value_is_one_line_and_exit_2(capsys, tmp_path, argv, message):

@@ -97,6 +97,7 @@ def main(args: argparse.Namespace) -> int:
 def _sweep(args: argparse.Namespace) -> int:
     from wavebed.core.scenario_load import load_scenario
     from wavebed.research.sweep import parse_grid, run_sweep
+    from wavebed.research.sweep_map import check_map_axes
 
     grids = [parse_grid(g) for g in args.grid]
     scenario = load_scenario(args.scenario, args.overrides)
@@ -105,6 +106,7 @@ def _sweep(args: argparse.Namespace) -> int:
     )
     checks.check_run(scenario)
     axes = tuple(a.strip() for a in args.map.split(",") if a.strip())
+    check_map_axes(axes, [g.key for g in grids])  # before the sweep, not after it
     try:
         result = run_sweep(
             args.scenario,

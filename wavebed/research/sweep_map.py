@@ -63,6 +63,15 @@ def bound_label(s: Scenario) -> str | None:
     }.get(s.architecture)
 
 
+def check_map_axes(axes: tuple[str, ...], keys: list[str]) -> None:
+    """``--map X,Y``: at most two axes, each a grid key or T_M; else ScenarioError."""
+    if len(axes) > 2:
+        raise ScenarioError(f"--map: {','.join(axes)}: at most two axes, X,Y")
+    for key in axes:
+        if key != "T_M" and key not in keys:
+            raise ScenarioError(f"--map: {key} is not a grid key (nor T_M)")
+
+
 def write_map(
     path: Path,
     scenario: Path,
@@ -73,11 +82,9 @@ def write_map(
 ) -> None:
     """Draw map.png from the sweep's rows."""
     keys = [g.key for g in grids]
+    check_map_axes(axes, keys)
     chosen = [*axes, *(k for k in keys if k not in axes)]
     x_key, y_key = [*chosen, "", ""][:2]
-    for key in (x_key, y_key):
-        if key and key != "T_M" and key not in keys:
-            raise ScenarioError(f"--map: {key} is not a grid key (nor T_M)")
     base = load_scenario(scenario, overrides)
     fig, ax = plt.subplots(figsize=(9.0, 5.2))
     one_axis = y_key == x_key or not y_key
