@@ -114,6 +114,9 @@ def test_the_delay_bound_is_checked_before_the_split_processes_start(tmp_path):
 def test_each_node_checks_the_scenario_before_it_joins(capsys, tmp_path, role):
     text = refused(capsys, role, FIG6, "--out", str(tmp_path), "--set", "robot.q0=[0, 0]")
     assert text == "robot.q0: expected 3 values (one per joint), got 2"
+    # the scenario name is the default run name: '*' gave a ValueError traceback
+    text = refused(capsys, role, FIG6, "--out", str(tmp_path), "--set", "name='a*b'")
+    assert text.startswith("name: must be a non-empty folder and run name without")
 
 
 # -- --out and --zenoh-config, checked before anything starts ------------------

@@ -159,6 +159,10 @@ BAD_VALUES = [
     ),
     ("impairments.T1.blackout", [{"start": 2.0, "end": 1.0}], "impairments.T1.blackout[0]: must"),
     ("robot.external_torque.duration", -1.0, "robot.external_torque.duration: must be >= 0 s"),
+    # the name is results/<name> and the run's Zenoh key: '../../x' wrote outside results/
+    ("name", "../../x", "name: must be a non-empty folder and run name without #$*/?\\, got"),
+    ("name", "a*b", "name: must be a non-empty folder and run name"),
+    ("name", "", "name: must be a non-empty folder and run name"),
 ]
 
 

@@ -27,9 +27,16 @@ from wavebed.core.scenario import (
 )
 from wavebed.core.schema import ScenarioError
 
+# The name is the results folder (results/<name>) and the default run name,
+# a chunk of the Zenoh keys (wavebed.split.session.key refuses /*$?#).
+NAME_FORBIDDEN = frozenset("/\\*$?#")
+
 
 def validate(s: Scenario) -> Scenario:
     """Check the values that the types alone do not; raise ScenarioError."""
+    plain = bool(s.name) and s.name not in (".", "..") and not NAME_FORBIDDEN & set(s.name)
+    forbidden = "".join(sorted(NAME_FORBIDDEN))
+    _require(plain, "name", f"a non-empty folder and run name without {forbidden}, got {s.name!r}")
     _require(s.architecture in ARCHITECTURES, "architecture", f"one of {ARCHITECTURES}")
     _require(s.dt > 0, "dt", "a finite number > 0 s")
     _require(s.t_end > 0, "t_end", "a finite number > 0 s")
