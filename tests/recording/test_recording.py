@@ -102,8 +102,7 @@ def test_parse_sink_accepts_the_four_sinks(good):
 
 @pytest.mark.parametrize("bad", ["", "on", "save=", "spawn=x", "off=1", "safe"])
 def test_rerun_option_rejects_a_bad_sink_before_running(bad, scenarios_dir, capsys):
-    with pytest.raises(SystemExit):
-        cli.main(["sim", str(scenarios_dir / "paper_fig6.toml"), f"--rerun={bad}"])
+    assert cli.main(["sim", str(scenarios_dir / "paper_fig6.toml"), f"--rerun={bad}"]) == 2
     assert "--rerun" in capsys.readouterr().err
 
 
@@ -151,5 +150,5 @@ def test_sim_connect_to_no_viewer_warns_and_still_ends(tmp_path, scenarios_dir, 
 
 
 def test_view_says_what_is_missing_when_a_directory_has_no_recording(tmp_path, capsys):
-    assert cli.main(["view", str(tmp_path)]) == 1
+    assert cli.main(["view", str(tmp_path)]) == 2  # bad input (README "Exit codes")
     assert "--rerun save" in capsys.readouterr().err
