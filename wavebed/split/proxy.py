@@ -34,6 +34,7 @@ from wavebed.split.session import (
     all_outboxes,
     control,
     inbox,
+    provisional_session,
     say,
 )
 from wavebed.split.wire import Channel, Flag, Frame
@@ -271,6 +272,7 @@ class Proxy:
         return {
             "role": "netem",
             "run": self.options.run,
+            "session": provisional_session(self.options.run_id, self.epoch) if self.epoch else None,
             "mode": self.options.mode,
             "packets_rejected": dict(self.rejected),
             "directions": {

@@ -15,6 +15,7 @@ so a waiting side can say whom it waits for.
 
 from __future__ import annotations
 
+import hashlib
 import signal
 import sys
 import time
@@ -126,6 +127,16 @@ class Start:
 
     epoch: float
     horizon: int
+
+
+def provisional_session(run_id: int, epoch: float) -> str:
+    """A session id, 16 hex digits, until START carries a random one (issue #11).
+
+    Only the three processes of one session share START's epoch; every
+    report (``<role>.json``, ``netem.json``) names its session with it.
+    """
+    digest = hashlib.blake2b(f"{run_id}:{epoch!r}".encode(), digest_size=8)
+    return digest.hexdigest()
 
 
 @dataclass

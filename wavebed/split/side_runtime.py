@@ -32,7 +32,16 @@ from wavebed.core.scenario import Scenario
 from wavebed.core.signals import SignalLog
 from wavebed.split import wire, wire_block
 from wavebed.split.clock import TickClock, no_gc_pauses
-from wavebed.split.session import IN_CHANNEL, OUT_CHANNEL, NodeOptions, Start, Stop, outbox, say
+from wavebed.split.session import (
+    IN_CHANNEL,
+    OUT_CHANNEL,
+    NodeOptions,
+    Start,
+    Stop,
+    outbox,
+    provisional_session,
+    say,
+)
 from wavebed.split.wire import Channel, Flag, Frame
 
 MAX_BATCH = 1000  # frames per message in virtual time
@@ -61,6 +70,7 @@ class SideNode:
     """Runs one side block against the proxy; ``run()`` returns how it ended."""
 
     recorder: Any = None  # a wavebed.recording.SideRecorder when Rerun is on (set by run_node)
+    session: str | None = None  # the session id from START, in every report (split/merge.py)
 
     def __init__(
         self, role: str, block, scenario: Scenario, options: NodeOptions, in_width: int, status=None
@@ -234,11 +244,12 @@ class SideNode:
         if self.options.status:
             say(self.status_line(k))
         if k % CHECKPOINT_TICKS == 0:
-            self.save()  # a killed process leaves this last complete result
+            self.save(final=False)  # a killed process leaves this last complete result
 
     def run(self, transport, subscription, start: Start) -> None:
         """Run in the configured mode; Ctrl-C/SIGTERM end it with results kept."""
         began = time.perf_counter()
+        self.session = provisional_session(self.run_id, start.epoch)
         try:
             if self.options.mode == "realtime":
                 with no_gc_pauses():
@@ -273,8 +284,12 @@ class SideNode:
             f"rx {self.stats.received} late {self.stats.late}"
         )
 
-    def save(self) -> dict[str, Any]:
-        """Write ``<role>.npz`` (signals) and ``<role>.json`` (stats) atomically."""
+    def save(self, final: bool = True) -> dict[str, Any]:
+        """Write ``<role>.npz`` (signals) and ``<role>.json`` (stats) atomically.
+
+        ``final``: the node's last word; a checkpoint (False) is merged only
+        when its process is known to be gone (split/merge.py).
+        """
         import io
 
         out = self.options.out
@@ -285,14 +300,17 @@ class SideNode:
         buffer = io.BytesIO()
         np.savez(buffer, allow_pickle=False, **arrays)
         atomic_write(out / f"{self.role}.npz", buffer.getvalue())
-        report = self.report(rows)
+        report = self.report(rows, final)
         atomic_write(out / f"{self.role}.json", json.dumps(report, indent=2).encode())
         return report
 
-    def report(self, rows: int) -> dict[str, Any]:
+    def report(self, rows: int, final: bool = True) -> dict[str, Any]:
         report: dict[str, Any] = {
             "role": self.role,
             "run": self.options.run,
+            "session": self.session,
+            "final": final,
+            "scenario": self.scenario.to_dict(),
             "mode": self.options.mode,
             "ended_by": self.ended_by,
             "ticks": rows,
