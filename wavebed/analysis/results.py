@@ -97,16 +97,55 @@ def _clean(value: Any) -> Any:
 
 
 def human_summary(summary: dict[str, Any]) -> str:
-    """A few lines for the terminal."""
+    """A few lines for the terminal: how the run ended and its status first."""
     err = ", ".join("n/a" if e is None else f"{e:+.4f}" for e in summary["final_error"])
     settle = summary["settling_time"]
     lines = [
-        f"{summary['scenario']} [{summary['architecture']}]: {summary['status'].upper()}",
+        headline(summary),
+        *split_lines(summary),
         f"  t_end {summary['t_end']:.3f} s ({summary['steps']} ticks) in "
-        f"{summary['wall_time_s']:.2f} s wall = {summary['real_time_factor'] or 0:.0f}x real time",
+        f"{summary['wall_time_s']:.2f} s wall = {summary['real_time_factor'] or 0:.3g}x real time",
         f"  final error q - qd = [{err}] rad; max |q| = {summary['max_abs_q']}",
         f"  settling (|q - qd| <= tol): {'never' if settle is None else f'{settle:.3f} s'}",
     ]
     for g in summary["theory"]["guarantees"]:
         lines.append(f"  {'applies ' if g['applies'] else 'no      '} {g['claim']}")
     return "\n".join(lines)
+
+
+def headline(summary: dict[str, Any]) -> str:
+    """``<scenario> [<architecture>]: <how it ended>, <status>``.
+
+    Only a finished run states its status alone (``finished, CONVERGED``); a
+    run stopped early (interrupted, peer lost, error) says where it stopped
+    and what its status was so far.
+    """
+    name = f"{summary['scenario']} [{summary['architecture']}]"
+    ended, status = str(summary.get("ended_by", "finished")), summary["status"]
+    at = f"at t = {summary['t_end']:.3f} s of {summary['t_end_requested']:g} s"
+    if ended == "finished":
+        return f"{name}: finished, {status.upper()}"
+    if ended == "diverged":
+        return f"{name}: diverged {at}, DIVERGED"
+    return f"{name}: {ended} {at}; status so far: {status}"
+
+
+def split_lines(summary: dict[str, Any]) -> list[str]:
+    """A split run's extra lines: real-time honesty, parts missing from the merge."""
+    lines = []
+    realtime = summary.get("realtime")
+    if realtime:
+        late = realtime["late_packets"]
+        first = realtime.get("first_late_tick")
+        since = "" if first is None else f", the first at t = {first * summary['dt']:.3f} s"
+        same = "yes" if realtime["equals_virtual_time"] else "no"
+        lines.append(
+            f"  real time: equals virtual time: {same} ({late} late packets{since}); "
+            f"{realtime['deadline_misses']} deadline misses"
+        )
+    merge = summary.get("merge", {})
+    if merge and not merge.get("netem_report"):
+        lines.append("  no report from the netem proxy: its link counters are missing")
+    for role in merge.get("checkpoints", []):
+        lines.append(f"  {role}: its last checkpoint only (the process did not end cleanly)")
+    return lines

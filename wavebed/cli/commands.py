@@ -2,6 +2,7 @@
 
 wavebed sim SCENARIO.toml [--out DIR] [--set KEY=VALUE ...]
 wavebed check SCENARIO.toml [--set KEY=VALUE ...]
+wavebed merge DIR [DIR ...] [--out DIR]
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from wavebed.core.schema import ScenarioError
+from wavebed.split.halves import OutInUse
 from wavebed.split.session import DEFAULT_ENDPOINT
 
 EPILOG = """\
@@ -22,6 +24,7 @@ examples:
       --set controller.K2=0.4 --set controller.qd=[0.1]   (one value: every joint)
   wavebed run scenarios/paper_fig9.toml --mode realtime
   wavebed check scenarios/paper_fig8.toml
+  wavebed merge robot_host/ controller_host/ --out results/fig9   (halves of one session)
 """
 
 
@@ -63,6 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Say which of the paper's guarantees apply to a scenario, with the numbers.",
     )
     _scenario_args(check)
+    _merge_parser(sub)
     view = sub.add_parser(
         "view",
         help="open a finished run's Rerun recording (DIR/run.rrd, or every DIR/*.rrd)",
@@ -86,6 +90,25 @@ def _scenario_args(parser: argparse.ArgumentParser) -> None:
         help="override a scenario key with a TOML value, e.g. robot.damping=0.1 "
         "or robot.q0=[0,0.1,0]; repeatable",
     )
+
+
+def _merge_parser(sub) -> None:
+    merge = sub.add_parser(
+        "merge",
+        help="merge the parts of one split session, written in one or several folders",
+        description="Merge the robot's and the controller's parts of one session (and the "
+        "proxy's netem.json, if found) into summary.json, signals.npz and figure.png; the "
+        "halves may be in different folders (runs on several hosts).",
+    )
+    merge.add_argument("folders", nargs="+", type=Path, metavar="DIR", help="folders with parts")
+    merge.add_argument("--out", type=Path, help="result directory (default: the first DIR)")
+    merge.add_argument(
+        "--force",
+        action="store_true",
+        help="delete another session's results in --out first; merge again an already merged one",
+    )
+    merge.add_argument("--no-figure", action="store_true", help="skip figure.png")
+    merge.add_argument("--quiet", action="store_true", help="print nothing but errors")
 
 
 NODE_HELP = {
@@ -136,6 +159,11 @@ def _node_args(parser: argparse.ArgumentParser, endpoints: bool) -> None:
         help="real time: s before its release tick that netem forwards a packet (default 0.005)",
     )
     parser.add_argument("--quiet", action="store_true", help="no status lines")
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="delete the results of another session in --out first (else: refused, exit 2)",
+    )
     if endpoints:
         parser.add_argument(
             "--no-merge",
@@ -186,6 +214,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _run(args)
         if args.command in NODE_HELP:
             return _node(args)
+        if args.command == "merge":
+            return _merge(args)
         if args.command == "view":
             from wavebed.recording.record import view
 
@@ -195,7 +225,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             return research_cli.main(args)
         return _check(args)
-    except ScenarioError as err:
+    except (ScenarioError, OutInUse) as err:
         print(f"wavebed: error: {err}", file=sys.stderr)
         return 2
 
@@ -224,28 +254,43 @@ def _sim(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from wavebed.analysis.results import human_summary
     from wavebed.cli.launch import default_run_name, run_split
     from wavebed.core.scenario import load_scenario
 
     scenario = load_scenario(args.scenario, args.overrides)
     options = _node_options(args, scenario, default_run_name(scenario))
-    code = run_split(args.scenario, args.overrides, options)
-    summary_path = options.out / "summary.json"
-    if summary_path.exists() and not args.quiet:
-        import json
-
-        print(human_summary(json.loads(summary_path.read_text())))
-        print(f"  results in {options.out}/")
-    return code
+    return run_split(args.scenario, args.overrides, options, force=args.force)
 
 
 def _node(args: argparse.Namespace) -> int:
     from wavebed.cli.launch import run_node
     from wavebed.core.scenario import load_scenario
+    from wavebed.split.halves import claim_out
 
     scenario = load_scenario(args.scenario, args.overrides)
-    return run_node(args.command, scenario, _node_options(args, scenario, scenario.name))
+    options = _node_options(args, scenario, scenario.name)
+    claim_out(options.out, args.force)  # before it joins: no part of its session exists yet
+    return run_node(args.command, scenario, options)
+
+
+def _merge(args: argparse.Namespace) -> int:
+    """``wavebed merge``: 0 merged, 1 no single session to merge, 2 bad folders."""
+    from wavebed.analysis.results import human_summary
+    from wavebed.split.merge import MergeError, merge_folders
+
+    for folder in args.folders:
+        if not folder.is_dir():
+            raise OutInUse(f"{folder}: not a directory")
+    out = args.out or args.folders[0]
+    try:
+        summary = merge_folders(args.folders, out, args.force, figure=not args.no_figure)
+    except MergeError as err:
+        print(f"wavebed merge: error: {err}", file=sys.stderr)
+        return 1
+    if not args.quiet:
+        print(human_summary(summary))
+        print(f"  results in {out}/")
+    return 0
 
 
 def _progress(tick: int, steps: int) -> None:

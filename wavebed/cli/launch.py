@@ -1,32 +1,43 @@
 """Starting nodes, and ``wavebed run``: three processes, one result directory.
 
-``run_node`` is what ``wavebed robot|controller|netem`` call. ``run_split``
-starts the three as child processes on a free loopback port, waits, and
-merges ``robot.npz`` and ``controller.npz`` into the same files as
-``wavebed sim`` (``summary.json``, ``signals.npz``, ``figure.png``), plus
-each process's ``<role>.log``. Ctrl-C or SIGTERM reach every child; none is
-left behind.
+``run_node`` is what ``wavebed robot|controller|netem`` call; at its end
+the process that completes its session's parts merges them
+(split/merge.py). ``run_split`` starts the three as child processes on a
+free loopback port, watches every child, and merges their parts into the
+same files as ``wavebed sim`` (``summary.json``, ``signals.npz``,
+``figure.png``), plus each process's ``<role>.log``. The first child to
+fail ends the run at once: the others are stopped (they write what they
+have) and the failed child's last lines go to stderr. Ctrl-C or SIGTERM
+reach every child; none is left behind.
+
+Exit codes: 0 a complete run (whatever its status), 1 an error or a lost
+peer, 2 bad input (a child's 2 is passed on), 130 interrupted.
 """
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import IO
 
 from wavebed.core.scenario import Scenario, load_scenario
 from wavebed.core.schema import ScenarioError
 from wavebed.recording import record as recording
 from wavebed.split.clock import raise_priority
-from wavebed.split.merge import merge_if_complete
+from wavebed.split.halves import claim_out, read_json, report_name
+from wavebed.split.merge import NETEM_WAIT_S, MergeError, merge_launched, merge_when_complete
 from wavebed.split.session import NodeOptions, PeerTimeout, Stop, install_stop_handlers, say
 from wavebed.transport.base import free_port
 
 STOP_GRACE_S = 3.0
+POLL_S = 0.05  # how often wavebed run looks at its children
+LAST_LINES = 8  # of a failed child's log, printed to stderr
+EXIT_OF = {"interrupted": 130, "peer lost": 1, "error": 1}  # else 0: a complete run
 
 
 def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
@@ -36,9 +47,11 @@ def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
     install_stop_handlers()
     if options.mode == "realtime":
         raise_priority()  # before Zenoh starts its threads, so they inherit it
+    if role == "netem":
+        with open_transport(options) as transport:
+            code = _run_proxy(scenario, options, transport)
+        return merge_after_node(role, scenario, options, code) if options.merge else code
     with open_transport(options) as transport:
-        if role == "netem":
-            return _run_proxy(scenario, options, transport)
         from wavebed.split.side_runtime import SideNode
 
         builder = _builder(role)
@@ -60,13 +73,35 @@ def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
         if node.recorder is not None:
             node.recorder.close(node)
         say(f"{role}: {report['ended_by']} after {report['ticks']} ticks")
-    if options.merge and (summary := merge_if_complete(options.out, scenario)) is not None:
-        from wavebed.analysis.results import human_summary
+    code = EXIT_OF.get(node.ended_by, 0)
+    return merge_after_node(role, scenario, options, code) if options.merge else code
 
-        print(human_summary(summary))
-        print(f"  results in {options.out}/")
-        recording.log_analysis(options.rerun, options.run, scenario, options.out)
-    return {"interrupted": 130, "peer lost": 1, "error": 1}.get(node.ended_by, 0)
+
+def merge_after_node(role: str, scenario: Scenario, options: NodeOptions, code: int) -> int:
+    """A node's end: merge if this process completes its session's parts; the exit code."""
+    session = read_json(options.out / report_name(role)).get("session")
+    if session is None:
+        return code  # it never started a session: nothing to merge
+    try:
+        summary = merge_when_complete(
+            options.out, session, 0.0 if role == "netem" else NETEM_WAIT_S
+        )
+    except (KeyboardInterrupt, Stop):
+        say(f"{role}: merge interrupted; `wavebed merge {options.out} --force` completes it")
+        return 130
+    except (MergeError, OSError, ValueError, KeyError) as err:
+        say(f"{role}: error: the merge failed: {err}")
+        return code or 1
+    if summary is None:
+        if options.status:
+            say(f"{role}: part written to {options.out}/; the session's last process merges")
+        return code
+    from wavebed.analysis.results import human_summary
+
+    print(human_summary(summary))
+    print(f"  results in {options.out}/")
+    recording.log_analysis(options.rerun, options.run, scenario, options.out)
+    return code
 
 
 def _builder(role: str):
@@ -97,12 +132,49 @@ def _run_proxy(scenario: Scenario, options: NodeOptions, transport) -> int:
     return code
 
 
-def run_split(scenario_path: Path, overrides: list[str], options: NodeOptions) -> int:
-    """``wavebed run``: netem, robot and controller as three processes."""
+def run_split(
+    scenario_path: Path, overrides: list[str], options: NodeOptions, force: bool = False
+) -> int:
+    """``wavebed run``: netem, robot and controller as three processes; the exit code.
+
+    ``force``: delete another session's results in ``options.out`` first
+    (else :class:`~wavebed.split.halves.OutInUse`, before anything starts).
+    """
     out = options.out
+    claim_out(out, force)
     out.mkdir(parents=True, exist_ok=True)
-    for stale in ("robot.npz", "controller.npz", "robot.json", "controller.json", "netem.json"):
-        (out / stale).unlink(missing_ok=True)
+    install_stop_handlers()  # SIGTERM ends the run like Ctrl-C
+    children: dict[str, Child] = {}
+    failed, interrupted = None, False
+    try:
+        for role, cmd in _child_commands(scenario_path, overrides, options).items():
+            log = open(out / f"{role}.log", "w")  # noqa: SIM115 (closed with the child)
+            children[role] = Child(subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), log)
+        failed = watch_children(children)
+    except (KeyboardInterrupt, Stop):
+        interrupted = True
+        _stop_all(children)
+    finally:
+        for child in children.values():
+            child.log.close()
+    codes = {role: child.proc.returncode for role, child in children.items()}
+    summary = _merge_children(out, scenario_path, overrides, options)
+    return _exit_code(codes, failed, interrupted, summary, out)
+
+
+@dataclass
+class Child:
+    """A child process of ``wavebed run`` and the log its output goes to."""
+
+    proc: subprocess.Popen
+    log: IO[str]
+
+
+def _child_commands(
+    scenario_path: Path, overrides: list[str], options: NodeOptions
+) -> dict[str, list[str]]:
+    """The three nodes' command lines: one loopback endpoint, no merging of their own."""
+    out = options.out
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     common = [str(scenario_path), "--run", options.run, "--out", str(out), "--mode", options.mode]
     common += [f"--set={o}" for o in overrides]
@@ -115,64 +187,97 @@ def run_split(scenario_path: Path, overrides: list[str], options: NodeOptions) -
         "controller": ["--connect", endpoint],
     }
     sinks = recording.child_sinks(options.rerun, out)
-    children = {}
-    try:
-        for role, extra in roles.items():
-            log = open(out / f"{role}.log", "w")  # noqa: SIM115 (closed with the child)
-            cmd = [sys.executable, "-m", "wavebed.cli", role, *common, *extra]
-            cmd += ["--no-merge", "--rerun", sinks[role]]
-            if not options.status:
-                cmd.append("--quiet")
-            children[role] = (subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), log)
-        codes = _wait_all(children)
-    except KeyboardInterrupt:
-        _stop_all(children)
-        codes = {role: proc.returncode for role, (proc, _) in children.items()}
-        codes["interrupted"] = 130
-    finally:
-        for _, log in children.values():
-            log.close()
-    scenario = load_scenario(scenario_path, overrides)
-    if merge_if_complete(out, scenario) is not None:
-        recording.finish_split(options.rerun, options.run, scenario, out)
-        return _finish(out, codes)
-    say(f"wavebed run: no results; see the logs in {out}/ ({_codes_text(codes)})")
-    return 130 if "interrupted" in codes else 1
+    commands = {}
+    for role, extra in roles.items():
+        cmd = [sys.executable, "-m", "wavebed.cli", role, *common, *extra]
+        cmd += ["--no-merge", "--rerun", sinks[role]]
+        if not options.status:
+            cmd.append("--quiet")
+        commands[role] = cmd
+    return commands
 
 
-def _wait_all(children: dict) -> dict[str, int | None]:
-    while any(proc.poll() is None for proc, _ in children.values()):
-        if any(proc.returncode not in (None, 0) for proc, _ in children.values()):
-            time.sleep(STOP_GRACE_S)  # let the others notice and write their results
+def watch_children(children: dict[str, Child]) -> str | None:
+    """Wait for every child; the first to fail stops the others at once. Its role, or None."""
+    while True:
+        codes = {role: child.proc.poll() for role, child in children.items()}  # every child
+        failed = next((role for role, code in codes.items() if code not in (None, 0)), None)
+        if failed is not None:
+            say(f"wavebed run: {failed} failed (exit {codes[failed]}); stopping the others")
+            _print_last_lines(Path(children[failed].log.name), failed)
             _stop_all(children)
-            break
-        time.sleep(0.05)
-    return {role: proc.returncode for role, (proc, _) in children.items()}
+            return failed
+        if all(code is not None for code in codes.values()):
+            return None
+        time.sleep(POLL_S)
 
 
-def _stop_all(children: dict) -> None:
+def _print_last_lines(log: Path, role: str) -> None:
+    """The last lines a failed child wrote (its error), on stderr."""
+    try:
+        lines = [line for line in log.read_text(errors="replace").splitlines() if line.strip()]
+    except OSError:
+        return
+    say(f"wavebed run: the last lines of {log}:")
+    for line in lines[-LAST_LINES:]:
+        say(f"  {role}| {line}")
+
+
+def _stop_all(children: dict[str, Child]) -> None:
     """SIGINT every child still running, then SIGKILL what is left after the grace."""
-    for proc, _ in children.values():
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
+    for child in children.values():
+        if child.proc.poll() is None:
+            child.proc.send_signal(signal.SIGINT)
     deadline = time.monotonic() + STOP_GRACE_S
-    for proc, _ in children.values():
+    for child in children.values():
         try:
-            proc.wait(timeout=max(0.0, deadline - time.monotonic()))
+            child.proc.wait(timeout=max(0.0, deadline - time.monotonic()))
         except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+            child.proc.kill()
+            child.proc.wait()
 
 
-def _finish(out: Path, codes: dict[str, int | None]) -> int:
-    summary = (
-        json.loads((out / "summary.json").read_text()) if (out / "summary.json").exists() else {}
-    )
-    failed = {r: c for r, c in codes.items() if c not in (0, None)}
-    if failed:
-        say(f"wavebed run: failed ({_codes_text(codes)}); partial results in {out}/")
-        return 130 if "interrupted" in failed else 1
-    return 0 if summary else 1
+def _merge_children(
+    out: Path, scenario_path: Path, overrides: list[str], options: NodeOptions
+) -> dict | None:
+    """Merge what the children wrote (every child has exited); print the headline."""
+    try:
+        summary = merge_launched(out)
+    except (MergeError, OSError, ValueError, KeyError) as err:
+        say(f"wavebed run: error: the merge failed: {err}")
+        return None
+    if summary is None:
+        return None
+    scenario = load_scenario(scenario_path, overrides)
+    recording.finish_split(options.rerun, options.run, scenario, out)
+    if options.status:
+        from wavebed.analysis.results import human_summary
+
+        print(human_summary(summary))
+        print(f"  results in {out}/")
+    return summary
+
+
+def _exit_code(
+    codes: dict[str, int | None],
+    failed: str | None,
+    interrupted: bool,
+    summary: dict | None,
+    out: Path,
+) -> int:
+    """0 a complete run, 1 an error or a lost peer, 2 a child's bad input, 130 interrupted."""
+    if summary is None:
+        say(f"wavebed run: no results; see the logs in {out}/ ({_codes_text(codes)})")
+    elif failed is not None or interrupted:
+        say(f"wavebed run: stopped ({_codes_text(codes)}); partial results in {out}/")
+    if interrupted:
+        return 130
+    if failed is not None:
+        code = codes[failed]
+        return code if code in (1, 2, 130) else 1
+    if summary is None:
+        return 1
+    return EXIT_OF.get(str(summary["ended_by"]), 0)
 
 
 def _codes_text(codes: dict[str, int | None]) -> str:

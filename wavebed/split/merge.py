@@ -1,14 +1,32 @@
-"""One result from the two halves of a split run (DESIGN §4).
+"""One session, one result: the parts of a split run merged (DESIGN §4, §5).
 
-Each side writes ``<role>.npz`` (its signals and the send tick of the sample
-it used each tick) and ``<role>.json`` (its report); the proxy writes
-``netem.json``. :func:`merge_if_complete` joins them into the same files as
-``wavebed sim``.
+The robot and the controller each write ``<role>.npz`` (their signals and
+the send tick of the sample used each tick) and ``<role>.json`` (their
+report); the proxy writes ``netem.json``. Merged, they give the same files
+as ``wavebed sim`` (``summary.json``, ``signals.npz``, ``figure.png``).
+Parts are matched by their ``session`` (split/halves.py); parts of two
+sessions are never mixed, and exactly one process writes the result (the
+``merge.lock`` it creates with ``O_EXCL``). Three ways in:
+
+- :func:`merge_when_complete`, a node at its end (two terminals, Docker):
+  when both sides' *final* reports of its session are in its ``--out``, it
+  takes the lock, waits up to :data:`NETEM_WAIT_S` for the proxy's report
+  of the session, and merges (without the proxy's counters if none came,
+  and the summary says so). Whichever process completes the set merges.
+- :func:`merge_launched`, ``wavebed run`` once every child has exited:
+  the session of the sides' reports; a checkpoint counts, its process is gone.
+- :func:`merge_folders`, ``wavebed merge DIR...``: parts written on
+  different hosts (the robot's in one folder, the controller's in another,
+  ``netem.json`` in either), into ``--out``.
+
+The scenario is the one in the sides' reports (they must agree), so a
+merge needs no scenario file and gives the same bits wherever it runs.
 """
 
 from __future__ import annotations
 
-import json
+import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -17,28 +35,202 @@ import numpy as np
 from robot_side.robots import load_model
 from wavebed.analysis.results import write_run
 from wavebed.core.run import EndedBy, RawRun, effective_delay
-from wavebed.core.scenario import Scenario
+from wavebed.core.scenario import Scenario, scenario_from_dict
+from wavebed.split.halves import (
+    LOCK,
+    SIDES,
+    OutInUse,
+    Part,
+    claim_out,
+    parts_by_session,
+    read_part,
+    take_lock,
+)
+
+NETEM_WAIT_S = 2.0  # how long the merger waits for the proxy's report
+POLL_S = 0.05
+# how a run ended, the most telling first: one side's error stops the other
+# ("interrupted"), and a lost peer says more than the checkpoint it left
+ENDED_BY_ORDER = (EndedBy.ERROR, EndedBy.PEER_LOST, EndedBy.INTERRUPTED, EndedBy.DIVERGED)
 
 
-def merge_if_complete(out: Path, scenario: Scenario) -> dict[str, Any] | None:
-    """When both sides' parts are in ``out``, write the merged run; else None."""
-    parts = {role: out / f"{role}.npz" for role in ("robot", "controller")}
-    if not all(p.exists() for p in parts.values()):
+class MergeError(RuntimeError):
+    """The parts cannot make one result (none complete, several, or disagreeing)."""
+
+
+@dataclass(frozen=True)
+class Session:
+    """The parts of one session: both sides', and the proxy's if it came."""
+
+    id: str
+    robot: Part
+    controller: Part
+    netem: Part | None = None
+
+    @property
+    def sides(self) -> tuple[Part, Part]:
+        return self.robot, self.controller
+
+
+def merge_when_complete(out: Path, session: str | None, netem_wait_s: float = NETEM_WAIT_S):
+    """A node's merge at its end: the summary if this process merged, else None."""
+    if session is None:
         return None
-    robot, controller = (dict(np.load(p)) for p in parts.values())
-    reports = {r: _read_json(out / f"{r}.json") for r in ("robot", "controller", "netem")}
+    robot, controller = (read_part(out, role) for role in SIDES)
+    if not all(p is not None and p.session == session and p.final for p in (robot, controller)):
+        return None  # a side is still running (or in another folder): its end merges
+    assert robot is not None and controller is not None
+    if not take_lock(out, session):
+        return None  # another process of the session merges
+    netem = wait_for_netem(out, session, netem_wait_s)
+    return write_session(out, Session(session, robot, controller, netem))
+
+
+def merge_launched(out: Path) -> dict[str, Any] | None:
+    """``wavebed run``'s merge, every child gone: the sides' session, checkpoints too."""
+    robot, controller = (read_part(out, role) for role in SIDES)
+    if robot is None or controller is None or robot.session is None:
+        return None
+    if robot.session != controller.session or not take_lock(out, robot.session):
+        return None
+    netem = read_part(out, "netem")
+    netem = netem if netem is not None and netem.session == robot.session else None
+    return write_session(out, Session(robot.session, robot, controller, netem))
+
+
+def merge_folders(folders: list[Path], out: Path, force: bool = False, figure: bool = True):
+    """``wavebed merge``: the one session with both sides' parts in ``folders``, into ``out``."""
+    session = find_session(folders)
+    claim_out(out, force, session.id)
+    out.mkdir(parents=True, exist_ok=True)
+    if not take_lock(out, session.id):
+        if not force:
+            raise OutInUse(
+                f"--out {out}: session {session.id} is merged there already ({LOCK}); "
+                "add --force to merge it again"
+            )
+        (out / LOCK).unlink(missing_ok=True)
+        take_lock(out, session.id)
+    return write_session(out, session, figure=figure)
+
+
+def find_session(folders: list[Path]) -> Session:
+    """The single session of which both sides' parts are in ``folders``."""
+    sessions = parts_by_session(folders)
+    complete = {s: p for s, p in sessions.items() if all(r in p for r in SIDES)}
+    if len(complete) != 1:
+        found = "; ".join(
+            f"session {s}: {', '.join(f'{r} in {p.folder}' for r, p in parts.items())}"
+            for s, parts in sessions.items()
+        )
+        what = "no session has" if not complete else f"{len(complete)} sessions have"
+        raise MergeError(
+            f"{what} both the robot's and the controller's part in "
+            f"{', '.join(map(str, folders))} ({found or 'no parts found'})"
+        )
+    (session_id, parts), *_ = complete.items()
+    return Session(session_id, parts["robot"], parts["controller"], parts.get("netem"))
+
+
+def wait_for_netem(out: Path, session: str, wait_s: float) -> Part | None:
+    """The proxy's report of ``session`` in ``out``, waited for up to ``wait_s``."""
+    deadline = time.monotonic() + wait_s
+    while True:
+        part = read_part(out, "netem")
+        if part is not None and part.session == session:
+            return part
+        if time.monotonic() >= deadline:
+            return None
+        time.sleep(POLL_S)
+
+
+def write_session(out: Path, session: Session, figure: bool = True) -> dict[str, Any]:
+    """Merge the parts of ``session`` into ``out``'s result files; return the summary."""
+    scenario = session_scenario(session)
+    robot, controller = (_load(p.signals) for p in session.sides)
+    reports = {p.role: _without_scenario(p.report) for p in session.sides}
+    reports["netem"] = session.netem.report if session.netem is not None else {}
+    raw = raw_run(scenario, robot, controller, reports, merged_ended_by(session))
+    extra = {**summary_fields(session, scenario), "split": reports}
+    return write_run(out, scenario, raw, figure=figure, extra=extra)
+
+
+def session_scenario(session: Session) -> Scenario:
+    """The scenario both sides ran (from their reports); MergeError if they differ."""
+    configs = [p.report.get("scenario") for p in session.sides]
+    robot_config, controller_config = configs
+    if not isinstance(robot_config, dict) or not isinstance(controller_config, dict):
+        raise MergeError(f"session {session.id}: a side's report has no scenario")
+    robot, controller = _flat(robot_config), _flat(controller_config)
+    keys = robot.keys() | controller.keys()
+    differ = sorted(k for k in keys if robot.get(k) != controller.get(k))
+    if differ:
+        raise MergeError(
+            f"session {session.id}: the robot and the controller ran different scenarios "
+            f"({', '.join(differ)})"
+        )
+    return scenario_from_dict(robot_config)
+
+
+def raw_run(
+    scenario: Scenario,
+    robot: dict[str, np.ndarray],
+    controller: dict[str, np.ndarray],
+    reports: dict[str, dict[str, Any]],
+    ended_by: EndedBy,
+) -> RawRun:
+    """The two sides' signals as one run, cut to the ticks both computed."""
     rows = min(len(robot["q"]), len(controller["uc"]))
     signals = {k: v[:rows] for k, v in {**robot, **controller}.items() if k != "used_send_tick"}
     signals["T1_effective"] = effective_delay(controller["used_send_tick"][:rows], scenario.dt)
     signals["T2_effective"] = effective_delay(robot["used_send_tick"][:rows], scenario.dt)
-    ended = [reports[r].get("ended_by", "error") for r in ("robot", "controller")]
-    ended_by = EndedBy(next((e for e in ended if e != "finished"), "finished"))
-    wall = max(reports[r].get("wall_time_s", 0.0) for r in ("robot", "controller"))
+    wall = max(reports[r].get("wall_time_s", 0.0) for r in SIDES)
+    diverged = ended_by == EndedBy.DIVERGED
     model = load_model(scenario.robot.urdf)
-    raw = RawRun(
-        signals, rows, ended_by == "diverged", wall, ended_by, model, split_network(reports)
-    )
-    return write_run(out, scenario, raw, extra={"split": reports})
+    return RawRun(signals, rows, diverged, wall, ended_by, model, split_network(reports))
+
+
+def merged_ended_by(session: Session) -> EndedBy:
+    """How the run ended, from what the sides said; a checkpoint's word does not count."""
+    said = {_ended_by(p.report) for p in session.sides if p.final}
+    for ended in ENDED_BY_ORDER:
+        if ended in said:
+            return ended
+    return EndedBy.FINISHED if all(p.final for p in session.sides) else EndedBy.ERROR
+
+
+def summary_fields(session: Session, scenario: Scenario) -> dict[str, Any]:
+    """What a split summary adds: session, mode, merge completeness, real-time honesty."""
+    mode = session.robot.report.get("mode", "virtual")
+    fields: dict[str, Any] = {
+        "session": session.id,
+        "mode": mode,
+        "merge": {
+            "netem_report": session.netem is not None,
+            "checkpoints": [p.role for p in session.sides if not p.final],
+        },
+    }
+    if mode == "realtime":
+        fields["realtime"] = realtime_fields([p.report for p in session.sides])
+    return fields
+
+
+def realtime_fields(reports: list[dict[str, Any]]) -> dict[str, Any]:
+    """Late packets, deadline misses, and whether the run equals virtual time.
+
+    A sample that reached its receiver before its release tick is used at
+    exactly the tick virtual time uses it (DESIGN §3), so zero late packets
+    means the result equals the virtual-time run bit for bit.
+    """
+    late = sum(int(r.get("packets_late") or 0) for r in reports)
+    firsts = [r["first_late_tick"] for r in reports if r.get("first_late_tick") is not None]
+    misses = sum(int(r.get("timing", {}).get("deadline_misses") or 0) for r in reports)
+    return {
+        "late_packets": late,
+        "first_late_tick": min(firsts, default=None),
+        "deadline_misses": misses,
+        "equals_virtual_time": late == 0,
+    }
 
 
 def split_network(reports: dict[str, dict[str, Any]]) -> dict[str, Any]:
@@ -55,8 +247,28 @@ def split_network(reports: dict[str, dict[str, Any]]) -> dict[str, Any]:
     }
 
 
-def _read_json(path: Path) -> dict[str, Any]:
+def _load(path: Path) -> dict[str, np.ndarray]:
+    with np.load(path) as data:
+        return {k: data[k] for k in data.files}
+
+
+def _ended_by(report: dict[str, Any]) -> EndedBy:
     try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError):
-        return {}
+        return EndedBy(str(report.get("ended_by")))
+    except ValueError:
+        return EndedBy.ERROR
+
+
+def _without_scenario(report: dict[str, Any]) -> dict[str, Any]:
+    """A report for the summary (which has the scenario once, as ``config``)."""
+    return {k: v for k, v in report.items() if k != "scenario"}
+
+
+def _flat(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    flat: dict[str, Any] = {}
+    for key, value in data.items():
+        if isinstance(value, dict):
+            flat.update(_flat(value, f"{prefix}{key}."))
+        else:
+            flat[f"{prefix}{key}"] = value
+    return flat

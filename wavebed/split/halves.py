@@ -1,0 +1,161 @@
+"""The parts of a split run on disk, and the session each belongs to (DESIGN §4, §5).
+
+Every process of a session writes its part into its ``--out`` folder: the
+robot ``robot.npz`` + ``robot.json``, the controller ``controller.npz`` +
+``controller.json`` (signals and report), the proxy ``netem.json`` (and
+``netem.npz``). Every report names its session: ``"session": "<16 hex>"``
+(the proxy's id for the session, carried by START); a file without one is
+its own unknown session and never matches another. A side's report also
+says whether it is ``final`` (the node's last word) or a checkpoint
+(rewritten every 5 s of real time, so ``kill -9`` leaves one).
+
+**One folder, one session.** A node or ``wavebed run`` refuses an
+``--out`` that already holds result files (:data:`RESULT_FILES`) of another
+session, exit 2, unless ``--force``, which deletes those files first. So a
+merge can never mix halves of two sessions, and no old ``figure.png`` or
+node file stays beside a new summary. Logs (``<role>.log``) and Rerun
+recordings (``*.rrd``) are not checked (the launcher and the Docker Rerun
+collector write them while the nodes start); each run that writes one
+replaces it.
+
+**Exactly one merger.** Whoever merges first creates :data:`LOCK` with
+``O_EXCL`` (it names the session); every other process sees it and leaves
+the merge alone.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+SIDES = ("robot", "controller")
+LOCK = "merge.lock"
+# every result file, and the file that names its session
+SESSION_NAMED_BY = {
+    "robot.npz": "robot.json",
+    "robot.json": "robot.json",
+    "controller.npz": "controller.json",
+    "controller.json": "controller.json",
+    "netem.json": "netem.json",
+    "netem.npz": "netem.json",
+    "summary.json": "summary.json",
+    "signals.npz": "summary.json",
+    "figure.png": "summary.json",
+    LOCK: LOCK,
+}
+RESULT_FILES = tuple(SESSION_NAMED_BY)
+
+
+class OutInUse(ValueError):
+    """``--out`` holds another session's results (bad input: exit 2)."""
+
+
+@dataclass(frozen=True)
+class Part:
+    """One process's part of a session: its report, in ``folder``."""
+
+    role: str  # robot | controller | netem
+    folder: Path
+    report: dict[str, Any]
+
+    @property
+    def session(self) -> str | None:
+        return self.report.get("session") or None
+
+    @property
+    def final(self) -> bool:
+        """The node's last word (netem writes its report once, at its end)."""
+        return self.role == "netem" or self.report.get("final") is True
+
+    @property
+    def signals(self) -> Path:
+        return self.folder / f"{self.role}.npz"
+
+
+def read_json(path: Path) -> dict[str, Any]:
+    """A JSON object from ``path``; {} if missing or unreadable (files are atomic)."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def report_name(role: str) -> str:
+    return f"{role}.json"
+
+
+def read_part(folder: Path, role: str) -> Part | None:
+    """The part ``role`` wrote in ``folder``; a side's needs its ``.npz`` too."""
+    report = read_json(folder / report_name(role))
+    if not report or (role in SIDES and not (folder / f"{role}.npz").exists()):
+        return None
+    return Part(role, folder, report)
+
+
+def session_of(folder: Path, name: str) -> str | None:
+    """The session a result file in ``folder`` belongs to (None: unknown)."""
+    session = read_json(folder / SESSION_NAMED_BY[name]).get("session")
+    return session if isinstance(session, str) and session else None
+
+
+def foreign_files(folder: Path, session: str | None = None) -> dict[str, str | None]:
+    """Result files in ``folder`` not of ``session`` (None: of no session yet), with theirs."""
+    found = {}
+    for name in RESULT_FILES:
+        if (folder / name).exists():
+            theirs = session_of(folder, name)
+            if session is None or theirs != session:
+                found[name] = theirs
+    return found
+
+
+def claim_out(folder: Path, force: bool, session: str | None = None) -> None:
+    """Make ``folder`` fit for ``session``: refuse others' files, or delete them (``force``).
+
+    A node calls it before it joins (its session has no files yet, so every
+    result file there is another session's); ``wavebed merge`` with the
+    session it merges. Raises :class:`OutInUse`.
+    """
+    if folder.exists() and not folder.is_dir():
+        raise OutInUse(f"--out {folder}: not a directory")
+    found = foreign_files(folder, session) if folder.is_dir() else {}
+    if not found:
+        return
+    if force:
+        for name in found:
+            (folder / name).unlink(missing_ok=True)
+        return
+    sessions = ", ".join(sorted({s or "unknown" for s in found.values()}))
+    names = list(found)
+    shown = ", ".join(names[:3]) + (f" and {len(names) - 3} more" if len(names) > 3 else "")
+    raise OutInUse(
+        f"--out {folder} holds the results of another session ({sessions}: {shown}); "
+        "add --force to delete them, or choose another --out"
+    )
+
+
+def take_lock(folder: Path, session: str) -> bool:
+    """Become the one merger of ``session`` in ``folder``; False if another process is."""
+    try:
+        fd = os.open(folder / LOCK, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+    except FileExistsError:
+        return False
+    with os.fdopen(fd, "w") as f:
+        json.dump({"session": session, "pid": os.getpid(), "host": socket.gethostname()}, f)
+    return True
+
+
+def parts_by_session(folders: list[Path]) -> dict[str, dict[str, Part]]:
+    """Every part found in ``folders``, by session, then role (the first found wins)."""
+    sessions: dict[str, dict[str, Part]] = {}
+    for folder in folders:
+        for role in (*SIDES, "netem"):
+            part = read_part(folder, role)
+            if part is not None and part.session is not None:
+                sessions.setdefault(part.session, {}).setdefault(role, part)
+    return sessions
