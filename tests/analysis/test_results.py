@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from wavebed.analysis.results import human_summary, write_run
 from wavebed.core.scenario import load_scenario
@@ -33,8 +34,48 @@ def test_summary_is_strict_json_with_inf_and_nan_spelled_out(tmp_path, scenarios
 
 
 def test_human_summary_states_status_error_and_guarantees(run_scenario):
-    text = human_summary(run_scenario("paper_direct").summary)
+    summary = run_scenario("paper_direct").summary
+    text = human_summary(summary)
     lines = text.splitlines()
-    assert lines[0] == "paper_direct [direct]: DIVERGED"
+    # the direct run is stopped by the divergence check within 1 s of its 20 s (t_end = 20)
+    assert summary["ended_by"] == "diverged" and summary["t_end"] < 1
+    assert (
+        lines[0]
+        == f"paper_direct [direct]: diverged at t = {summary['t_end']:.3f} s of 20 s, DIVERGED"
+    )
     assert "no       none: direct transmission has no delay-independent guarantee" in text
     assert "settling (|q - qd| <= tol): never" in text
+
+
+def test_a_finished_run_states_its_status_after_how_it_ended(run_scenario):
+    summary = run_scenario("paper_fig6").summary
+    assert summary["ended_by"] == "finished"
+    first = human_summary(summary).splitlines()[0]
+    assert first == f"paper_fig6 [scattering]: finished, {summary['status'].upper()}"
+
+
+@pytest.mark.parametrize("ended_by", ["interrupted", "peer lost", "error"])
+def test_a_run_stopped_early_never_prints_a_bare_status(run_scenario, ended_by):
+    summary = {**run_scenario("paper_fig6").summary, "ended_by": ended_by, "t_end": 2.5}
+    first = human_summary(summary).splitlines()[0]
+    assert first.startswith(f"paper_fig6 [scattering]: {ended_by} at t = 2.500 s of ")
+    assert first.endswith(f"; status so far: {summary['status']}")
+    assert summary["status"].upper() not in human_summary(summary)
+
+
+def test_a_real_time_run_says_its_late_packets_misses_and_whether_it_equals_virtual_time(
+    run_scenario,
+):
+    base = run_scenario("paper_fig6").summary
+    on_time = {"late_packets": 0, "first_late_tick": None, "deadline_misses": 4}
+    text = human_summary({**base, "realtime": {**on_time, "equals_virtual_time": True}})
+    assert (
+        "  real time: equals virtual time: yes (0 late packets); 4 deadline misses"
+        in text.splitlines()
+    )
+    late = {"late_packets": 896, "first_late_tick": 1234, "deadline_misses": 2186}
+    text = human_summary({**base, "realtime": {**late, "equals_virtual_time": False}})
+    assert (
+        "  real time: equals virtual time: no (896 late packets, the first at t = 1.234 s); "
+        "2186 deadline misses" in text.splitlines()
+    )

@@ -1,0 +1,273 @@
+"""Merging parts on disk: one session, one result, written once (split/merge.py, halves.py).
+
+The parts are real: one `wavebed run` writes them (module fixture); each test
+copies them and edits the reports by hand to make the case (another session,
+a checkpoint, no proxy report, another scenario...).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.split.helpers import ROOT, run_cli
+from wavebed.analysis.results import human_summary
+from wavebed.core.run import EndedBy
+from wavebed.split.halves import (
+    LOCK,
+    RESULT_FILES,
+    OutInUse,
+    Part,
+    claim_out,
+    foreign_files,
+    read_json,
+)
+from wavebed.split.merge import (
+    MergeError,
+    Session,
+    merge_launched,
+    merge_when_complete,
+    merged_ended_by,
+    realtime_fields,
+)
+
+SCENARIO = ROOT / "scenarios" / "paper_fig8.toml"
+OTHER_SESSION = "0123456789abcdef"
+PARTS = ("robot.npz", "robot.json", "controller.npz", "controller.json", "netem.json")
+
+
+@pytest.fixture(scope="module")
+def parts(tmp_path_factory) -> Path:
+    """The three processes' parts of one real session (virtual time, 0.5 s)."""
+    out = tmp_path_factory.mktemp("session")
+    done = run_cli("run", str(SCENARIO), "--out", str(out), "--quiet", "--set", "t_end=0.5")
+    assert done.returncode == 0, done.stdout + done.stderr
+    return out
+
+
+def copy_parts(parts: Path, to: Path, names=PARTS) -> Path:
+    to.mkdir(parents=True, exist_ok=True)
+    for name in names:
+        shutil.copy2(parts / name, to / name)
+    return to
+
+
+def edit(folder: Path, role: str, **fields) -> None:
+    report = read_json(folder / f"{role}.json")
+    for key, value in fields.items():
+        if value is None:
+            report.pop(key, None)
+        else:
+            report[key] = value
+    (folder / f"{role}.json").write_text(json.dumps(report))
+
+
+def session_of(parts: Path) -> str:
+    return read_json(parts / "robot.json")["session"]
+
+
+def test_the_parts_of_one_real_session_name_it_and_merge_to_the_run_summary(parts, tmp_path):
+    session = session_of(parts)
+    assert len(session) == 16 and int(session, 16) >= 0
+    assert {read_json(parts / f"{r}.json")["session"] for r in ("controller", "netem")} == {session}
+    folder = copy_parts(parts, tmp_path / "again")
+    summary = merge_when_complete(folder, session, netem_wait_s=0)
+    assert summary is not None and summary["session"] == session
+    # the same bits as the merge `wavebed run` made of the same parts
+    with np.load(folder / "signals.npz") as got, np.load(parts / "signals.npz") as want:
+        assert sorted(got.files) == sorted(want.files)
+        for key in want.files:
+            assert got[key].tobytes() == want[key].tobytes(), key
+    assert json.loads((folder / "summary.json").read_text()) == json.loads(
+        (parts / "summary.json").read_text()
+    )
+
+
+def test_parts_of_two_sessions_in_one_folder_are_never_merged(parts, tmp_path):
+    folder = copy_parts(parts, tmp_path / "mixed")
+    edit(folder, "controller", session=OTHER_SESSION)
+    assert merge_when_complete(folder, session_of(parts), netem_wait_s=0) is None
+    assert merge_when_complete(folder, OTHER_SESSION, netem_wait_s=0) is None
+    assert merge_launched(folder) is None
+    assert not (folder / "summary.json").exists() and not (folder / LOCK).exists()
+
+
+def test_a_part_without_a_session_is_its_own_unknown_session(parts, tmp_path):
+    folder = copy_parts(parts, tmp_path / "legacy")
+    edit(folder, "controller", session=None)
+    edit(folder, "robot", session=None)
+    assert merge_launched(folder) is None
+    assert merge_when_complete(folder, None) is None
+    # and such files are another session's for any node that wants the folder
+    assert set(foreign_files(folder, session_of(parts))) == {
+        "robot.npz",
+        "robot.json",
+        "controller.npz",
+        "controller.json",
+    }
+
+
+def test_a_checkpoint_does_not_start_the_merge_but_the_final_report_does(parts, tmp_path):
+    folder = copy_parts(parts, tmp_path / "checkpoint")
+    session = session_of(parts)
+    edit(folder, "controller", final=False)  # what a real-time side writes every 5 s
+    assert merge_when_complete(folder, session, netem_wait_s=0) is None
+    assert not (folder / "summary.json").exists()
+    edit(folder, "controller", final=True)
+    summary = merge_when_complete(folder, session, netem_wait_s=0)
+    assert summary is not None and summary["merge"] == {"netem_report": True, "checkpoints": []}
+    assert summary["split"]["netem"]["directions"]["controller->robot"]["forwarded"] == 500
+
+
+def test_wavebed_run_merges_a_checkpoint_of_a_gone_process_and_says_so(parts, tmp_path):
+    folder = copy_parts(parts, tmp_path / "killed")
+    edit(folder, "controller", final=False)  # its process was killed after this checkpoint
+    edit(folder, "robot", ended_by="peer lost")
+    summary = merge_launched(folder)
+    assert summary is not None
+    assert summary["ended_by"] == "peer lost"
+    assert summary["merge"]["checkpoints"] == ["controller"]
+    assert "controller: its last checkpoint only" in human_summary(summary)
+
+
+def test_the_merger_waits_for_the_proxy_report_a_bounded_time(parts, tmp_path):
+    folder = copy_parts(parts, tmp_path / "no-proxy", names=PARTS[:4])
+    began = time.monotonic()
+    summary = merge_when_complete(folder, session_of(parts), netem_wait_s=0.5)
+    waited = time.monotonic() - began
+    assert summary is not None and waited >= 0.5
+    assert summary["merge"]["netem_report"] is False and summary["split"]["netem"] == {}
+    assert "no report from the netem proxy" in human_summary(summary)
+
+
+def test_a_proxy_report_that_comes_during_the_wait_is_merged(parts, tmp_path):
+    folder = copy_parts(parts, tmp_path / "late-proxy", names=PARTS[:4])
+    late = threading.Timer(0.3, shutil.copy2, (parts / "netem.json", folder / "netem.json"))
+    late.start()
+    began = time.monotonic()
+    summary = merge_when_complete(folder, session_of(parts), netem_wait_s=20)
+    late.join()
+    assert summary is not None and summary["merge"]["netem_report"] is True
+    assert time.monotonic() - began < 10  # it stopped waiting when the report came
+    assert summary["split"]["netem"]["directions"]["robot->controller"]["forwarded"] == 500
+
+
+def test_a_proxy_report_of_another_session_is_not_merged(parts, tmp_path):
+    folder = copy_parts(parts, tmp_path / "foreign-proxy")
+    edit(folder, "netem", session=OTHER_SESSION)
+    summary = merge_when_complete(folder, session_of(parts), netem_wait_s=0)
+    assert summary is not None and summary["split"]["netem"] == {}
+
+
+MERGER = """
+import sys, time
+from pathlib import Path
+from wavebed.split.merge import merge_when_complete
+folder, session = Path(sys.argv[1]), sys.argv[2]
+print("ready", flush=True)
+while not (folder / "go").exists():
+    time.sleep(0.001)
+print("merged" if merge_when_complete(folder, session, 0.0) else "left", flush=True)
+"""
+
+
+def test_exactly_one_of_several_processes_merging_at_once_writes_the_result(parts, tmp_path):
+    folder = copy_parts(parts, tmp_path / "race")
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", MERGER, str(folder), session_of(parts)],
+            cwd=ROOT,
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        for _ in range(4)
+    ]
+    for proc in procs:
+        assert proc.stdout is not None and proc.stdout.readline().strip() == "ready"
+    (folder / "go").touch()
+    said = sorted(proc.communicate(timeout=120)[0].strip() for proc in procs)
+    assert said == ["left", "left", "left", "merged"]
+    assert read_json(folder / LOCK)["session"] == session_of(parts)
+
+
+def test_sides_that_ran_different_scenarios_are_not_merged(parts, tmp_path):
+    folder = copy_parts(parts, tmp_path / "mismatch")
+    config = read_json(folder / "controller.json")["scenario"]
+    config["controller"]["K2"] = [0.1, 0.1, 0.1]
+    edit(folder, "controller", scenario=config)
+    with pytest.raises(MergeError, match=r"different scenarios \(controller\.K2\)"):
+        merge_when_complete(folder, session_of(parts), netem_wait_s=0)
+
+
+def _part(role: str, ended_by: str, final: bool = True) -> Part:
+    return Part(role, Path("."), {"session": OTHER_SESSION, "ended_by": ended_by, "final": final})
+
+
+@pytest.mark.parametrize(
+    ("robot", "controller", "expected"),
+    [
+        (("finished", True), ("finished", True), EndedBy.FINISHED),
+        (("diverged", True), ("finished", True), EndedBy.DIVERGED),  # its END stopped the peer
+        (("interrupted", True), ("error", True), EndedBy.ERROR),  # an error stops the peer too
+        (("interrupted", True), ("interrupted", True), EndedBy.INTERRUPTED),
+        (("peer lost", True), ("finished", False), EndedBy.PEER_LOST),  # peer killed
+        (("finished", True), ("finished", False), EndedBy.ERROR),  # a checkpoint is no end
+    ],
+)
+def test_the_run_ended_as_the_most_telling_final_report_says(robot, controller, expected):
+    session = Session(OTHER_SESSION, _part("robot", *robot), _part("controller", *controller))
+    assert merged_ended_by(session) == expected
+
+
+def test_late_packets_decide_whether_real_time_equals_virtual_time():
+    on_time = [{"packets_late": 0, "first_late_tick": None, "timing": {"deadline_misses": 3}}] * 2
+    assert realtime_fields(on_time) == {
+        "late_packets": 0,
+        "first_late_tick": None,
+        "deadline_misses": 6,
+        "equals_virtual_time": True,
+    }
+    late = [on_time[0], {"packets_late": 7, "first_late_tick": 120, "timing": {}}]
+    fields = realtime_fields(late)
+    assert fields["late_packets"] == 7 and fields["first_late_tick"] == 120
+    assert fields["equals_virtual_time"] is False
+
+
+# -- the --out of a node ---------------------------------------------------
+
+
+def test_an_out_with_another_session_is_refused_naming_it_and_force(parts, tmp_path):
+    folder = copy_parts(parts, tmp_path / "old", names=(*PARTS, "summary.json"))
+    before = {p.name: p.read_bytes() for p in folder.iterdir()}
+    with pytest.raises(OutInUse) as refused:
+        claim_out(folder, force=False)
+    message = str(refused.value)
+    assert session_of(parts) in message and "--force" in message
+    assert {p.name: p.read_bytes() for p in folder.iterdir()} == before  # nothing touched
+
+
+def test_force_deletes_every_result_file_and_nothing_else(parts, tmp_path):
+    folder = copy_parts(parts, tmp_path / "old")
+    for name in ("summary.json", "signals.npz", "figure.png", LOCK):
+        shutil.copy2(parts / name, folder / name)
+    (folder / "netem.npz").write_bytes(b"x")  # the proxy's per-packet log
+    (folder / "notes.txt").write_text("mine")
+    (folder / "robot.log").write_text("the launcher's")
+    claim_out(folder, force=True)
+    assert sorted(p.name for p in folder.iterdir()) == ["notes.txt", "robot.log"]
+    assert set(RESULT_FILES) >= {"summary.json", "figure.png", "netem.npz", LOCK}
+
+
+def test_an_out_holding_only_this_session_is_fit_for_its_merge(parts, tmp_path):
+    folder = copy_parts(parts, tmp_path / "same")
+    claim_out(folder, force=False, session=session_of(parts))  # no error
+    with pytest.raises(OutInUse):
+        claim_out(folder, force=False, session=OTHER_SESSION)
