@@ -164,6 +164,7 @@ def _node_args(parser: argparse.ArgumentParser, endpoints: bool) -> None:
         action="store_true",
         help="delete the results of another session in --out first (else: refused, exit 2)",
     )
+    parser.add_argument("--no-figure", action="store_true", help="the merge skips figure.png")
     if endpoints:
         parser.add_argument(
             "--no-merge",
@@ -201,6 +202,7 @@ def _node_options(args: argparse.Namespace, scenario, default_run: str):
         margin=args.margin,
         status=not args.quiet,
         merge=not getattr(args, "no_merge", False),
+        figure=not args.no_figure,
         rerun=args.rerun,
     )
 

@@ -83,9 +83,8 @@ def merge_after_node(role: str, scenario: Scenario, options: NodeOptions, code: 
     if session is None:
         return code  # it never started a session: nothing to merge
     try:
-        summary = merge_when_complete(
-            options.out, session, 0.0 if role == "netem" else NETEM_WAIT_S
-        )
+        wait = 0.0 if role == "netem" else NETEM_WAIT_S
+        summary = merge_when_complete(options.out, session, wait, figure=options.figure)
     except (KeyboardInterrupt, Stop):
         say(f"{role}: merge interrupted; `wavebed merge {options.out} --force` completes it")
         return 130
@@ -242,7 +241,7 @@ def _merge_children(
 ) -> dict | None:
     """Merge what the children wrote (every child has exited); print the headline."""
     try:
-        summary = merge_launched(out)
+        summary = merge_launched(out, figure=options.figure)
     except (MergeError, OSError, ValueError, KeyError) as err:
         say(f"wavebed run: error: the merge failed: {err}")
         return None

@@ -72,7 +72,9 @@ class Session:
         return self.robot, self.controller
 
 
-def merge_when_complete(out: Path, session: str | None, netem_wait_s: float = NETEM_WAIT_S):
+def merge_when_complete(
+    out: Path, session: str | None, netem_wait_s: float = NETEM_WAIT_S, figure: bool = True
+) -> dict[str, Any] | None:
     """A node's merge at its end: the summary if this process merged, else None."""
     if session is None:
         return None
@@ -83,10 +85,10 @@ def merge_when_complete(out: Path, session: str | None, netem_wait_s: float = NE
     if not take_lock(out, session):
         return None  # another process of the session merges
     netem = wait_for_netem(out, session, netem_wait_s)
-    return write_session(out, Session(session, robot, controller, netem))
+    return write_session(out, Session(session, robot, controller, netem), figure)
 
 
-def merge_launched(out: Path) -> dict[str, Any] | None:
+def merge_launched(out: Path, figure: bool = True) -> dict[str, Any] | None:
     """``wavebed run``'s merge, every child gone: the sides' session, checkpoints too."""
     robot, controller = (read_part(out, role) for role in SIDES)
     if robot is None or controller is None or robot.session is None:
@@ -95,10 +97,12 @@ def merge_launched(out: Path) -> dict[str, Any] | None:
         return None
     netem = read_part(out, "netem")
     netem = netem if netem is not None and netem.session == robot.session else None
-    return write_session(out, Session(robot.session, robot, controller, netem))
+    return write_session(out, Session(robot.session, robot, controller, netem), figure)
 
 
-def merge_folders(folders: list[Path], out: Path, force: bool = False, figure: bool = True):
+def merge_folders(
+    folders: list[Path], out: Path, force: bool = False, figure: bool = True
+) -> dict[str, Any]:
     """``wavebed merge``: the one session with both sides' parts in ``folders``, into ``out``."""
     session = find_session(folders)
     claim_out(out, force, session.id)

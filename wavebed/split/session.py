@@ -53,8 +53,9 @@ class NodeOptions:
     messages). margin: real time, how long before its release tick the proxy
     forwards a packet (the playout margin, s). start_delay: real time, epoch
     = START + start_delay. status: print a status line once a second.
-    merge: when both sides' parts are in ``out``, the side that ends last
-    writes the merged result (two-terminal runs; ``wavebed run`` merges itself).
+    merge: at its end, the process that completes its session's parts in
+    ``out`` merges them (split/merge.py; ``wavebed run`` merges itself).
+    figure: the merge writes figure.png.
     """
 
     mode: str = "virtual"
@@ -68,6 +69,7 @@ class NodeOptions:
     start_delay: float = 0.5
     status: bool = True
     merge: bool = True  # a side merges both parts into the run's results when it ends last
+    figure: bool = True  # the merge writes figure.png
     rerun: str = "off"  # Rerun sink: off | spawn | connect[=URL] | save[=PATH] (wavebed.recording)
 
     @property

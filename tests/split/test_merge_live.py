@@ -1,0 +1,198 @@
+"""Live runs end with one complete result of one session (real processes, real Zenoh).
+
+Two terminals as a user types them (`wavebed netem`, `wavebed robot`,
+`wavebed controller` sharing an `--out`), a stale `--out`, halves on two
+hosts, and `wavebed run` with a failing or interrupted child.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.split.helpers import ROOT, load_signals, run_cli, sim
+from tests.split.two_terminals import finish_session, start_node, start_session
+from wavebed.split.halves import RESULT_FILES, foreign_files, read_json
+
+SCENARIO = ROOT / "scenarios" / "paper_fig8.toml"
+SHORT = ("--set", "t_end=0.3", "--peer-timeout", "20")
+RUNS, AT_ONCE = 20, 4
+
+
+def check_one_complete_result(out: Path, results: dict[str, tuple[int, str]], steps: int):
+    """Every process exit 0; one merged summary of one session, with the proxy's counters."""
+    assert {role: code for role, (code, _) in results.items()} == dict.fromkeys(results, 0), results
+    merged_by = [role for role, (_, text) in results.items() if f"results in {out}/" in text]
+    assert len(merged_by) == 1, results  # exactly one process wrote (and printed) the result
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["ended_by"] == "finished" and summary["steps"] == steps
+    assert summary["merge"] == {"netem_report": True, "checkpoints": []}
+    session = summary["session"]
+    for role in ("robot", "controller", "netem"):
+        assert summary["split"][role]["session"] == session
+        assert read_json(out / f"{role}.json")["session"] == session
+    for direction in ("robot->controller", "controller->robot"):
+        counters = summary["split"]["netem"]["directions"][direction]
+        assert counters["sent"] == steps and counters["forwarded"] > 0, counters
+    assert foreign_files(out, session) == {}
+    return summary
+
+
+@pytest.mark.slow
+def test_twenty_two_terminal_real_time_runs_each_end_with_one_complete_result(tmp_path):
+    # issue #11: in 20 such runs the summary never had netem's counters and 4
+    # said ended_by "error"; here every one must be whole. Four sessions at a
+    # time (12 processes), and no figure (matplotlib: 60 % of a merge's CPU),
+    # keep the test under a minute on a 2-core machine.
+    outs = [tmp_path / f"run{i:02d}" for i in range(RUNS)]
+    for first in range(0, RUNS, AT_ONCE):
+        batch = outs[first : first + AT_ONCE]
+        sessions = [
+            start_session(SCENARIO, out, "--mode", "realtime", "--no-figure", *SHORT)
+            for out in batch
+        ]
+        for out, nodes in zip(batch, sessions, strict=True):
+            summary = check_one_complete_result(out, finish_session(nodes), steps=300)
+            assert summary["mode"] == "realtime" and "late_packets" in summary["realtime"]
+
+
+def _two_terminal_run(out: Path, *args: str) -> dict[str, tuple[int, str]]:
+    return finish_session(start_session(SCENARIO, out, *SHORT, *args))
+
+
+def test_a_stale_out_is_refused_and_force_replaces_it_whole(tmp_path):
+    out = tmp_path / "out"
+    old = check_one_complete_result(out, _two_terminal_run(out), steps=300)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    # a new session into it: every entry point refuses, exit 2, before anything starts
+    robot = start_node("robot", SCENARIO, "stale", out, *SHORT, "--connect", "tcp/127.0.0.1:1")
+    code, text = robot.finish(timeout=60)
+    assert code == 2, text
+    assert f"--out {out} holds the results of another session ({old['session']}" in text
+    assert "--force" in text and "Traceback" not in text
+    done = run_cli("run", str(SCENARIO), "--out", str(out), *SHORT)
+    assert done.returncode == 2 and "another session" in done.stderr, done.stderr
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # nothing touched
+    # --force: the old session's files go, the new session's come, none mixed
+    new = check_one_complete_result(
+        out, _two_terminal_run(out, "--force", "--set", "t_end=0.4"), steps=400
+    )
+    assert new["session"] != old["session"]
+    for name in RESULT_FILES:
+        if name != "netem.npz":
+            assert (out / name).read_bytes() != before[name], name  # every one rewritten
+
+
+def test_halves_in_two_folders_merge_as_in_one_folder(tmp_path):
+    # virtual time: the merged result is also bit for bit the in-process run
+    robot_host, controller_host = tmp_path / "robot_host", tmp_path / "controller_host"
+    outs = {"netem": robot_host, "robot": robot_host, "controller": controller_host}
+    results = finish_session(start_session(SCENARIO, outs, *SHORT))
+    assert [code for code, _ in results.values()] == [0, 0, 0], results
+    # neither folder has both halves, so no process merged
+    assert not (robot_host / "summary.json").exists()
+    assert not (controller_host / "summary.json").exists()
+    alone = run_cli("merge", str(controller_host))
+    assert alone.returncode == 1 and "no session has both" in alone.stderr, alone.stderr
+
+    merged = tmp_path / "merged"
+    done = run_cli("merge", str(robot_host), str(controller_host), "--out", str(merged))
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert done.stdout.splitlines()[0] == "paper_fig8 [position_feedback]: finished, BOUNDED"
+    one_folder = tmp_path / "one_folder"
+    shutil.copytree(robot_host, one_folder)
+    for part in ("controller.npz", "controller.json"):
+        shutil.copy2(controller_host / part, one_folder / part)
+    done = run_cli("merge", str(one_folder))
+    assert done.returncode == 0, done.stdout + done.stderr
+
+    two, one = load_signals(merged), load_signals(one_folder)
+    assert sorted(two) == sorted(one)
+    for key in one:
+        assert two[key].tobytes() == one[key].tobytes(), key
+    summary = json.loads((merged / "summary.json").read_text())
+    assert summary == json.loads((one_folder / "summary.json").read_text())
+    assert summary["merge"] == {"netem_report": True, "checkpoints": []}
+    expected = sim(SCENARIO, tmp_path / "sim", ["--set", "t_end=0.3"])
+    assert two["q"].tobytes() == expected["q"].tobytes()
+    # merging it again into the same folder needs --force
+    again = run_cli("merge", str(robot_host), str(controller_host), "--out", str(merged))
+    assert again.returncode == 2 and "merged there already" in again.stderr
+
+
+def test_a_child_failing_on_bad_input_ends_wavebed_run_at_once_with_its_error(tmp_path):
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("not a robot")  # valid scenario for the launcher; the sides cannot load it
+    out = tmp_path / "out"
+    began = time.monotonic()
+    done = run_cli("run", str(SCENARIO), "--out", str(out), "--set", f"robot.urdf={bad}")
+    ended = time.time()
+    assert done.returncode == 2, done.stdout + done.stderr
+    failed = re.search(r"wavebed run: (\w+) failed \(exit 2\)", done.stderr)
+    assert failed, done.stderr
+    assert f"robot.urdf: cannot read {bad}" in done.stderr  # its error, not only in its log
+    # the failed child's last write is its exit; the run ended ~at once, not after the
+    # 30 s the proxy waits for a side to join (--peer-timeout)
+    exited = (out / f"{failed.group(1)}.log").stat().st_mtime
+    assert ended - exited < 1.5, ended - exited
+    assert time.monotonic() - began < 25
+    assert not (out / "summary.json").exists()
+
+
+def _children_of(pid: int) -> list[int]:
+    try:
+        with open(f"/proc/{pid}/task/{pid}/children") as f:
+            return [int(p) for p in f.read().split()]
+    except OSError:
+        return []
+
+
+def test_an_interrupted_run_says_interrupted_before_any_status(tmp_path):
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "wavebed.cli", "run", str(SCENARIO), "--mode", "realtime"]
+    cmd += ["--out", str(out), "--set", "t_end=60"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 60
+    while not (out / "netem.log").exists() or "joined" not in (out / "netem.log").read_text():
+        assert time.monotonic() < deadline, "the three processes did not start and join"
+        time.sleep(0.1)
+    time.sleep(1.5)  # under way (START epoch + 1 s)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=30)
+    assert proc.returncode == 130, stderr
+    first = stdout.decode().splitlines()[0]
+    assert first.startswith("paper_fig8 [position_feedback]: interrupted at t = "), first
+    assert "status so far: " in first
+    assert not re.search(r"\b(CONVERGED|BOUNDED)\b", stdout.decode())
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["ended_by"] == "interrupted" and 0 < summary["steps"] < 60_000
+    assert np.isfinite(load_signals(out)["q"]).all()
+    assert all(not os.path.exists(f"/proc/{c}") for c in _children_of(proc.pid))
+
+
+def test_a_finished_real_time_run_exits_0_and_says_whether_it_equals_virtual_time(tmp_path):
+    out = tmp_path / "out"
+    done = run_cli("run", str(SCENARIO), "--mode", "realtime", "--out", str(out), *SHORT)
+    assert done.returncode == 0, done.stdout + done.stderr
+    lines = done.stdout.splitlines()
+    assert lines[0].startswith("paper_fig8 [position_feedback]: finished, ")
+    summary = json.loads((out / "summary.json").read_text())
+    realtime = summary["realtime"]
+    late = sum(summary["split"][r]["packets_late"] for r in ("robot", "controller"))
+    assert realtime["late_packets"] == late
+    assert realtime["equals_virtual_time"] == (late == 0)
+    said = "yes" if late == 0 else "no"
+    assert lines[1].startswith(f"  real time: equals virtual time: {said} ({late} late packets")
+    if late == 0:  # then by design it is the virtual-time run, bit for bit (DESIGN §3)
+        expected = sim(SCENARIO, tmp_path / "virtual", ["--set", "t_end=0.3"])
+        assert load_signals(out)["q"].tobytes() == expected["q"].tobytes()
