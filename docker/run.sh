@@ -11,7 +11,7 @@
 # (docker/make-secrets.sh) and the image (docker/build.sh) if they are missing,
 # clears the previous run's parts from the result folder, starts the compose
 # project and shows the nodes' output until they end (Ctrl-C stops them: every
-# node writes what it has, and the side that ends last merges), stops the
+# node writes what it has, and the process that completes the session merges), stops the
 # Rerun collector (run.rrd), removes the containers and networks, and exits with
 #   0    every node finished and summary.json was written,
 #   130  interrupted (partial results are still merged),
@@ -47,8 +47,9 @@ docker image inspect "$WAVEBED_IMAGE" >/dev/null 2>&1 || "$HERE/build.sh"
 
 OUT="$RESULTS_DIR/$SCENARIO"
 mkdir -p "$OUT"  # by you, before Docker would make it as root
-for stale in robot.npz controller.npz robot.json controller.json netem.json \
-    summary.json signals.npz figure.png run.rrd; do
+# (the nodes refuse an --out with another session's results: wavebed/split/halves.py)
+for stale in robot.npz controller.npz robot.json controller.json netem.json netem.npz \
+    summary.json signals.npz figure.png merge.lock run.rrd; do
     rm -f "$OUT/$stale"
 done
 
@@ -65,7 +66,7 @@ NODES=(robot controller netem)
 ids=()
 for service in "${NODES[@]}"; do ids+=("$("${COMPOSE[@]}" ps -q "$service")"); done
 stop_nodes() {
-    log "stopping the nodes (they write what they have; the last side merges)"
+    log "stopping the nodes (they write what they have; the last to end merges)"
     docker stop --time 30 "${ids[@]}" >/dev/null 2>&1 || true
 }
 trap stop_nodes INT TERM

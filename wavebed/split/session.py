@@ -68,7 +68,7 @@ class NodeOptions:
     margin: float = 0.005
     start_delay: float = 0.5
     status: bool = True
-    merge: bool = True  # a side merges both parts into the run's results when it ends last
+    merge: bool = True  # the process that completes its session's parts merges them
     figure: bool = True  # the merge writes figure.png
     rerun: str = "off"  # Rerun sink: off | spawn | connect[=URL] | save[=PATH] (wavebed.recording)
 
