@@ -157,7 +157,8 @@ def _children_of(pid: int) -> list[int]:
         return []
 
 
-def test_an_interrupted_run_says_interrupted_before_any_status(tmp_path):
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])
+def test_an_interrupted_run_says_interrupted_before_any_status(tmp_path, stop):
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "wavebed.cli", "run", str(SCENARIO), "--mode", "realtime"]
     cmd += ["--out", str(out), "--set", "t_end=60"]
@@ -166,8 +167,9 @@ def test_an_interrupted_run_says_interrupted_before_any_status(tmp_path):
     while not (out / "netem.log").exists() or "joined" not in (out / "netem.log").read_text():
         assert time.monotonic() < deadline, "the three processes did not start and join"
         time.sleep(0.1)
+    children = _children_of(proc.pid)
     time.sleep(1.5)  # under way (START epoch + 1 s)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(stop)  # Ctrl-C, or `kill` / `docker stop`
     stdout, stderr = proc.communicate(timeout=30)
     assert proc.returncode == 130, stderr
     first = stdout.decode().splitlines()[0]
@@ -177,7 +179,7 @@ def test_an_interrupted_run_says_interrupted_before_any_status(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["ended_by"] == "interrupted" and 0 < summary["steps"] < 60_000
     assert np.isfinite(load_signals(out)["q"]).all()
-    assert all(not os.path.exists(f"/proc/{c}") for c in _children_of(proc.pid))
+    assert len(children) == 3 and all(not os.path.exists(f"/proc/{c}") for c in children)
 
 
 def test_a_finished_real_time_run_exits_0_and_says_whether_it_equals_virtual_time(tmp_path):

@@ -20,6 +20,7 @@ import pytest
 
 from tests.split.helpers import ROOT, run_cli
 from wavebed.analysis.results import human_summary
+from wavebed.cli.commands import main
 from wavebed.core.run import EndedBy
 from wavebed.split.halves import (
     LOCK,
@@ -271,3 +272,35 @@ def test_an_out_holding_only_this_session_is_fit_for_its_merge(parts, tmp_path):
     claim_out(folder, force=False, session=session_of(parts))  # no error
     with pytest.raises(OutInUse):
         claim_out(folder, force=False, session=OTHER_SESSION)
+
+
+# -- wavebed merge, its errors ----------------------------------------------
+
+
+def test_wavebed_merge_of_a_missing_folder_is_bad_input(tmp_path, capsys):
+    assert main(["merge", str(tmp_path / "nowhere")]) == 2
+    assert (
+        capsys.readouterr().err.strip()
+        == f"wavebed: error: {tmp_path / 'nowhere'}: not a directory"
+    )
+
+
+def test_wavebed_merge_of_two_sessions_halves_refuses_naming_both(parts, tmp_path, capsys):
+    robot_host = copy_parts(parts, tmp_path / "a", names=("robot.npz", "robot.json"))
+    controller_host = copy_parts(parts, tmp_path / "b", names=("controller.npz", "controller.json"))
+    edit(controller_host, "controller", session=OTHER_SESSION)
+    assert main(["merge", str(robot_host), str(controller_host), "--out", str(tmp_path / "m")]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("wavebed merge: error: no session has both")
+    assert session_of(parts) in err and OTHER_SESSION in err
+    assert not (tmp_path / "m").exists()
+
+
+def test_wavebed_merge_of_an_already_merged_session_needs_force(parts, tmp_path, capsys):
+    folder = copy_parts(parts, tmp_path / "done")
+    assert main(["merge", str(folder), "--quiet", "--no-figure"]) == 0
+    first = (folder / "summary.json").read_bytes()
+    assert main(["merge", str(folder), "--quiet", "--no-figure"]) == 2
+    assert "merged there already" in capsys.readouterr().err
+    assert main(["merge", str(folder), "--quiet", "--no-figure", "--force"]) == 0
+    assert (folder / "summary.json").read_bytes() == first  # the same parts, the same result
