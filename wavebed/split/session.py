@@ -15,6 +15,7 @@ so a waiting side can say whom it waits for.
 
 from __future__ import annotations
 
+import hashlib
 import signal
 import sys
 import time
@@ -52,8 +53,9 @@ class NodeOptions:
     messages). margin: real time, how long before its release tick the proxy
     forwards a packet (the playout margin, s). start_delay: real time, epoch
     = START + start_delay. status: print a status line once a second.
-    merge: when both sides' parts are in ``out``, the side that ends last
-    writes the merged result (two-terminal runs; ``wavebed run`` merges itself).
+    merge: at its end, the process that completes its session's parts in
+    ``out`` merges them (split/merge.py; ``wavebed run`` merges itself).
+    figure: the merge writes figure.png.
     """
 
     mode: str = "virtual"
@@ -66,7 +68,8 @@ class NodeOptions:
     margin: float = 0.005
     start_delay: float = 0.5
     status: bool = True
-    merge: bool = True  # a side merges both parts into the run's results when it ends last
+    merge: bool = True  # the process that completes its session's parts merges them
+    figure: bool = True  # the merge writes figure.png
     rerun: str = "off"  # Rerun sink: off | spawn | connect[=URL] | save[=PATH] (wavebed.recording)
 
     @property
@@ -126,6 +129,16 @@ class Start:
 
     epoch: float
     horizon: int
+
+
+def provisional_session(run_id: int, epoch: float) -> str:
+    """A session id, 16 hex digits, until START carries a random one (issue #11).
+
+    Only the three processes of one session share START's epoch; every
+    report (``<role>.json``, ``netem.json``) names its session with it.
+    """
+    digest = hashlib.blake2b(f"{run_id}:{epoch!r}".encode(), digest_size=8)
+    return digest.hexdigest()
 
 
 @dataclass
