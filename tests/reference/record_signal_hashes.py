@@ -23,20 +23,22 @@ SIGNALS = ("q", "qdot", "tau_s")
 MODES = {"sim": ("sim", "--no-figure"), "split_virtual": ("run",)}
 
 
-def signal_hashes(folder: Path) -> dict[str, str]:
+def signal_hashes(folder: Path, names: tuple[str, ...] = SIGNALS) -> dict[str, str]:
     """SHA-256 of each signal's bytes in ``folder/signals.npz``."""
     with np.load(folder / "signals.npz") as data:
-        return {name: hashlib.sha256(data[name].tobytes()).hexdigest() for name in SIGNALS}
+        return {name: hashlib.sha256(data[name].tobytes()).hexdigest() for name in names}
 
 
-def run_mode(scenario: Path, mode: str, out: Path) -> dict[str, str]:
-    """Run one scenario in one mode through the CLI and hash its signals."""
+def run_mode(
+    scenario: Path, mode: str, out: Path, names: tuple[str, ...] = SIGNALS
+) -> dict[str, str]:
+    """Run one scenario in one mode through the CLI and hash its signals ``names``."""
     command, *extra = MODES[mode]
     args = [sys.executable, "-m", "wavebed.cli", command, str(scenario), "--out", str(out)]
     done = subprocess.run([*args, "--quiet", *extra], cwd=ROOT, capture_output=True, text=True)
     if done.returncode != 0:
         raise RuntimeError(f"{scenario.name} {mode}: {done.stdout}{done.stderr}")
-    return signal_hashes(out)
+    return signal_hashes(out, names)
 
 
 def main() -> None:
