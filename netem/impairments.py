@@ -20,6 +20,7 @@ from wavebed.core.scenario import ImpairmentConfig
 MASK = (1 << 64) - 1
 CHANNEL_CODE = {"T1": 1, "T2": 2}
 LOSS, BURST, DUPLICATE, JITTER, JITTER_COPY = range(5)
+MAX_COPIES = 2  # ``fate`` delivers a packet at most twice (a duplicate)
 
 
 def _splitmix(x: int) -> int:

@@ -2,15 +2,18 @@
 
 The proxy node and the in-process channel both call ``releases`` for each
 sample sent, so every mode loses, duplicates and reorders the same packets.
-Counters (sent, delivered, dropped, duplicated, reordered) go to the summary.
+The link logs every decision (``log``, :mod:`netem.packet_log`): analysis
+and Rerun read that log. Counters (sent, delivered, dropped, duplicated,
+reordered) go to the summary.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from netem.delay import make_delay
+from netem.delay import scenario_delay
 from netem.impairments import Impairments
+from netem.packet_log import PacketLog
 from netem.release import ReleaseSchedule
 from wavebed.core.scenario import ImpairmentConfig, Scenario
 
@@ -24,23 +27,43 @@ class LinkStats:
     reordered: int = 0
     min_delay_ticks: int | None = None
     max_delay_ticks: int | None = None
+    latest_release: int = -1
+
+    def count(self, send_tick: int, releases: list[int]) -> None:
+        """Count one packet: the release ticks of its delivered copies, in
+        decision order (a copy released before an earlier decided one is
+        reordered)."""
+        self.sent += 1
+        self.delivered += len(releases)
+        self.dropped += not releases
+        self.duplicated += len(releases) > 1
+        for release in releases:
+            if release < self.latest_release:
+                self.reordered += 1
+            self.latest_release = max(self.latest_release, release)
+            delay = release - send_tick
+            low, high = self.min_delay_ticks, self.max_delay_ticks
+            self.min_delay_ticks = delay if low is None else min(low, delay)
+            self.max_delay_ticks = delay if high is None else max(high, delay)
 
 
 @dataclass
 class Link:
-    """Port: ``releases(send_tick)`` → release tick of each delivered copy."""
+    """Port: ``releases(send_tick)`` → release tick of each delivered copy.
+
+    Every call is counted (``stats``) and logged (``log``: send tick,
+    undelayed release tick, release ticks of the copies)."""
 
     schedule: ReleaseSchedule
     impairments: Impairments
     stats: LinkStats = field(default_factory=LinkStats)
-    _latest_release: int = -1
+    log: PacketLog = field(default_factory=PacketLog)
 
     @classmethod
     def for_channel(cls, scenario: Scenario, channel: str) -> Link:
-        delay = make_delay(getattr(scenario.delay, channel), channel, scenario.seed)
         impairment = getattr(scenario.impairments, channel)
         return cls(
-            ReleaseSchedule(delay, scenario.dt),
+            ReleaseSchedule(scenario_delay(scenario, channel), scenario.dt),
             Impairments(impairment, scenario.seed, channel, scenario.dt),
         )
 
@@ -52,19 +75,8 @@ class Link:
     def releases(self, send_tick: int) -> list[int]:
         base = self.schedule.release_tick(send_tick)
         out = [base + extra for extra in self.impairments.fate(send_tick, send_tick)]
-        stats = self.stats
-        stats.sent += 1
-        stats.delivered += len(out)
-        stats.dropped += not out
-        stats.duplicated += len(out) > 1
-        for release in out:
-            if release < self._latest_release:
-                stats.reordered += 1
-            self._latest_release = max(self._latest_release, release)
-            delay = release - send_tick
-            low, high = stats.min_delay_ticks, stats.max_delay_ticks
-            stats.min_delay_ticks = delay if low is None else min(low, delay)
-            stats.max_delay_ticks = delay if high is None else max(high, delay)
+        self.stats.count(send_tick, out)
+        self.log.record(send_tick, base, out)
         return out
 
     def horizon(self, last_send: int) -> int:
@@ -75,7 +87,11 @@ class Link:
 
 def link_report(link: Link) -> dict[str, int | None]:
     """The link's counters for a summary; ``forwarded`` = delivered copies."""
-    st = link.stats
+    return stats_report(link.stats)
+
+
+def stats_report(st: LinkStats) -> dict[str, int | None]:
+    """Counters as in :func:`link_report` (of a link, or recounted from its log)."""
     return {
         "sent": st.sent,
         "forwarded": st.delivered,

@@ -13,6 +13,7 @@ from collections.abc import Callable
 from controller_side.side import ControllerSide
 from netem.link import Link, link_report
 from netem.loopback import LoopbackChannel
+from netem.packet_log import TickLog
 from robot_side.robots import load_model
 from robot_side.side import RobotSide
 from wavebed.core.loop import run_loop
@@ -39,11 +40,15 @@ def simulate(scenario: Scenario, progress: Callable[[int, int], None] | None = N
         scenario.evaluation.divergence_limit,
         progress,
     )
+    channels = (("T1", uplink), ("T2", downlink))
     network = {
         name: {**link_report(ch.link), "late": 0, "stale_dropped": ch.buffer.stale_dropped}
-        for name, ch in (("T1", uplink), ("T2", downlink))
+        for name, ch in channels
     }
+    signals = dict(result.signals)  # + what each link decided (netem.packet_log)
+    for name, ch in channels:
+        signals |= TickLog.of(ch.link.log, result.rows).signals(name)
     diverged = result.ended_by == EndedBy.DIVERGED
     return RawRun(
-        result.signals, result.rows, diverged, result.wall_time_s, result.ended_by, model, network
+        signals, result.rows, diverged, result.wall_time_s, result.ended_by, model, network
     )

@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from netem.link import Link
+from netem.packet_log import PacketLog, TickLog
 from wavebed.analysis.metrics import in_flight_energy, verdict
 from wavebed.core.scenario import scenario_from_dict
 
@@ -15,12 +17,20 @@ def _scenario(**delay):
     return scenario_from_dict({"controller": {"qd": QD}, "delay": delay})
 
 
+def _logged(scenario, rows: int, channel: str = "T1") -> TickLog:
+    """What the scenario's link decides for ``rows`` samples, one a tick."""
+    link = Link.for_channel(scenario, channel)
+    for s in range(rows):
+        link.releases(s)
+    return TickLog.of(link.log, rows)
+
+
 @pytest.mark.parametrize("ticks", [1, 7, 300])
 def test_in_flight_energy_of_a_constant_delay_is_the_last_T_seconds_of_samples(ticks):
     # ½∫_{t−T}^{t}|x|² (Thm 1's storage): samples s in (k − D, k] are still on the wire
     s = _scenario(T1={"value": ticks * 0.001})
     sent = np.random.default_rng(5).normal(size=(1000, 3))
-    got = in_flight_energy(s, sent, "T1")
+    got = in_flight_energy(0.001, sent, _logged(s, 1000))
     per_sample = 0.5 * 0.001 * np.sum(sent**2, axis=1)
     expected = np.array([per_sample[max(0, k - ticks + 1) : k + 1].sum() for k in range(1000)])
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15)
@@ -31,13 +41,31 @@ def test_in_flight_energy_follows_a_time_varying_delay():
     # in use, k − σ(k) = T1_eff/dt, and T1(k) ≤ T1_eff < T1(k) + dt (release rule)
     s = scenario_from_dict({"controller": {"qd": QD}, "delay": {"T1": {"kind": "paper37"}}})
     ones = np.ones((6000, 1))
-    count = in_flight_energy(s, ones, "T1") / (0.5 * 0.001)  # samples in flight
+    count = in_flight_energy(0.001, ones, _logged(s, 6000)) / (0.5 * 0.001)  # samples in flight
     t = np.arange(6000) * 0.001
     ticks = (0.15 + 0.10 * np.sin(2 / 3 * np.pi * t)) / 0.001  # (37), in ticks
     arrived = t >= 0.25  # T1(0) = 0.15 s; before the first release all samples are in flight
     np.testing.assert_allclose(count[~arrived & (t < 0.15)], np.arange(150) + 1, rtol=1e-12)
     assert np.all(count[arrived] >= ticks[arrived] - 1e-6)
     assert np.all(count[arrived] < ticks[arrived] + 1 + 1e-6)
+
+
+def test_a_sample_leaves_at_its_first_copy_and_a_lost_one_at_its_undelayed_tick():
+    log = PacketLog()
+    decided = [
+        (0, 3, []),  # lost: the delay alone would have released it at tick 3
+        (1, 4, [6, 5]),  # duplicated: in flight until its first copy, at tick 5
+        (2, 5, [5]),
+        (3, 5, []),
+        (4, 5, []),
+        (5, 7, [7]),
+        (6, 8, [9]),
+    ]
+    for send, undelayed, copies in decided:
+        log.record(send, undelayed, copies)
+    got = in_flight_energy(2.0, np.ones((8, 1)), TickLog.of(log, 8))  # ½·dt·|x|² = 1 J each
+    # tick 7 was never seen by the link: its fate, and the total from then on, are unknown
+    assert got[:7].tolist() == [1.0, 2.0, 3.0, 3.0, 4.0, 1.0, 2.0] and np.isnan(got[7])
 
 
 def test_storage_terms_add_up_per_architecture(run_scenario):

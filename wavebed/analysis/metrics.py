@@ -7,7 +7,8 @@ Storage functions (with K2 = diag(K2_i)):
 - Thm 1 / Thm 2 (``scattering``, ``scattering_gains``):
   S = ½q̇ᵀM(q)q̇ + ½(xc − qd)ᵀK2(xc − qd) + ½(∫_{t−T1}^t |v1|² + ∫_{t−T2}^t |z2|²);
   the integrals are the wave energy in flight: dt·Σ|x_s|² over samples sent
-  at s ≤ k and not yet released at k.
+  at s ≤ k and not yet released at k, from the release ticks the link logged
+  (``T1_release_tick`` …, :class:`netem.packet_log.TickLog`).
 - Thm 3 / Cor. 1 (``position_feedback``): S = ½q̇ᵀM(q)q̇ + ½(q − qd)ᵀK2(q − qd).
 - ``direct`` (no theorem): ½q̇ᵀM(q)q̇ + ½(xc − qd)ᵀK2(xc − qd).
 """
@@ -20,10 +21,10 @@ import numpy as np
 import pinocchio as pin
 
 from netem.delay import scenario_delay
-from netem.link import Link
+from netem.packet_log import TickLog
 from wavebed.core.scenario import Scenario, joint_vector
 
-STATUSES = ("converged", "bounded", "diverged")
+STATUSES = ("converged", "bounded", "diverged")  # best first (research ranks by it)
 
 
 def storage_terms(scenario: Scenario, model: pin.Model, sig: dict[str, np.ndarray]) -> dict:
@@ -43,9 +44,9 @@ def storage_terms(scenario: Scenario, model: pin.Model, sig: dict[str, np.ndarra
     spring = 0.5 * np.sum(K2 * np.square(spring_state - qd), axis=1)
     channel = np.zeros(rows)
     if scenario.architecture != "direct":
-        channel = in_flight_energy(scenario, sig["v1"], "T1") + in_flight_energy(
-            scenario, sig["z2"], "T2"
-        )
+        channel = in_flight_energy(
+            scenario.dt, sig["v1"], TickLog.from_signals(sig, "T1")
+        ) + in_flight_energy(scenario.dt, sig["z2"], TickLog.from_signals(sig, "T2"))
     with_channel = scenario.architecture in ("scattering", "scattering_gains")
     storage = kinetic + spring + (channel if with_channel else 0.0)
     return {
@@ -56,20 +57,26 @@ def storage_terms(scenario: Scenario, model: pin.Model, sig: dict[str, np.ndarra
     }
 
 
-def in_flight_energy(scenario: Scenario, sent: np.ndarray, channel: str) -> np.ndarray:
-    """½·dt·Σ|x_s|² over samples sent at s ≤ k and not yet delivered at k: the
-    link's first release of each sample (a lost one leaves at its undelayed
-    release: its energy is dissipated by the channel then)."""
-    rows, dt = sent.shape[0], scenario.dt
-    link = Link.for_channel(scenario, channel)
+def in_flight_energy(dt: float, sent: np.ndarray, log: TickLog) -> np.ndarray:
+    """½·dt·Σ|x_s|² (J) over samples sent at s ≤ k and not yet delivered at k.
+
+    ``sent``: (rows, n) waves sent at each tick; ``log``: the link's decisions.
+    A sample's energy leaves at its first delivered copy's release tick; a
+    lost one's at its undelayed release tick (the channel dissipates it then).
+    NaN from the first sample the link never saw on (its fate is unknown).
+    """
+    rows = sent.shape[0]
     energy = 0.5 * dt * np.sum(np.square(sent), axis=1)
     change = np.zeros(rows + 1)
     change[:rows] += energy
-    leaves = np.array(
-        [min(link.releases(s), default=link.schedule.release_tick(s)) for s in range(rows)]
-    )
-    np.add.at(change, np.minimum(leaves, rows), -energy)
-    return np.cumsum(change)[:rows]
+    first = log.first_release()
+    leaves = np.where(first >= 0, first, log.undelayed)
+    seen = leaves >= 0
+    np.add.at(change, np.minimum(leaves[seen], rows), -energy[seen])
+    held = np.cumsum(change)[:rows]
+    if not seen.all():
+        held[int(np.argmin(seen)) :] = np.nan
+    return held
 
 
 def requested_delays(scenario: Scenario, t: np.ndarray) -> dict[str, np.ndarray]:

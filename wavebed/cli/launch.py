@@ -101,7 +101,8 @@ def run_split(scenario_path: Path, overrides: list[str], options: NodeOptions) -
     """``wavebed run``: netem, robot and controller as three processes."""
     out = options.out
     out.mkdir(parents=True, exist_ok=True)
-    for stale in ("robot.npz", "controller.npz", "robot.json", "controller.json", "netem.json"):
+    parts = ("robot.npz", "controller.npz", "robot.json", "controller.json", "netem.json")
+    for stale in (*parts, "netem.npz"):  # a stale part would be merged into this run
         (out / stale).unlink(missing_ok=True)
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     common = [str(scenario_path), "--run", options.run, "--out", str(out), "--mode", options.mode]

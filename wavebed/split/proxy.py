@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from netem.link import Link, link_report
+from netem.packet_log import save_logs
 from wavebed.core.files import atomic_write
 from wavebed.core.scenario import Scenario
 from wavebed.split import wire, wire_block
@@ -284,8 +285,11 @@ class Proxy:
         }
 
     def save(self) -> dict[str, Any]:
+        """``netem.json`` (the report) and ``netem.npz`` (each link's packet log)."""
         self.options.out.mkdir(parents=True, exist_ok=True)
         report = self.report()
+        logs = {DELAY_OF[role]: d.link.log for role, d in self.directions.items()}
+        atomic_write(self.options.out / "netem.npz", save_logs(logs))
         atomic_write(self.options.out / "netem.json", json.dumps(report, indent=2).encode())
         return report
 

@@ -1,0 +1,143 @@
+"""What a link decided for every packet, logged as it decides (DESIGN §3).
+
+One entry per packet the link saw, in the order it saw them: the packet's
+send tick, the release tick the delay alone gives it (``undelayed``: where
+a lost packet's energy leaves the channel) and the release tick of each
+delivered copy (none: lost; two: duplicated). The in-process run keeps the
+log of each ``Link`` in memory, the proxy saves both as ``netem.npz``; both
+turn into per-tick signals (:class:`TickLog`) that analysis and Rerun read,
+so no one rebuilds a link to replay its decisions.
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from netem.impairments import MAX_COPIES
+
+NONE = -1  # tick of a copy that was not delivered, of a packet the link never saw
+FIELDS = ("sent", "undelayed", "copies", "released")
+
+
+class PacketLog:
+    """Append-only, one ``record`` per packet (the link calls it)."""
+
+    def __init__(self) -> None:
+        self.sent: list[int] = []  # send tick, per packet
+        self.undelayed: list[int] = []  # release tick from the delay alone, per packet
+        self.first_copy: list[int] = []  # index in ``released`` of its first copy
+        self.released: list[int] = []  # release tick, per delivered copy
+
+    def record(self, send_tick: int, undelayed: int, releases: list[int]) -> None:
+        self.sent.append(send_tick)
+        self.undelayed.append(undelayed)
+        self.first_copy.append(len(self.released))
+        self.released.extend(releases)
+
+    def __len__(self) -> int:
+        return len(self.sent)
+
+    def delivered(self, first_packet: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """(send tick, release tick) of each delivered copy of the packets from
+        the ``first_packet``-th on, in the order the link decided them."""
+        start = self.first_copy[first_packet] if first_packet < len(self) else len(self.released)
+        bounds = np.array([*self.first_copy[first_packet:], len(self.released)], dtype=np.int64)
+        sends = np.repeat(np.array(self.sent[first_packet:], dtype=np.int64), np.diff(bounds))
+        return sends, np.array(self.released[start:], dtype=np.int64)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The log as int64 arrays: ``sent``, ``undelayed``, ``copies`` per packet;
+        ``released`` per delivered copy, packet after packet."""
+        bounds = np.array([*self.first_copy, len(self.released)], dtype=np.int64)
+        return {
+            "sent": np.array(self.sent, dtype=np.int64),
+            "undelayed": np.array(self.undelayed, dtype=np.int64),
+            "copies": np.diff(bounds),
+            "released": np.array(self.released, dtype=np.int64),
+        }
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, np.ndarray]) -> PacketLog:
+        log = cls()
+        log.sent, log.undelayed = arrays["sent"].tolist(), arrays["undelayed"].tolist()
+        log.first_copy = (np.cumsum(arrays["copies"]) - arrays["copies"]).tolist()
+        log.released = arrays["released"].tolist()
+        return log
+
+
+@dataclass(frozen=True)
+class TickLog:
+    """The log per send tick k of a run (rows = its ticks), as signals.
+
+    ``release[k]`` (rows, MAX_COPIES): release tick of each delivered copy of
+    the sample sent at k, in the order the link decided them (−1: no copy;
+    all −1: lost). ``undelayed[k]``: the release tick the delay alone gives
+    it (−1: the link never saw a sample sent at k).
+    """
+
+    release: np.ndarray
+    undelayed: np.ndarray
+
+    @classmethod
+    def of(cls, log: PacketLog, rows: int) -> TickLog:
+        """Index ``log`` by send tick; a send tick seen twice keeps its first entry."""
+        a = log.arrays()
+        release = np.full((rows, MAX_COPIES), NONE, dtype=np.int64)
+        undelayed = np.full(rows, NONE, dtype=np.int64)
+        ticks, first = np.unique(a["sent"], return_index=True)
+        keep = (ticks >= 0) & (ticks < rows)
+        ticks, first = ticks[keep], first[keep]
+        undelayed[ticks] = a["undelayed"][first]
+        offsets = np.cumsum(a["copies"]) - a["copies"]
+        for slot in range(MAX_COPIES):
+            has = a["copies"][first] > slot
+            release[ticks[has], slot] = a["released"][offsets[first[has]] + slot]
+        return cls(release, undelayed)
+
+    @staticmethod
+    def keys(channel: str) -> tuple[str, str]:
+        """Signal names of a channel's log: release ticks, undelayed release tick."""
+        return f"{channel}_release_tick", f"{channel}_undelayed_release"
+
+    def signals(self, channel: str) -> dict[str, np.ndarray]:
+        release, undelayed = self.keys(channel)
+        return {release: self.release, undelayed: self.undelayed}
+
+    @classmethod
+    def from_signals(cls, sig: dict[str, np.ndarray], channel: str) -> TickLog:
+        release, undelayed = cls.keys(channel)
+        return cls(sig[release], sig[undelayed])
+
+    def first_release(self) -> np.ndarray:
+        """Per send tick: the earliest release of its copies (−1: none delivered)."""
+        delivered = self.release >= 0
+        earliest = np.where(delivered, self.release, np.iinfo(np.int64).max).min(axis=1)
+        return np.where(delivered.any(axis=1), earliest, NONE)
+
+    def delivered(self) -> tuple[np.ndarray, np.ndarray]:
+        """(send tick, release tick) of each delivered copy, send tick after send tick."""
+        sends, _ = np.nonzero(self.release >= 0)
+        return sends.astype(np.int64), self.release[self.release >= 0]
+
+
+def save_logs(logs: dict[str, PacketLog]) -> bytes:
+    """``netem.npz``: each channel's log, as ``<channel>_<field>`` int64 arrays."""
+    buffer = io.BytesIO()
+    arrays = {f"{ch}_{name}": v for ch, log in logs.items() for name, v in log.arrays().items()}
+    np.savez(buffer, allow_pickle=False, **arrays)
+    return buffer.getvalue()
+
+
+def read_logs(path: Path, channels: tuple[str, ...] = ("T1", "T2")) -> dict[str, PacketLog]:
+    """The logs saved by :func:`save_logs` (an empty log for a channel missing)."""
+    with np.load(path) as data:
+        return {
+            ch: PacketLog.from_arrays({f: data[f"{ch}_{f}"] for f in FIELDS})
+            if all(f"{ch}_{f}" in data.files for f in FIELDS)
+            else PacketLog()
+            for ch in channels
+        }
