@@ -45,7 +45,7 @@ TARGET_RATIO = 1.15
 def in_process(scenario_path: Path, repeats: int, tmp: Path) -> dict:
     import rerun  # noqa: F401  (the one-time import, outside the timed region)
 
-    from wavebed.recording.record import log_sim
+    from wavebed.recording import log_sim
 
     scenario = load_scenario(scenario_path)
     times: dict[str, list[float]] = {"off": [], "save": []}
@@ -98,7 +98,8 @@ def live_side_cost(scenario_path: Path, tmp: Path) -> dict:
     import rerun as rr
 
     from wavebed.core.signals import SignalLog
-    from wavebed.recording.record import SideRecorder, close, open_stream
+    from wavebed.recording.side_recorder import SideRecorder
+    from wavebed.recording.sinks import close, open_stream
 
     scenario = load_scenario(scenario_path)
     raw = simulate(scenario)

@@ -17,7 +17,7 @@ import pytest
 from tests.recording.rrd_helpers import read_rrd
 from wavebed.cli import commands as cli
 from wavebed.core.run import run_id_from_name
-from wavebed.recording.record import parse_sink, recording_id
+from wavebed.recording import parse_sink, recording_id
 from wavebed.recording.view import arm_ticks
 from wavebed.transport.base import free_port
 
@@ -59,7 +59,6 @@ def test_sim_save_has_one_q_sample_per_tick_equal_to_signals_npz(saved):
     checks = {
         "/robot/joint/1/tau_motor": sig["tau_motor"][:, 1],
         "/controller/joint/2/z2": sig["z2"][:, 2],
-        "/netem/T2/requested": sig["T2"],
         "/controller/T1_effective": sig["T1_effective"],
         "/energy/S": sig["S"],
         "/robot/energy/kinetic": sig["kinetic_energy"],

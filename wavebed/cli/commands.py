@@ -96,7 +96,7 @@ NODE_HELP = {
 
 
 def _rerun_arg(parser: argparse.ArgumentParser, saved: str) -> None:
-    from wavebed.recording.record import parse_sink
+    from wavebed.recording import parse_sink
 
     parser.add_argument(
         "--rerun",
@@ -187,9 +187,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command in NODE_HELP:
             return _node(args)
         if args.command == "view":
-            from wavebed.recording.record import view
+            from wavebed.recording import open_viewer
 
-            return view(args.path)
+            return open_viewer(args.path)
         if args.command in ("sweep", "compare", "bench"):
             from wavebed.cli import research as research_cli
 
@@ -214,7 +214,7 @@ def _sim(args: argparse.Namespace) -> int:
     summary = write_run(out, scenario, raw, figure=not args.no_figure)
     if args.rerun != "off":
         from wavebed.cli.launch import default_run_name
-        from wavebed.recording.record import log_sim
+        from wavebed.recording import log_sim
 
         log_sim(args.rerun, default_run_name(scenario), scenario, raw.model, out)
     if not args.quiet:

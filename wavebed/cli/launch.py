@@ -18,9 +18,9 @@ import sys
 import time
 from pathlib import Path
 
+from wavebed import recording
 from wavebed.core.scenario import Scenario, load_scenario
 from wavebed.core.schema import ScenarioError
-from wavebed.recording import record as recording
 from wavebed.split.clock import raise_priority
 from wavebed.split.merge import merge_if_complete
 from wavebed.split.session import NodeOptions, PeerTimeout, Stop, install_stop_handlers, say

@@ -10,7 +10,8 @@ Entities (timelines ``tick`` and ``time``):
   (½(x − qd)ᵀK2(x − qd) with the controller's x, J), ``/controller/energy/power``
   (ycᵀuc, W: out of the channel), ``/controller/T1_effective``, ``/controller/packets/*``
 - ``/netem/T1|T2/{requested,applied}`` (T(t) at each packet's release tick, and
-  release − send), ``/netem/T1|T2/packets/*`` (the proxy's counters)
+  release − send), ``/netem/T1|T2/packets/*`` (the link's counters), from the
+  links' packet logs in every mode (:mod:`wavebed.recording.packets`)
 - ``/energy/{S,spring,channel}``: the theorem's storage function and its terms
   (after the run, from ``signals.npz``).
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 import heapq
 import json
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -48,17 +49,29 @@ IDLE_WAIT_S = 0.05  # real time: longest wait for a packet when nothing is due
 
 @dataclass
 class Direction:
-    """One direction of the link (delay and impairments) and its counters."""
+    """One direction of the link (delay and impairments) and its counters.
+
+    The link logs what it decides for every packet (``link.log``); a watcher
+    (``watch``: the Rerun recorder) is called after each stamping and reads
+    the new entries of that log.
+    """
 
     link: Link
     late_forward: int = 0
-    on_stamp: Any = None  # f(send ticks, release ticks) of delivered copies (Rerun log)
+    watchers: list[Callable[[], None]] = field(default_factory=list)
+
+    def watch(self, callback: Callable[[], None]) -> None:
+        """Call ``callback()`` after every stamping."""
+        self.watchers.append(callback)
+
+    def counters(self) -> dict[str, int | None]:
+        """The link's counters and the packets forwarded after their due time."""
+        return {**link_report(self.link), "forwarded_after_due": self.late_forward}
 
     def stamp(self, frame: Frame, channel: Channel) -> list[Frame]:
         """The delivered copies of a frame, release-stamped (none if lost)."""
         releases = self.link.releases(frame.send_tick)
-        if self.on_stamp is not None:
-            self.on_stamp([frame.send_tick] * len(releases), releases)
+        self._stamped()
         return [frame.stamped(r, channel) for r in releases]
 
     def stamp_block(self, block: np.ndarray, channel: Channel) -> bytes:
@@ -69,9 +82,12 @@ class Direction:
             for release in self.link.releases(send):
                 rows.append(row)
                 releases.append(release)
-        if self.on_stamp is not None:
-            self.on_stamp(block["send_tick"][rows], releases)
+        self._stamped()
         return wire_block.restamp(block[rows], np.array(releases, dtype=np.int64), channel)
+
+    def _stamped(self) -> None:
+        for callback in self.watchers:
+            callback()
 
 
 @dataclass

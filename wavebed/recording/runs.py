@@ -1,0 +1,58 @@
+"""Whole runs into Rerun after the fact, from ``signals.npz``.
+
+``wavebed sim`` logs the finished run in column batches (every entity the
+split processes log live, the netem ones from the links' per-tick log);
+after a split run's merge, the storage function and its terms.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from netem.packet_log import TickLog
+from wavebed.core.scenario import Scenario
+from wavebed.recording.packets import send_tick_log
+from wavebed.recording.sinks import close, open_stream, send_scalars
+
+if TYPE_CHECKING:
+    import pinocchio as pin
+
+CHANNELS = ("T1", "T2")
+
+
+def log_sim(sink: str, run: str, scenario: Scenario, model: pin.Model, out: Path) -> None:
+    """``wavebed sim``: the whole run from ``out/signals.npz``, in column batches."""
+    rec = open_stream(sink, run, out / "run.rrd")
+    if rec is None:
+        return
+    from wavebed.recording import view
+
+    with np.load(out / "signals.npz") as data:
+        sig = {k: data[k] for k in data.files}
+    rows = len(sig["t"])
+    arm = view.send_layout(rec, scenario, model)
+    cols = view.robot_columns(sig, sig["kinetic_energy"]) | view.controller_columns(sig, scenario)
+    send_scalars(rec, np.arange(rows), scenario.dt, cols | view.analysis_columns(sig))
+    for channel in CHANNELS:
+        send_tick_log(rec, scenario, channel, TickLog.from_signals(sig, channel))
+    at = view.arm_ticks(0, rows, scenario.dt)
+    arm.send(rec, at, scenario.dt, sig["q"][at])
+    close(rec)
+
+
+def log_analysis(sink: str, run: str, scenario: Scenario, out: Path) -> None:
+    """After a split run's merge: S and its terms from ``out/signals.npz``."""
+    from wavebed.recording.view import analysis_columns
+
+    if not (out / "signals.npz").exists():
+        return
+    rec = open_stream(sink, run, out / "analysis.rrd")
+    if rec is None:
+        return
+    with np.load(out / "signals.npz") as data:
+        sig = {k: data[k] for k in ("S", "spring_energy", "channel_energy")}
+    send_scalars(rec, np.arange(len(sig["S"])), scenario.dt, analysis_columns(sig))
+    close(rec)
