@@ -170,6 +170,8 @@ def _is_number(text: str) -> bool:
     return True
 
 
+CHANNELS = ("T1", "T2")  # T1: robot → controller, T2: controller → robot
+
 # The paper's time-varying delays, Section V.
 PAPER_PRESETS = {
     # (37): T1 = 0.15 + 0.10 sin(2π/3 t), T2 = 0.15 − 0.10 sin(2π/3 t)

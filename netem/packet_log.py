@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from netem.delay import CHANNELS
 from netem.impairments import MAX_COPIES
 
 NONE = -1  # tick of a copy that was not delivered, of a packet the link never saw
@@ -132,12 +133,15 @@ def save_logs(logs: dict[str, PacketLog]) -> bytes:
     return buffer.getvalue()
 
 
-def read_logs(path: Path, channels: tuple[str, ...] = ("T1", "T2")) -> dict[str, PacketLog]:
-    """The logs saved by :func:`save_logs` (an empty log for a channel missing)."""
+def read_logs(path: Path) -> dict[str, PacketLog]:
+    """The logs saved by :func:`save_logs`; an empty log for a channel missing,
+    or for both when there is no file (the proxy saved none)."""
+    if not path.exists():
+        return {ch: PacketLog() for ch in CHANNELS}
     with np.load(path) as data:
         return {
             ch: PacketLog.from_arrays({f: data[f"{ch}_{f}"] for f in FIELDS})
             if all(f"{ch}_{f}" in data.files for f in FIELDS)
             else PacketLog()
-            for ch in channels
+            for ch in CHANNELS
         }

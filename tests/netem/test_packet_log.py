@@ -103,3 +103,11 @@ def test_a_delay_only_link_logs_one_copy_per_packet_at_its_undelayed_tick():
     assert np.array_equal(tick.release[:, 0], np.arange(100) + 20)
     assert np.all(tick.release[:, 1] == -1)
     assert np.array_equal(tick.undelayed, tick.release[:, 0])
+
+
+def test_no_netem_npz_reads_as_empty_logs_and_every_tick_unseen(tmp_path):
+    # a proxy killed before it saved: the merge gets no decision, not made-up ones
+    logs = read_logs(tmp_path / "netem.npz")
+    assert sorted(logs) == ["T1", "T2"] and all(len(log) == 0 for log in logs.values())
+    tick = TickLog.of(logs["T1"], 5)
+    assert tick.undelayed.tolist() == [-1] * 5 and np.all(tick.release == -1)

@@ -20,11 +20,12 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from netem.delay import scenario_delay
+from netem.delay import CHANNELS, scenario_delay
 from netem.packet_log import TickLog
 from wavebed.core.scenario import Scenario, joint_vector
 
-STATUSES = ("converged", "bounded", "diverged")  # best first (research ranks by it)
+STATUSES = ("converged", "bounded", "diverged")  # a run's verdict, best first
+STATUS_RANK = {status: rank for rank, status in enumerate(STATUSES)}  # 0: best
 
 
 def storage_terms(scenario: Scenario, model: pin.Model, sig: dict[str, np.ndarray]) -> dict:
@@ -81,7 +82,7 @@ def in_flight_energy(dt: float, sent: np.ndarray, log: TickLog) -> np.ndarray:
 
 def requested_delays(scenario: Scenario, t: np.ndarray) -> dict[str, np.ndarray]:
     """T1(t), T2(t) as the scenario asks for them (s)."""
-    return {ch: scenario_delay(scenario, ch).over(t) for ch in ("T1", "T2")}
+    return {ch: scenario_delay(scenario, ch).over(t) for ch in CHANNELS}
 
 
 def verdict(scenario: Scenario, sig: dict[str, np.ndarray], diverged: bool) -> dict:

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from netem.delay import CHANNELS
 from netem.packet_log import TickLog
 from wavebed.core.scenario import Scenario
 from wavebed.recording.packets import send_tick_log
@@ -19,8 +20,6 @@ from wavebed.recording.sinks import close, open_stream, send_scalars
 
 if TYPE_CHECKING:
     import pinocchio as pin
-
-CHANNELS = ("T1", "T2")
 
 
 def log_sim(sink: str, run: str, scenario: Scenario, model: pin.Model, out: Path) -> None:

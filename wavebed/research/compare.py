@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from wavebed.analysis.metrics import STATUS_RANK
 from wavebed.core.files import atomic_write
 from wavebed.core.scenario import ARCHITECTURES, Scenario, joint_vector, load_scenario
 from wavebed.core.schema import ScenarioError
@@ -46,7 +47,6 @@ COLUMNS = (
     "energy_injected",
     "theorem_applies",
 )
-STATUS_ORDER = {"converged": 0, "bounded": 1, "diverged": 2}
 BAND = 0.02
 
 
@@ -127,7 +127,7 @@ def compare(
             results = pool.map(run_one, jobs_list)
     else:
         results = [run_one(j) for j in jobs_list]
-    ranked = sorted(results, key=lambda r: (STATUS_ORDER[r["status"]], r["final_error"]))
+    ranked = sorted(results, key=lambda r: (STATUS_RANK[r["status"]], r["final_error"]))
     for i, r in enumerate(ranked, 1):
         r["rank"] = i
     out.mkdir(parents=True, exist_ok=True)

@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from wavebed.analysis.metrics import STATUS_RANK
 from wavebed.core.scenario import load_scenario
 from wavebed.core.schema import ScenarioError, parse_override
 from wavebed.research.progress import Progress
@@ -50,7 +51,6 @@ RESULT_COLUMNS = (
     "wall_s",
     "pid",
 )
-STATUS_ORDER = {"converged": 0, "bounded": 1, "diverged": 2}
 
 
 @dataclass(frozen=True)
@@ -182,7 +182,7 @@ def read_rows(path: Path, columns: list[str]) -> list[dict[str, str]]:
         return [
             dict(zip(columns, r, strict=True))
             for r in reader
-            if len(r) == len(columns) and r[columns.index("status")] in STATUS_ORDER
+            if len(r) == len(columns) and r[columns.index("status")] in STATUS_RANK
         ]
 
 

@@ -29,12 +29,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from wavebed.analysis.metrics import STATUS_RANK, STATUSES
 from wavebed.core.files import atomic_write
 from wavebed.core.scenario import Scenario, joint_vector, load_scenario
 from wavebed.core.schema import ScenarioError
 
 COLORS = {"converged": "#2ca02c", "bounded": "#ff7f0e", "diverged": "#d62728"}
-ORDER = ("converged", "bounded", "diverged")
 K2 = "controller.K2"
 
 
@@ -82,7 +82,7 @@ def write_map(
     one_axis = y_key == x_key or not y_key
     cells = _cells(rows, x_key, "final_error" if one_axis else y_key)
     size = 60.0 if one_axis else _marker_size(cells)
-    for status in ORDER:
+    for status in STATUSES:
         pts = [(x, y) for (x, y), st in cells.items() if st == status]
         if pts:
             xs, ys = zip(*pts, strict=True)
@@ -134,7 +134,7 @@ def _cells(rows: list[dict[str, str]], x_key: str, y_key: str) -> dict[tuple[flo
             continue
         if not all(math.isfinite(v) for v in xy):
             continue
-        if xy not in worst or ORDER.index(r["status"]) > ORDER.index(worst[xy]):
+        if xy not in worst or STATUS_RANK[r["status"]] > STATUS_RANK[worst[xy]]:
             worst[xy] = r["status"]
     return worst
 

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from netem.packet_log import PacketLog, TickLog, read_logs
+from netem.packet_log import TickLog, read_logs
 from robot_side.robots import load_model
 from wavebed.analysis.results import write_run
 from wavebed.core.run import EndedBy, RawRun, effective_delay
@@ -32,7 +32,7 @@ def merge_if_complete(out: Path, scenario: Scenario) -> dict[str, Any] | None:
     signals = {k: v[:rows] for k, v in {**robot, **controller}.items() if k != "used_send_tick"}
     signals["T1_effective"] = effective_delay(controller["used_send_tick"][:rows], scenario.dt)
     signals["T2_effective"] = effective_delay(robot["used_send_tick"][:rows], scenario.dt)
-    for channel, log in _packet_logs(out).items():
+    for channel, log in read_logs(out / "netem.npz").items():  # none: energy in flight NaN
         signals |= TickLog.of(log, rows).signals(channel)
     ended = [reports[r].get("ended_by", "error") for r in ("robot", "controller")]
     ended_by = EndedBy(next((e for e in ended if e != "finished"), "finished"))
@@ -56,13 +56,6 @@ def split_network(reports: dict[str, dict[str, Any]]) -> dict[str, Any]:
         }
         for channel, sender, receiver in pairs
     }
-
-
-def _packet_logs(out: Path) -> dict[str, PacketLog]:
-    """The proxy's packet logs (``netem.npz``); empty ones if it left none (the
-    energy in flight is then unknown: NaN)."""
-    path = out / "netem.npz"
-    return read_logs(path) if path.exists() else {"T1": PacketLog(), "T2": PacketLog()}
 
 
 def _read_json(path: Path) -> dict[str, Any]:
