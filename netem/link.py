@@ -13,38 +13,9 @@ from dataclasses import dataclass, field
 
 from netem.delay import scenario_delay
 from netem.impairments import Impairments
-from netem.packet_log import PacketLog
+from netem.packet_log import LinkStats, PacketLog, stats_report
 from netem.release import ReleaseSchedule
 from wavebed.core.scenario import ImpairmentConfig, Scenario
-
-
-@dataclass
-class LinkStats:
-    sent: int = 0
-    delivered: int = 0
-    dropped: int = 0
-    duplicated: int = 0
-    reordered: int = 0
-    min_delay_ticks: int | None = None
-    max_delay_ticks: int | None = None
-    latest_release: int = -1
-
-    def count(self, send_tick: int, releases: list[int]) -> None:
-        """Count one packet: the release ticks of its delivered copies, in
-        decision order (a copy released before an earlier decided one is
-        reordered)."""
-        self.sent += 1
-        self.delivered += len(releases)
-        self.dropped += not releases
-        self.duplicated += len(releases) > 1
-        for release in releases:
-            if release < self.latest_release:
-                self.reordered += 1
-            self.latest_release = max(self.latest_release, release)
-            delay = release - send_tick
-            low, high = self.min_delay_ticks, self.max_delay_ticks
-            self.min_delay_ticks = delay if low is None else min(low, delay)
-            self.max_delay_ticks = delay if high is None else max(high, delay)
 
 
 @dataclass
@@ -88,16 +59,3 @@ class Link:
 def link_report(link: Link) -> dict[str, int | None]:
     """The link's counters for a summary; ``forwarded`` = delivered copies."""
     return stats_report(link.stats)
-
-
-def stats_report(st: LinkStats) -> dict[str, int | None]:
-    """Counters as in :func:`link_report` (of a link, or recounted from its log)."""
-    return {
-        "sent": st.sent,
-        "forwarded": st.delivered,
-        "dropped": st.dropped,
-        "duplicated": st.duplicated,
-        "reordered": st.reordered,
-        "min_delay_ticks": st.min_delay_ticks,
-        "max_delay_ticks": st.max_delay_ticks,
-    }

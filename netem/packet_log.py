@@ -6,7 +6,8 @@ a lost packet's energy leaves the channel) and the release tick of each
 delivered copy (none: lost; two: duplicated). The in-process run keeps the
 log of each ``Link`` in memory, the proxy saves both as ``netem.npz``; both
 turn into per-tick signals (:class:`TickLog`) that analysis and Rerun read,
-so no one rebuilds a link to replay its decisions.
+so no one rebuilds a link to replay its decisions. ``LinkStats.count`` is
+the one rule that counts decisions (live in the link; again from a log).
 """
 
 from __future__ import annotations
@@ -22,6 +23,50 @@ from netem.impairments import MAX_COPIES
 
 NONE = -1  # tick of a copy that was not delivered, of a packet the link never saw
 FIELDS = ("sent", "undelayed", "copies", "released")
+
+
+@dataclass
+class LinkStats:
+    """A link's counters; ``latest_release``: the latest release tick counted."""
+
+    sent: int = 0
+    delivered: int = 0
+    dropped: int = 0
+    duplicated: int = 0
+    reordered: int = 0
+    min_delay_ticks: int | None = None
+    max_delay_ticks: int | None = None
+    latest_release: int = -1
+
+    def count(self, send_tick: int, releases: list[int]) -> None:
+        """Count one packet: the release ticks of its delivered copies, in
+        decision order (a copy released before an earlier decided one is
+        reordered)."""
+        self.sent += 1
+        self.delivered += len(releases)
+        self.dropped += not releases
+        self.duplicated += len(releases) > 1
+        for release in releases:
+            if release < self.latest_release:
+                self.reordered += 1
+            self.latest_release = max(self.latest_release, release)
+            delay = release - send_tick
+            low, high = self.min_delay_ticks, self.max_delay_ticks
+            self.min_delay_ticks = delay if low is None else min(low, delay)
+            self.max_delay_ticks = delay if high is None else max(high, delay)
+
+
+def stats_report(st: LinkStats) -> dict[str, int | None]:
+    """The counters for a report (``forwarded`` = delivered copies)."""
+    return {
+        "sent": st.sent,
+        "forwarded": st.delivered,
+        "dropped": st.dropped,
+        "duplicated": st.duplicated,
+        "reordered": st.reordered,
+        "min_delay_ticks": st.min_delay_ticks,
+        "max_delay_ticks": st.max_delay_ticks,
+    }
 
 
 class PacketLog:

@@ -6,8 +6,8 @@ import numpy as np
 
 from netem.delay import PAPER_PRESETS, ConstantDelay
 from netem.impairments import Impairments
-from netem.link import Link, LinkStats, link_report, stats_report
-from netem.packet_log import PacketLog, TickLog, read_logs, save_logs
+from netem.link import Link, link_report
+from netem.packet_log import LinkStats, PacketLog, TickLog, read_logs, save_logs, stats_report
 from netem.release import ReleaseSchedule
 from wavebed.core.scenario import ImpairmentConfig
 

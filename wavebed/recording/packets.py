@@ -18,8 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from netem.delay import scenario_delay
-from netem.link import LinkStats, stats_report
-from netem.packet_log import TickLog
+from netem.packet_log import LinkStats, TickLog, stats_report
 from wavebed.core.scenario import Scenario
 from wavebed.recording.jobs import WINDOW
 from wavebed.recording.sinks import send_scalars
