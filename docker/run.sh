@@ -47,7 +47,7 @@ docker image inspect "$WAVEBED_IMAGE" >/dev/null 2>&1 || "$HERE/build.sh"
 
 OUT="$RESULTS_DIR/$SCENARIO"
 mkdir -p "$OUT"  # by you, before Docker would make it as root
-for stale in robot.npz controller.npz robot.json controller.json netem.json \
+for stale in robot.npz controller.npz robot.json controller.json netem.json netem.npz \
     summary.json signals.npz figure.png run.rrd; do
     rm -f "$OUT/$stale"
 done

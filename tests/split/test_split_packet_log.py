@@ -8,11 +8,15 @@ must be the in-process run's, bit for bit.
 from __future__ import annotations
 
 import json
+import threading
+import time
 
 import numpy as np
 
 from netem.packet_log import TickLog, read_logs
 from tests.split.helpers import ROOT, load_signals, run_cli, sim
+from wavebed.core.scenario import load_scenario
+from wavebed.split.merge import merge_if_complete
 
 SCENARIO = ROOT / "scenarios" / "lossy_fig8.toml"
 OVERRIDES = ["--set", "t_end=5"]  # the blackout is [4, 4.5) s
@@ -38,3 +42,30 @@ def test_split_virtual_run_saves_the_proxy_log_and_merges_it_like_in_process(tmp
         assert int(np.sum(copies == 0)) == counts["dropped"] > 500  # 20 % loss and a blackout
         sends, _ = logs[channel].delivered()
         assert not np.any((sends >= 4000) & (sends < 4500))  # nothing gets through the blackout
+
+
+def test_a_side_that_merges_first_waits_for_the_proxy_log(tmp_path):
+    # three nodes started alone (docker): the last side merges, and the real-time
+    # proxy saves only once the samples in flight are forwarded, later
+    done = run_cli("run", str(SCENARIO), "--out", str(tmp_path), "--quiet", "--set", "t_end=1")
+    assert done.returncode == 0, done.stdout + done.stderr
+    scenario = load_scenario(SCENARIO, ["t_end=1"])
+    expected = load_signals(tmp_path)["channel_energy"]
+    held = tmp_path / "held"
+    held.mkdir()
+    for name in ("netem.npz", "netem.json"):
+        (tmp_path / name).rename(held / name)
+    merge_if_complete(tmp_path, scenario)  # no wait: the proxy's decisions are unknown
+    assert np.isnan(load_signals(tmp_path)["channel_energy"]).all()
+
+    def proxy_saves_later() -> None:
+        time.sleep(0.5)
+        for name in ("netem.npz", "netem.json"):  # the proxy's order
+            (held / name).rename(tmp_path / name)
+
+    saver = threading.Thread(target=proxy_saves_later)
+    saver.start()
+    summary = merge_if_complete(tmp_path, scenario, wait_for_proxy=True)
+    saver.join()
+    assert summary is not None and summary["network"]["T1"]["sent"] == 1000
+    assert load_signals(tmp_path)["channel_energy"].tobytes() == expected.tobytes()

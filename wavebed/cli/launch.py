@@ -60,7 +60,11 @@ def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
         if node.recorder is not None:
             node.recorder.close(node)
         say(f"{role}: {report['ended_by']} after {report['ticks']} ticks")
-    if options.merge and (summary := merge_if_complete(options.out, scenario)) is not None:
+    wait = node.ended_by != "peer lost"  # else the proxy may be gone, or wait for the lost peer
+    if (
+        options.merge
+        and (summary := merge_if_complete(options.out, scenario, wait_for_proxy=wait)) is not None
+    ):
         from wavebed.analysis.results import human_summary
 
         print(human_summary(summary))
