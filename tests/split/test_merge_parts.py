@@ -42,7 +42,7 @@ from wavebed.split.merge import (
 
 SCENARIO = ROOT / "scenarios" / "paper_fig8.toml"
 OTHER_SESSION = "0123456789abcdef"
-PARTS = ("robot.npz", "robot.json", "controller.npz", "controller.json", "netem.json")
+PARTS = ("robot.npz", "robot.json", "controller.npz", "controller.json", "netem.json", "netem.npz")
 
 
 @pytest.fixture(scope="module")

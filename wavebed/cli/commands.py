@@ -126,7 +126,7 @@ NODE_HELP = {
 
 
 def _rerun_arg(parser: argparse.ArgumentParser, saved: str) -> None:
-    from wavebed.recording.record import parse_sink
+    from wavebed.recording import parse_sink
 
     parser.add_argument(
         "--rerun",
@@ -252,9 +252,9 @@ def _dispatch(args: argparse.Namespace) -> int:
     if args.command == "merge":
         return _merge(args)
     if args.command == "view":
-        from wavebed.recording.record import view
+        from wavebed.recording import open_viewer
 
-        return view(args.path)
+        return open_viewer(args.path)
     if args.command in ("sweep", "compare", "bench"):
         from wavebed.cli import research as research_cli
 
@@ -284,7 +284,7 @@ def _sim(args: argparse.Namespace) -> int:
     summary = write_run(out, scenario, raw, figure=not args.no_figure)
     if args.rerun != "off":
         from wavebed.cli.launch import default_run_name
-        from wavebed.recording.record import log_sim
+        from wavebed.recording import log_sim
 
         log_sim(args.rerun, default_run_name(scenario), scenario, raw.model, out)
     if not args.quiet:

@@ -25,13 +25,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
 
+from wavebed import recording
 from wavebed.core.scenario import Scenario
 from wavebed.core.scenario_load import load_scenario
 from wavebed.core.schema import ScenarioError
-from wavebed.recording import record as recording
 from wavebed.split.clock import raise_priority
 from wavebed.split.halves import claim_out, read_json, report_name
-from wavebed.split.merge import NETEM_WAIT_S, MergeError, merge_launched, merge_when_complete
+from wavebed.split.merge import MergeError, merge_launched, merge_when_complete, proxy_wait_s
 from wavebed.split.session import NodeOptions, PeerTimeout, Stop, install_stop_handlers, say
 from wavebed.transport.base import free_port
 
@@ -84,7 +84,8 @@ def merge_after_node(role: str, scenario: Scenario, options: NodeOptions, code: 
     if session is None:
         return code  # it never started a session: nothing to merge
     try:
-        wait = 0.0 if role == "netem" else NETEM_WAIT_S
+        # the proxy saves after forwarding what is in flight; a lost peer's proxy may be gone
+        wait = 0.0 if role == "netem" or code == 1 else proxy_wait_s(scenario)
         summary = merge_when_complete(options.out, session, wait, figure=options.figure)
     except (KeyboardInterrupt, Stop):
         say(f"{role}: merge interrupted; `wavebed merge {options.out} --force` completes it")

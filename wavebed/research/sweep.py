@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from netem.delay import scenario_delay
+from wavebed.analysis.metrics import STATUS_RANK
 from wavebed.core.scenario_load import load_scenario
 from wavebed.core.schema import ScenarioError, parse_override
 from wavebed.research.progress import Progress
@@ -51,7 +52,6 @@ RESULT_COLUMNS = (
     "wall_s",
     "pid",
 )
-STATUS_ORDER = {"converged": 0, "bounded": 1, "diverged": 2}
 
 
 @dataclass(frozen=True)
@@ -185,7 +185,7 @@ def read_rows(path: Path, columns: list[str]) -> list[dict[str, str]]:
         return [
             dict(zip(columns, r, strict=True))
             for r in reader
-            if len(r) == len(columns) and r[columns.index("status")] in STATUS_ORDER
+            if len(r) == len(columns) and r[columns.index("status")] in STATUS_RANK
         ]
 
 

@@ -2,7 +2,8 @@
 
 The robot and the controller each write ``<role>.npz`` (their signals and
 the send tick of the sample used each tick) and ``<role>.json`` (their
-report); the proxy writes ``netem.json``. Merged, they give the same files
+report); the proxy writes ``netem.json`` and ``netem.npz`` (what its links
+decided for every packet: the energy in flight reads it). Merged, they give the same files
 as ``wavebed sim`` (``summary.json``, ``signals.npz``, ``figure.png``).
 Parts are matched by their ``session`` (split/halves.py); parts of two
 sessions are never mixed, and exactly one process writes the result (the
@@ -32,6 +33,8 @@ from typing import Any
 
 import numpy as np
 
+from netem.delay import CHANNELS, scenario_delay
+from netem.packet_log import PacketLog, TickLog, read_logs
 from robot_side.robots import load_model
 from wavebed.analysis.results import write_run
 from wavebed.core.run import EndedBy, RawRun, effective_delay
@@ -155,7 +158,8 @@ def write_session(out: Path, session: Session, figure: bool = True) -> dict[str,
     robot, controller = (_load(p.signals) for p in session.sides)
     reports = {p.role: _without_scenario(p.report) for p in session.sides}
     reports["netem"] = session.netem.report if session.netem is not None else {}
-    raw = raw_run(scenario, robot, controller, reports, merged_ended_by(session))
+    log = session.netem.folder / "netem.npz" if session.netem is not None else None
+    raw = raw_run(scenario, robot, controller, reports, merged_ended_by(session), log)
     extra = {**summary_fields(session, scenario), "split": reports}
     return write_run(out, scenario, raw, figure=figure, extra=extra)
 
@@ -183,12 +187,17 @@ def raw_run(
     controller: dict[str, np.ndarray],
     reports: dict[str, dict[str, Any]],
     ended_by: EndedBy,
+    netem_log: Path | None = None,
 ) -> RawRun:
-    """The two sides' signals as one run, cut to the ticks both computed."""
+    """The two sides' signals as one run, cut to the ticks both computed, with the
+    proxy's per-packet log (``netem.npz``; without it the energy in flight is NaN)."""
     rows = min(len(robot["q"]), len(controller["uc"]))
     signals = {k: v[:rows] for k, v in {**robot, **controller}.items() if k != "used_send_tick"}
     signals["T1_effective"] = effective_delay(controller["used_send_tick"][:rows], scenario.dt)
     signals["T2_effective"] = effective_delay(robot["used_send_tick"][:rows], scenario.dt)
+    logs = read_logs(netem_log) if netem_log is not None else {ch: PacketLog() for ch in CHANNELS}
+    for channel, log in logs.items():  # an empty log: the energy in flight is unknown (NaN)
+        signals |= TickLog.of(log, rows).signals(channel)
     wall = max(reports[r].get("wall_time_s", 0.0) for r in SIDES)
     diverged = ended_by == EndedBy.DIVERGED
     model = load_model(scenario.robot.urdf)
@@ -277,3 +286,10 @@ def _flat(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
         else:
             flat[f"{prefix}{key}"] = value
     return flat
+
+
+def proxy_wait_s(scenario: Scenario) -> float:
+    """How long a merging side waits for the proxy's parts: the real-time proxy
+    forwards what is still in flight (up to the longest delay), then saves."""
+    longest = max(scenario_delay(scenario, ch).max_delay for ch in CHANNELS)
+    return longest + NETEM_WAIT_S
