@@ -55,9 +55,9 @@ def in_process(scenario_path: Path, repeats: int, tmp: Path) -> dict:
             out = tmp / f"inproc-{mode}-{i}"
             start = time.perf_counter()
             raw = simulate(scenario)
-            write_run(out, scenario, raw, figure=False)
+            write_run(out, raw, figure=False)
             if mode == "save":
-                log_sim("save", f"bench-{i}", scenario, raw.model, out)
+                log_sim("save", f"bench-{i}", raw.resolved, out)
                 size = (out / "run.rrd").stat().st_size
             times[mode].append(time.perf_counter() - start)
     off, on = statistics.median(times["off"]), statistics.median(times["save"])
@@ -97,18 +97,19 @@ def live_side_cost(scenario_path: Path, tmp: Path) -> dict:
     """Feed a real run's rows, tick by tick, to a real-time SideRecorder."""
     import rerun as rr
 
+    from robot_side.robots import load_model
     from wavebed.core.signals import SignalLog
     from wavebed.recording.record import SideRecorder, close, open_stream
 
     scenario = load_scenario(scenario_path)
     raw = simulate(scenario)
-    model, steps = raw.model, raw.steps
+    model, steps, n = load_model(scenario.robot.urdf), raw.steps, raw.resolved.n
     result = {}
     for role, names in (
-        ("robot", ("q", "qdot", "tau_s", "tau_motor", "z1", "v1")),
+        ("robot", ("q", "qdot", "tau_s", "tau_motor", "z1", "v1", "kinetic_energy")),
         ("controller", ("v2", "uc", "yc", "z2", "q_fb" if "q_fb" in raw.signals else "xc")),
     ):
-        widths = {n: model.nv for n in names}
+        widths = {name: 0 if name == "kinetic_energy" else n for name in names}
         node = SimpleNamespace(
             log=SignalLog(steps, widths),
             used=np.maximum(np.arange(steps) - 150, -1),
@@ -118,7 +119,7 @@ def live_side_cost(scenario_path: Path, tmp: Path) -> dict:
         )
         rec = open_stream(f"save={tmp / f'live-{role}.rrd'}", "bench-live", tmp / "x.rrd")
         assert isinstance(rec, rr.RecordingStream)
-        recorder = SideRecorder(rec, role, scenario, model, realtime=True)
+        recorder = SideRecorder(rec, role, raw.resolved, model, realtime=True)
         longest, total = 0.0, 0.0
         rows = [tuple(raw.signals[n][k] for n in names) for k in range(steps)]
         for k in range(steps):

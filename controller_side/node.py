@@ -1,19 +1,22 @@
-"""The controller node: ``ControllerSide`` behind the transport (``wavebed controller``)."""
+"""The controller node: ``ControllerSide`` behind the transport (``wavebed controller``).
+
+It needs no robot model: the joint count and the per-joint gains come from
+the resolved scenario its caller passes.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
 from controller_side.side import ControllerSide
-from wavebed.core.messages import uplink_width
-from wavebed.core.scenario import Scenario
+from wavebed.core.resolved import ResolvedScenario
 
 
-def build(scenario: Scenario, n: int):
-    """(block, width of what it receives, status text function) for ``n`` joints."""
-    block = ControllerSide(scenario, n)
+def build(resolved: ResolvedScenario):
+    """(block, status text function) for the resolved scenario."""
+    block = ControllerSide(resolved)
 
     def status() -> str:
-        return f"|yc| = {np.linalg.norm(block.signals[2]):.4f} N·m"
+        return f"|yc| = {np.linalg.norm(block.signals.yc):.4f} N·m"
 
-    return block, uplink_width(scenario.architecture, n), status
+    return block, status

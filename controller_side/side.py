@@ -7,58 +7,90 @@
 - ``direct``: controller (3) fed uc = q̇(t − T1); it sends yc itself.
 
 A tick without a new uplink sample uses the controller's loss policy for the
-wave part v2 (wavebed/loss.py); the q(t − T1) of position feedback is held.
+wave part v2 (wavebed/core/loss.py); the q(t − T1) of position feedback is held.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 
 from controller_side.controllers import PositionFeedbackController, StateController
 from controller_side.wave_end import ControllerWaveEnd
 from wavebed.core.loss import Reconstructor
-from wavebed.core.scenario import Scenario, joint_vector
+from wavebed.core.messages import downlink_width, uplink_width, wave_width
+from wavebed.core.ports import Output, Ports, Sample, signal_widths
+from wavebed.core.resolved import ResolvedScenario
+
+
+class ControllerSignals(NamedTuple):
+    """The state controllers' signals at tick k (direct, scattering,
+    scattering_gains): the waves v2 (in) and z2 (out), uc (rad/s), yc (N·m)
+    and the controller state xc (rad) at t_k."""
+
+    v2: np.ndarray
+    uc: np.ndarray
+    yc: np.ndarray
+    z2: np.ndarray
+    xc: np.ndarray
+
+
+class FeedbackControllerSignals(NamedTuple):
+    """Position feedback's signals at tick k: v2, uc, yc, z2 as
+    :class:`ControllerSignals`, and q_fb, the received q(t − T1) (rad)."""
+
+    v2: np.ndarray
+    uc: np.ndarray
+    yc: np.ndarray
+    z2: np.ndarray
+    q_fb: np.ndarray
 
 
 class ControllerSide:
-    """Ports: in ``uplink`` (received vector); out ``downlink`` (sent vector).
+    """The controller side block (a SideBlock, wavebed/core/ports.py).
 
-    After ``step(k, ...)``, ``signals`` holds the tick-k values named in
-    ``signal_names``: v2, uc, yc, z2, then xc (state controllers, the value
-    at t_k) or q_fb (the received q(t − T1), position feedback).
+    Ports: in ``uplink`` (v1(t − T1), then q(t − T1) for position feedback,
+    or q̇(t − T1) for direct); out ``downlink`` (z2, or yc for direct: n
+    floats) and the tick's :class:`ControllerSignals` (or
+    :class:`FeedbackControllerSignals` for position feedback).
     """
 
-    def __init__(self, scenario: Scenario, n: int):
-        c = scenario.controller
+    def __init__(self, resolved: ResolvedScenario):
+        scenario, c, n = resolved.scenario, resolved.scenario.controller, resolved.n
+        arch = scenario.architecture
         self.n, self.dt = n, scenario.dt
-        self.architecture = scenario.architecture
-        K1 = joint_vector(_tuple(c.K1), n, "controller.K1")
-        K2 = joint_vector(_tuple(c.K2), n, "controller.K2")
-        qd = joint_vector(c.qd, n, "controller.qd")
-        xc0 = joint_vector(c.xc0 or scenario.robot.q0, n, "controller.xc0")
-        self.d1 = c.d1 if scenario.architecture == "scattering_gains" else 1.0
-        self.feedback = scenario.architecture == "position_feedback"
-        self.state = StateController(K1, K2, qd, xc0)
+        self.architecture = arch
+        K1, K2, qd = resolved.K1, resolved.K2, resolved.qd
+        self.d1 = c.d1 if arch == "scattering_gains" else 1.0
+        self.feedback = arch == "position_feedback"
+        self.state = StateController(K1, K2, qd, resolved.xc0)
         self.position = PositionFeedbackController(K1, K2, qd)
         self.wave = ControllerWaveEnd(c.b, K1)
         self.loss = Reconstructor(c.loss_policy)
         self.received_any = False
-        self.signal_names = ("v2", "uc", "yc", "z2", "q_fb" if self.feedback else "xc")
+        kind = FeedbackControllerSignals if self.feedback else ControllerSignals
+        waves = wave_width(arch, n)
+        self.ports = Ports(
+            received=uplink_width(arch, n),
+            sent=downlink_width(arch, n),
+            signals=signal_widths(kind._fields, n),
+            wave=waves,
+            loss_policy=c.loss_policy if waves else "hold",
+        )
         zero = np.zeros(n)
-        self.signals: tuple[np.ndarray, ...] = (zero,) * 4 + (self.state.xc,)
+        self.signals: ControllerSignals | FeedbackControllerSignals = kind(
+            zero, zero, zero, zero, self.state.xc
+        )
 
-    def widths(self) -> dict[str, int]:
-        return dict.fromkeys(self.signal_names, self.n)
-
-    def step(
-        self, tick: int, uplink: np.ndarray, fresh: bool = True, unused_energy: float = 0.0
-    ) -> np.ndarray:
+    def step(self, tick: int, received: Sample) -> Output:
         """Controller output at tick k from the uplink sample in use.
 
-        ``fresh``: the uplink sample is new this tick (else: loss policy on v2);
-        ``unused_energy``: ½|v1|² of samples delivered this tick but superseded.
+        A stale ``received`` (not fresh) takes the loss policy on v2; its
+        ``unused_energy`` (½|v1|² superseded unused) feeds the passive hold.
         """
-        self.loss.feed(self.d1 * self.d1 * unused_energy)  # v2 = d1·v1, (21)
+        uplink, fresh = received.value, received.fresh
+        self.loss.feed(self.d1 * self.d1 * received.unused_energy)  # v2 = d1·v1, (21)
         n = self.n
         if self.architecture == "direct":
             return self._direct(uplink)
@@ -74,20 +106,20 @@ class ControllerSide:
             v2 = self.loss.wave(v2, lambda v: self.wave.step(v, w)[2])
         uc, yc, z2 = self.wave.step(v2, w)
         if self.feedback:
-            self.signals = (v2, uc, yc, z2, q_fb)
+            self.signals = FeedbackControllerSignals(v2, uc, yc, z2, q_fb)
         else:
             self.state.advance(uc, self.dt)
-            self.signals = (v2, uc, yc, z2, xc)
-        return z2
+            self.signals = ControllerSignals(v2, uc, yc, z2, xc)
+        return Output(z2, self.signals)
 
-    def _direct(self, uplink: np.ndarray) -> np.ndarray:
+    def _direct(self, uplink: np.ndarray) -> Output:
         """uc = q̇(t − T1); yc = K1·uc + K2(xc − qd), sent as is (Sec. III)."""
         state, xc, uc = self.state, self.state.xc, uplink
         yc = state.K1 * uc + state.stiffness()
         state.advance(uc, self.dt)
-        self.signals = (np.zeros(self.n), uc, yc, np.zeros(self.n), xc)
-        return yc
+        self.signals = ControllerSignals(np.zeros(self.n), uc, yc, np.zeros(self.n), xc)
+        return Output(yc, self.signals)
 
-
-def _tuple(gain: float | tuple[float, ...]) -> tuple[float, ...]:
-    return gain if isinstance(gain, tuple) else (gain,)
+    def diverged(self, limit: float) -> bool:
+        """False: the controller has no plant (the robot side watches |q|)."""
+        return False

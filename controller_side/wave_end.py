@@ -1,14 +1,15 @@
 """The controller's end of the channel, scattering (4) solved with y_c = K1·u_c + w.
 
 From the received v2 = (yc + b·uc)/√(2b) and yc = K1·uc + w:
-    uc = (√(2b)·v2 − w)/(K1 + b),  yc = K1·uc + w,  z2 = (yc − b·uc)/√(2b).
+    uc = (√(2b)·v2 − w)/(K1 + b),  yc = K1·uc + w,  z2 = (yc − b·uc)/√(2b)
+(wavebed.core.scattering.WaveImpedance.affine_end).
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
+
+from wavebed.core.scattering import WaveImpedance
 
 
 class ControllerWaveEnd:
@@ -16,11 +17,9 @@ class ControllerWaveEnd:
     out uc (rad/s), yc (N·m), z2 (wave sent back)."""
 
     def __init__(self, b: float, K1: np.ndarray):
-        self.b, self.root, self.K1 = b, math.sqrt(2.0 * b), K1
-        self.inv_gain = 1.0 / (K1 + b)
+        self.impedance, self.K1 = WaveImpedance(b), K1
+        self.inv_gain = self.impedance.affine_gain(K1)
 
     def step(self, v2: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(uc, yc, z2) for this tick."""
-        uc = (self.root * v2 - w) * self.inv_gain
-        yc = self.K1 * uc + w
-        return uc, yc, (yc - self.b * uc) / self.root
+        return self.impedance.affine_end(v2, w, self.K1, self.inv_gain)

@@ -12,10 +12,11 @@ import numpy as np
 
 from netem.link import Link
 from wavebed.core.playout import PlayoutBuffer
+from wavebed.core.ports import Sample
 
 
 class LoopbackChannel:
-    """Ports: send(tick, payload); the receiver reads ``buffer.take(tick)``."""
+    """Ports: send(tick, payload); the receiver takes its Sample with ``receive(tick)``."""
 
     def __init__(self, link: Link, width: int, wave_width: int = 0):
         self.link = link
@@ -27,6 +28,6 @@ class LoopbackChannel:
         for release in self.link.releases(tick):
             self.buffer.push(release, tick, payload)
 
-    def receive(self, tick: int) -> np.ndarray:
-        """The receiver's sample in use at ``tick`` (its playout buffer)."""
+    def receive(self, tick: int) -> Sample:
+        """The receiver's Sample in use at ``tick`` (its playout buffer)."""
         return self.buffer.take(tick)

@@ -40,6 +40,7 @@ class Plant:
         integrator: str = "rk4",
     ):
         self.model, self.data = model, model.createData()
+        self.energy_data = model.createData()  # the energies never touch the dynamics' Data
         self.h = dt / substeps
         self.substeps = substeps
         self.damping = damping
@@ -80,8 +81,8 @@ class Plant:
 
     def kinetic_energy(self, q: np.ndarray, v: np.ndarray) -> float:
         """½ q̇ᵀM(q)q̇, J."""
-        return float(pin.computeKineticEnergy(self.model, self.data, q, v))
+        return float(pin.computeKineticEnergy(self.model, self.energy_data, q, v))
 
     def potential_energy(self, q: np.ndarray) -> float:
         """Gravitational potential energy, J (zero at the model's origin heights)."""
-        return float(pin.computePotentialEnergy(self.model, self.data, q))
+        return float(pin.computePotentialEnergy(self.model, self.energy_data, q))

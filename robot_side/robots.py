@@ -13,6 +13,8 @@ from pathlib import Path
 
 import pinocchio as pin
 
+from wavebed.core.resolved import ResolvedScenario, resolve
+from wavebed.core.scenario import Scenario
 from wavebed.core.schema import ScenarioError
 
 SHIPPED = {"omni": Path(__file__).parent / "urdf" / "phantom_omni.urdf"}
@@ -60,3 +62,20 @@ def load_model(spec: str) -> pin.Model:
             "and prismatic joints (nq = nv > 0) are supported"
         )
     return model
+
+
+def joint_names(model: pin.Model) -> tuple[str, ...]:
+    """The names of the model's joints, in velocity order (the universe joint left out)."""
+    return tuple(model.names[1:])
+
+
+def resolve_for_model(scenario: Scenario, model: pin.Model) -> ResolvedScenario:
+    """The scenario resolved for this robot model (its joint count and names)."""
+    names = joint_names(model)
+    return resolve(scenario, model.nv, names if len(names) == model.nv else ())
+
+
+def load_resolved(scenario: Scenario) -> tuple[pin.Model, ResolvedScenario]:
+    """The scenario's robot model, and the scenario resolved for it."""
+    model = load_model(scenario.robot.urdf)
+    return model, resolve_for_model(scenario, model)

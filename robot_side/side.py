@@ -6,16 +6,18 @@ Each tick k: read the downlink sample in use (z2(t − T2), or yc(t − T2) for
 or q̇ for direct), then advance the plant one period under the motor torque
 τ = sat(−τs + g_c(q)) + τe (eq. (34) with gravity compensation).
 
-Safety: a tick without a new sample uses the loss policy (wavebed/loss.py);
+Safety: a tick without a new sample uses the loss policy (wavebed/core/loss.py);
 once no new sample has come for ``robot.watchdog`` s (after the first one),
 the robot is in safe mode — zero incoming wave, so τs = b·q̇, damping only —
 until samples flow again. A command that is not finite never reaches the
-plant: the tick runs in safe mode instead (counted in ``rejected_commands``).
+plant: the tick runs in safe mode instead (counted in ``rejected_commands``;
+for ``direct``, a non-finite yc likewise gives τs = b·q̇ for that tick).
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -24,35 +26,53 @@ from robot_side.gravity import make_compensation
 from robot_side.plant import Plant
 from robot_side.wave_end import ExternalTorque, RobotWaveEnd
 from wavebed.core.loss import Reconstructor
-from wavebed.core.scenario import Scenario, joint_vector
+from wavebed.core.messages import downlink_width, uplink_width, wave_width
+from wavebed.core.ports import Output, Ports, Sample, signal_widths
+from wavebed.core.resolved import ResolvedScenario
+
+
+class RobotSignals(NamedTuple):
+    """The robot side's signals at tick k: the state (q rad, qdot rad/s) at t_k,
+    τs and the motor torque (N·m), the waves z1 (in) and v1 (out), the kinetic
+    energy ½q̇ᵀM(q)q̇ (J) of that state, and the flags fresh and safe_mode (0/1)."""
+
+    q: np.ndarray
+    qdot: np.ndarray
+    tau_s: np.ndarray
+    tau_motor: np.ndarray
+    z1: np.ndarray
+    v1: np.ndarray
+    kinetic_energy: float
+    fresh: float
+    safe_mode: float
+
+
+SCALARS = ("kinetic_energy", "fresh", "safe_mode")
 
 
 class RobotSide:
-    """Ports: in ``downlink`` (received vector); out ``uplink`` (sent vector).
+    """The robot side block (a SideBlock, wavebed/core/ports.py).
 
-    After ``step(k, ...)``, ``signals`` holds the tick-k values named in
-    ``SIGNALS``: q, qdot (state at t_k), tau_s, tau_motor, z1, v1.
+    Ports: in ``downlink`` (z2(t − T2), or yc(t − T2) for direct: n floats);
+    out ``uplink`` (v1, then q for position feedback, or q̇ for direct) and
+    the :class:`RobotSignals` of the tick; ``tau_motor`` reaches the plant.
     """
 
-    SIGNALS = ("q", "qdot", "tau_s", "tau_motor", "z1", "v1")
-    FLAGS = ("fresh", "safe_mode")
-
-    def __init__(self, scenario: Scenario, model: pin.Model):
-        cfg, n = scenario.robot, model.nv
-        self.n, self.architecture = n, scenario.architecture
-        self.direct = scenario.architecture == "direct"
-        self.feedback = scenario.architecture == "position_feedback"
-        self.d2 = scenario.controller.d2 if scenario.architecture == "scattering_gains" else 1.0
-        q0 = joint_vector(cfg.q0, n, "robot.q0")
-        v0 = joint_vector(cfg.qdot0, n, "robot.qdot0")
+    def __init__(self, resolved: ResolvedScenario, model: pin.Model):
+        scenario, cfg, n = resolved.scenario, resolved.scenario.robot, resolved.n
+        if model.nv != n:
+            raise ValueError(f"the robot model has {model.nv} joints, the scenario {n}")
+        arch = scenario.architecture
+        self.n, self.architecture = n, arch
+        self.direct = arch == "direct"
+        self.feedback = arch == "position_feedback"
+        self.d2 = scenario.controller.d2 if arch == "scattering_gains" else 1.0
+        q0, v0 = resolved.q0, resolved.qdot0
         self.plant = Plant(model, scenario.dt, cfg.substeps, cfg.damping, q0, v0, cfg.integrator)
         self.compensation = make_compensation(cfg, model)
         push = cfg.external_torque
         self.external = ExternalTorque(
-            joint_vector(push.torque, n, "robot.external_torque.torque"),
-            push.start,
-            push.duration,
-            scenario.dt,
+            resolved.external_torque, push.start, push.duration, scenario.dt
         )
         self.limit = cfg.torque_limit
         self.wave = RobotWaveEnd(scenario.controller.b)
@@ -61,27 +81,35 @@ class RobotSide:
         self.stale_ticks = 0
         self.armed = False  # the watchdog starts with the first sample
         self.rejected_commands = 0
+        waves = wave_width(arch, n)
+        self.ports = Ports(
+            received=downlink_width(arch, n),
+            sent=uplink_width(arch, n),
+            signals=signal_widths(RobotSignals._fields, n, SCALARS),
+            wave=waves,
+            loss_policy=cfg.loss_policy if waves else "hold",
+            torque="tau_motor",
+        )
         zero = np.zeros(n)
-        self.signals: tuple = (q0, v0, zero, zero, zero, zero, 0.0, 0.0)
+        self.signals = RobotSignals(q0, v0, zero, zero, zero, zero, 0.0, 0.0, 0.0)
 
-    def widths(self) -> dict[str, int]:
-        return {**dict.fromkeys(self.SIGNALS, self.n), **dict.fromkeys(self.FLAGS, 0)}
-
-    def step(
-        self, tick: int, downlink: np.ndarray, fresh: bool = True, unused_energy: float = 0.0
-    ) -> np.ndarray:
+    def step(self, tick: int, received: Sample) -> Output:
         """Compute τs and the uplink from the state at tick k, then advance.
 
-        ``fresh``: the downlink sample is new this tick (else: loss policy);
-        ``unused_energy``: ½|z2|² of samples delivered this tick but superseded.
+        A stale ``received`` (not fresh) takes the loss policy; its
+        ``unused_energy`` (½|z2|² superseded unused) feeds the passive hold.
         """
-        self.loss.feed(self.d2 * self.d2 * unused_energy)  # z1 = d2·z2, (21)
+        downlink, fresh = received.value, received.fresh
+        self.loss.feed(self.d2 * self.d2 * received.unused_energy)  # z1 = d2·z2, (21)
         plant = self.plant
         q, qdot = plant.q, plant.v  # the plant rebinds these on step
         safe = self._watch(fresh)
         if self.direct:
             z1 = v1 = np.zeros(self.n)
             tau_s, uplink = downlink, qdot  # τs(t) = yc(t − T2), Sec. III
+            if not np.isfinite(tau_s).all():  # never a non-finite command: damping only
+                self.rejected_commands += 1
+                safe, tau_s = True, self.wave.step(z1, qdot)[0]
         else:
             z1 = downlink * self.d2 if self.d2 != 1.0 else downlink  # (21)
             if safe:
@@ -97,12 +125,15 @@ class RobotSide:
         tau_motor = self.compensation(q) - tau_s
         if self.limit < math.inf:
             tau_motor = np.clip(tau_motor, -self.limit, self.limit)
+        kinetic = plant.kinetic_energy(q, qdot)
         if self.external.applies(tick):
             plant.step(tau_motor + self.external.push)
         else:
             plant.step(tau_motor)
-        self.signals = (q, qdot, tau_s, tau_motor, z1, v1, float(fresh), float(safe))
-        return uplink
+        self.signals = RobotSignals(
+            q, qdot, tau_s, tau_motor, z1, v1, kinetic, float(fresh), float(safe)
+        )
+        return Output(uplink, self.signals)
 
     def _watch(self, fresh: bool) -> bool:
         """Watchdog: True (safe mode) after watchdog_ticks without a new sample."""
@@ -114,4 +145,4 @@ class RobotSide:
 
     def diverged(self, limit: float) -> bool:
         """True once |q|∞ of the last tick's state exceeds ``limit`` or is not finite."""
-        return not (float(np.max(np.abs(self.signals[0]))) <= limit)
+        return not (float(np.max(np.abs(self.signals.q))) <= limit)

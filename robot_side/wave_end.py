@@ -6,9 +6,9 @@ costs more than a new array (measured 0.9 µs vs 0.5 µs per operation).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
+
+from wavebed.core.scattering import WaveImpedance
 
 
 class RobotWaveEnd:
@@ -19,11 +19,11 @@ class RobotWaveEnd:
     """
 
     def __init__(self, b: float):
-        self.b, self.root = b, math.sqrt(2.0 * b)
+        self.impedance = WaveImpedance(b)
 
     def step(self, z1: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(τs, v1) for this tick."""
-        return self.root * z1 + self.b * qdot, z1 + self.root * qdot
+        return self.impedance.velocity_end(z1, qdot)
 
 
 class ExternalTorque:

@@ -16,7 +16,7 @@ import pytest
 
 from wavebed.analysis.results import complete_signals, summarize
 from wavebed.core.run import RawRun
-from wavebed.core.scenario import Scenario, joint_vector, load_scenario
+from wavebed.core.scenario import Scenario, load_scenario
 from wavebed.inprocess import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -35,7 +35,7 @@ class Run:
 
     @property
     def qd(self) -> np.ndarray:
-        return joint_vector(self.scenario.controller.qd, self.sig["q"].shape[1], "qd")
+        return self.raw.resolved.qd
 
     def error(self) -> np.ndarray:
         """|q − qd|∞ per tick, rad."""
@@ -50,8 +50,8 @@ class Run:
 def run_scenario_now(scenario: Scenario) -> Run:
     """Simulate in-process and analyse exactly as ``wavebed sim`` does."""
     raw = simulate(scenario)
-    sig = complete_signals(scenario, raw)
-    return Run(scenario, raw, sig, summarize(scenario, raw, sig))
+    sig = complete_signals(raw)
+    return Run(scenario, raw, sig, summarize(raw, sig))
 
 
 _CACHE: dict[tuple[str, tuple[str, ...]], Run] = {}

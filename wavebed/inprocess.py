@@ -13,22 +13,21 @@ from collections.abc import Callable
 from controller_side.side import ControllerSide
 from netem.link import Link, link_report
 from netem.loopback import LoopbackChannel
-from robot_side.robots import load_model
+from robot_side.robots import load_resolved
 from robot_side.side import RobotSide
 from wavebed.core.loop import run_loop
-from wavebed.core.messages import downlink_width, uplink_width, wave_width
+from wavebed.core.ports import SideBlock
 from wavebed.core.run import EndedBy, RawRun
 from wavebed.core.scenario import Scenario
 
 
 def simulate(scenario: Scenario, progress: Callable[[int, int], None] | None = None) -> RawRun:
     """Run the scenario to t_end (or divergence) in one process."""
-    model = load_model(scenario.robot.urdf)
-    n, arch = model.nv, scenario.architecture
-    robot, controller = RobotSide(scenario, model), ControllerSide(scenario, n)
-    waves = wave_width(arch, n)
-    uplink = LoopbackChannel(Link.for_channel(scenario, "T1"), uplink_width(arch, n), waves)
-    downlink = LoopbackChannel(Link.for_channel(scenario, "T2"), downlink_width(arch, n), waves)
+    model, resolved = load_resolved(scenario)
+    robot: SideBlock = RobotSide(resolved, model)
+    controller: SideBlock = ControllerSide(resolved)
+    uplink = channel_to(controller, Link.for_channel(scenario, "T1"))
+    downlink = channel_to(robot, Link.for_channel(scenario, "T2"))
     result = run_loop(
         robot,
         controller,
@@ -43,7 +42,13 @@ def simulate(scenario: Scenario, progress: Callable[[int, int], None] | None = N
         name: {**link_report(ch.link), "late": 0, "stale_dropped": ch.buffer.stale_dropped}
         for name, ch in (("T1", uplink), ("T2", downlink))
     }
-    diverged = result.ended_by == EndedBy.DIVERGED
+    ended_by = result.ended_by
+    diverged = ended_by == EndedBy.DIVERGED
     return RawRun(
-        result.signals, result.rows, diverged, result.wall_time_s, result.ended_by, model, network
+        result.signals, result.rows, diverged, result.wall_time_s, ended_by, resolved, network
     )
+
+
+def channel_to(receiver: SideBlock, link: Link) -> LoopbackChannel:
+    """The in-process channel into ``receiver``: its buffer has the widths the block declares."""
+    return LoopbackChannel(link, receiver.ports.received, receiver.ports.wave)

@@ -7,11 +7,13 @@ import math
 import pytest
 
 from wavebed.analysis import check
+from wavebed.core.resolved import resolve
 from wavebed.core.scenario import load_scenario
 
 
 def _load(scenarios_dir, name, *overrides):
-    return load_scenario(scenarios_dir / f"{name}.toml", overrides)
+    """The scenario resolved for the 3-joint Omni."""
+    return resolve(load_scenario(scenarios_dir / f"{name}.toml", overrides), 3)
 
 
 @pytest.mark.parametrize(
@@ -26,13 +28,13 @@ def _load(scenarios_dir, name, *overrides):
     ],
 )
 def test_shipped_scenarios_get_the_papers_guarantees(scenarios_dir, name, applies):
-    got = {g.claim: g.applies for g in check.guarantees(_load(scenarios_dir, name), 3)}
+    got = {g.claim: g.applies for g in check.guarantees(_load(scenarios_dir, name))}
     assert got == applies
 
 
 def test_theorem2_gain_condition_uses_the_max_rate_of_37(scenarios_dir):
     # (20): d² = 0.64 < 1 − max Ṫ = 1 − 0.10·2π/3 = 0.7906 (Sec. V picks d = 0.8)
-    conds = check.conditions(_load(scenarios_dir, "paper_fig7"), 3)
+    conds = check.conditions(_load(scenarios_dir, "paper_fig7"))
     for i in (1, 2):
         assert conds[f"(20) d{i}"].holds
         assert conds[f"(20) d{i}"].detail == f"d{i}^2 = 0.64, 1 - max dT{i}/dt = 0.7906"
@@ -56,18 +58,18 @@ def test_theorem2_gains_must_shrink_for_the_fast_delays_38(scenarios_dir, d1, d2
         f"controller.d1={d1}",
         f"controller.d2={d2}",
     )
-    conds = check.conditions(s, 3)
+    conds = check.conditions(s)
     assert (conds["(20) d1"].holds, conds["(20) d2"].holds) == holds
-    assert check.guarantees(s, 3)[0].applies is all(holds)
+    assert check.guarantees(s)[0].applies is all(holds)
 
 
 def test_corollary1_bound_for_paper_fig9_is_K1_plus_Bn_over_047(scenarios_dir):
     # (38): T_M = 0.47 s (Sec. V); (0.05 + 0.12)/0.47 = 0.3617 > max K2 = 0.31
     s = _load(scenarios_dir, "paper_fig9")
-    bounds = check.delay_bounds(s)
+    bounds = check.delay_bounds(s.scenario)
     assert bounds["T_M"] == pytest.approx(0.47, abs=1e-6)
     assert bounds["T2_rate"] == pytest.approx(0.19 * 5 * math.pi / 3, rel=1e-12)
-    cond = check.conditions(s, 3)["K2 bound"]
+    cond = check.conditions(s)["K2 bound"]
     assert cond.holds
     assert "(K1 + Bn)/T_M = [0.3617, 0.3617, 0.3617]" in cond.detail
 
@@ -83,22 +85,22 @@ def test_corollary1_bound_for_paper_fig9_is_K1_plus_Bn_over_047(scenarios_dir):
 )
 def test_K2_bound_is_strict_and_uses_damping(scenarios_dir, damping, K2, holds):
     s = _load(scenarios_dir, "paper_fig9", f"robot.damping={damping}", f"controller.K2={K2}")
-    assert check.conditions(s, 3)["K2 bound"].holds is holds
-    (guarantee,) = check.guarantees(s, 3)
+    assert check.conditions(s)["K2 bound"].holds is holds
+    (guarantee,) = check.guarantees(s)
     assert guarantee.applies is holds
     assert guarantee.claim.startswith("Cor. 1" if damping > 0 else "Thm 3")
 
 
 def test_wave_reflection_condition_needs_K1_equal_b(scenarios_dir):
     s = _load(scenarios_dir, "paper_fig6", "controller.K1=0.05")
-    cond = check.conditions(s, 3)["K1 = b"]
+    cond = check.conditions(s)["K1 = b"]
     assert not cond.holds and cond.detail == "K1 = [0.05, 0.05, 0.05], b = 0.04"
 
 
 def test_time_varying_delay_breaks_theorem1(scenarios_dir):
     s = _load(scenarios_dir, "paper_fig6", "delay.T1.kind=paper37")
-    assert not check.conditions(s, 3)["constant delays"].holds
-    assert not any(g.applies for g in check.guarantees(s, 3))
+    assert not check.conditions(s)["constant delays"].holds
+    assert not any(g.applies for g in check.guarantees(s))
 
 
 def test_a_falling_trace_delay_is_not_constant(tmp_path, scenarios_dir):
@@ -106,13 +108,13 @@ def test_a_falling_trace_delay_is_not_constant(tmp_path, scenarios_dir):
     trace = tmp_path / "falling.csv"
     trace.write_text("t,delay\n0,0.5\n5,0.1\n")
     s = _load(scenarios_dir, "paper_fig6", "delay.T1.kind=trace", f"delay.T1.file={trace}")
-    cond = check.conditions(s, 3)["constant delays"]
+    cond = check.conditions(s)["constant delays"]
     assert not cond.holds
     assert "T1 in [0.1, 0.5] s" in cond.detail
 
 
 def test_render_lists_every_condition_with_a_verdict(scenarios_dir):
-    text = check.render(_load(scenarios_dir, "paper_fig6_offset"), 3)
+    text = check.render(_load(scenarios_dir, "paper_fig6_offset"))
     assert text.splitlines() == [
         "paper_fig6_offset: architecture scattering",
         "  [applies] Thm 1: passive; bounded; xc -> qd",

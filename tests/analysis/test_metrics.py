@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from wavebed.analysis.metrics import in_flight_energy, verdict
+from wavebed.core.resolved import resolve
 from wavebed.core.scenario import scenario_from_dict
 
 QD = [0.4, 0.5, 0.3]
@@ -68,16 +69,14 @@ def _signals(q_end, qdot_end, rows=100):
     ],
 )
 def test_verdict_thresholds(q_end, qdot_end, diverged, status):
-    s = _scenario()
-    v = verdict(s, _signals(q_end, qdot_end), diverged)
+    v = verdict(resolve(_scenario(), 3), _signals(q_end, qdot_end), diverged)
     assert v["status"] == status
 
 
 def test_verdict_reports_settling_time_and_storage_rise():
-    s = _scenario()
     sig = _signals(np.array(QD), 0.0)
     sig["S"] = np.array([1.0, 0.8, 0.9, 0.5] + [0.4] * 96)
-    v = verdict(s, sig, False)
+    v = verdict(resolve(_scenario(), 3), sig, False)
     assert v["settling_time"] == pytest.approx(0.090)  # error within 0.01 rad from tick 90
     assert v["storage_max_rise"] == pytest.approx(0.1)  # 0.8 → 0.9
     assert (v["storage_initial"], v["storage_final"]) == (1.0, 0.4)

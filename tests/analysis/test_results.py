@@ -21,7 +21,7 @@ def _strict(text: str):
 def test_summary_is_strict_json_with_inf_and_nan_spelled_out(tmp_path, scenarios_dir):
     # torque_limit defaults to inf; the effective delays are NaN before the first sample
     s = load_scenario(scenarios_dir / "paper_fig6.toml", ["t_end=0.5"])
-    summary = write_run(tmp_path, s, simulate(s), figure=False)
+    summary = write_run(tmp_path, simulate(s), figure=False)
     on_disk = _strict((tmp_path / "summary.json").read_text())
     assert on_disk["config"]["robot"]["torque_limit"] == "inf"
     assert on_disk["settling_time"] is None  # 0.5 s is too short to settle

@@ -32,7 +32,7 @@ def test_out_of_order_samples_newest_released_wins_and_older_ones_are_dropped():
         15: (9, 2),  # 8 and 9 together: 9 wins; 8 is superseded, not stale
     }
     for tick, (send, stale) in timeline.items():
-        value = buf.take(tick)
+        value = buf.take(tick).value
         assert buf.send_tick == send
         assert buf.stale_dropped == stale
         np.testing.assert_array_equal(value, _sample(send) if send >= 0 else np.zeros(2))
@@ -43,9 +43,9 @@ def test_nothing_is_used_before_its_release_tick():
     buf = PlayoutBuffer(3)
     buf.push(100, 40, np.ones(3))
     for tick in range(100):
-        np.testing.assert_array_equal(buf.take(tick), 0.0)
+        np.testing.assert_array_equal(buf.take(tick).value, 0.0)
         assert math.isnan(buf.effective_delay(tick, 0.001))
-    np.testing.assert_array_equal(buf.take(100), 1.0)
+    np.testing.assert_array_equal(buf.take(100).value, 1.0)
     assert buf.effective_delay(100, 0.001) == pytest.approx(0.060)  # (100 − 40) ticks
 
 
@@ -55,7 +55,7 @@ def test_sample_in_use_is_held_until_a_newer_one_is_released():
     buf.push(50, 2, np.array([2.0]))
     held = []
     for tick in (4, 5, 30, 49, 50, 80):
-        held.append((float(buf.take(tick)[0]), buf.effective_delay(tick, 0.001)))
+        held.append((float(buf.take(tick).value[0]), buf.effective_delay(tick, 0.001)))
     assert [value for value, _ in held] == [0, 1, 1, 1, 2, 2]
     # the age of the sample in use grows while it is held: (tick − send tick)·dt
     ages = [age for _, age in held[1:]]
@@ -68,7 +68,7 @@ def test_a_late_arrival_is_used_at_once_if_it_is_newer():
     buf.push(3, 1, np.array([1.0]))
     buf.take(10)
     buf.push(6, 4, np.array([4.0]))
-    assert float(buf.take(11)[0]) == 4.0
+    assert float(buf.take(11).value[0]) == 4.0
     assert buf.stale_dropped == 0
 
 
@@ -77,5 +77,5 @@ def test_a_duplicated_sample_is_dropped_and_counted():
     buf = PlayoutBuffer(3)
     buf.push(5, 2, np.full(3, 7.0))
     buf.push(5, 2, np.full(3, 7.0))
-    np.testing.assert_array_equal(buf.take(5), 7.0)
+    np.testing.assert_array_equal(buf.take(5).value, 7.0)
     assert (buf.send_tick, buf.stale_dropped, buf.pending) == (2, 1, 0)

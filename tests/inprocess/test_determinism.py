@@ -27,7 +27,7 @@ def test_same_scenario_twice_gives_bit_identical_signals(tmp_path, scenarios_dir
     scenario = load_scenario(scenarios_dir / f"{name}.toml", overrides)
     outs = [tmp_path / "first", tmp_path / "second"]
     for out in outs:
-        write_run(out, scenario, simulate(scenario), figure=False)  # a fresh run each time
+        write_run(out, simulate(scenario), figure=False)  # a fresh run each time
 
     with np.load(outs[0] / "signals.npz") as a, np.load(outs[1] / "signals.npz") as b:
         assert a.files == b.files and len(a.files) >= 20

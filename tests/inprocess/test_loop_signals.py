@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from robot_side.gravity import ExactGravity
+from robot_side.robots import load_model
 from wavebed.core.scattering import waves
 
 
@@ -118,7 +119,7 @@ def test_motor_torque_is_gravity_compensation_minus_tau_s(run_scenario):
     # (34) with exact compensation: τ = g(q) − τs (no torque limit, no push)
     run = run_scenario("paper_fig6", "t_end=2")
     sig = run.sig
-    g = ExactGravity(run.raw.model)
+    g = ExactGravity(load_model(run.scenario.robot.urdf))
     expected = np.array([g(q).copy() for q in sig["q"]]) - sig["tau_s"]
     np.testing.assert_allclose(sig["tau_motor"], expected, rtol=0, atol=1e-15)
 

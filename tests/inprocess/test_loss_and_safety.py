@@ -7,10 +7,11 @@ import functools
 import numpy as np
 import pytest
 
-from robot_side.robots import load_model
+from robot_side.robots import load_resolved
 from robot_side.side import RobotSide
 from tests.split.helpers import ROOT
 from wavebed.analysis.results import complete_signals, summarize
+from wavebed.core.ports import Sample
 from wavebed.core.scenario import load_scenario
 from wavebed.inprocess import simulate
 
@@ -38,8 +39,8 @@ def lossy_run(policy: str, loss: str, seed: int):
     ]
     scenario = load_scenario(ROOT / "scenarios" / "paper_fig6.toml", overrides)
     raw = simulate(scenario)
-    signals = complete_signals(scenario, raw)
-    return signals, summarize(scenario, raw, signals)
+    signals = complete_signals(raw)
+    return signals, summarize(raw, signals)
 
 
 @pytest.mark.parametrize("loss", sorted(LOSSES))
@@ -73,7 +74,7 @@ def test_passive_hold_spends_only_energy_that_was_delivered_unused():
             ROOT / "scenarios" / "paper_fig7.toml",
             ["t_end=5", f'robot.loss_policy="{policy}"', f'controller.loss_policy="{policy}"'],
         )
-        signals = complete_signals(scenario, simulate(scenario))
+        signals = complete_signals(simulate(scenario))
         assert signals["channel_energy_balance"].min() >= -1e-12
         totals[policy] = float(np.sum(np.square(signals["z1"])))
     assert totals["zero"] < totals["passive_hold"] < totals["hold"]
@@ -91,8 +92,8 @@ def blackout_run(name: str):
     ]
     scenario = load_scenario(ROOT / "scenarios" / f"{name}.toml", overrides)
     raw = simulate(scenario)
-    signals = complete_signals(scenario, raw)
-    return scenario, signals, summarize(scenario, raw, signals)
+    signals = complete_signals(raw)
+    return scenario, signals, summarize(raw, signals)
 
 
 def test_blackout_puts_the_robot_in_safe_mode_after_the_watchdog_then_it_settles():
@@ -125,13 +126,17 @@ def test_position_feedback_regulates_to_qd_after_a_blackout():
     assert np.max(np.abs(summary["final_error"])) < 1e-6
 
 
-def test_a_non_finite_command_never_reaches_the_plant():
-    scenario = load_scenario(ROOT / "scenarios" / "paper_fig6.toml")
-    robot = RobotSide(scenario, load_model("omni"))
-    robot.step(0, np.full(3, 0.01))
-    robot.step(1, np.array([np.nan, 0.0, np.inf]))
+@pytest.mark.parametrize("name", ["paper_fig6", "paper_direct"])
+def test_a_non_finite_command_never_reaches_the_plant(name):
+    # paper_direct: the direct robot applied τs = yc(t − T2) as received, so a
+    # NaN yc reached the plant (found by the block contract checker)
+    model, resolved = load_resolved(load_scenario(ROOT / "scenarios" / f"{name}.toml"))
+    robot = RobotSide(resolved, model)
+    robot.step(0, Sample(np.full(3, 0.01), True, 0.0, 0))
+    out = robot.step(1, Sample(np.array([np.nan, 0.0, np.inf]), True, 0.0, 1))
     assert robot.rejected_commands == 1
-    tau_motor, z1, safe = robot.signals[3], robot.signals[4], robot.signals[7]
-    assert safe == 1.0 and np.all(z1 == 0)  # that tick ran in safe mode: damping only
+    signals = out.signals
+    assert signals.safe_mode == 1.0 and np.all(signals.z1 == 0)  # a safe tick: damping only
+    np.testing.assert_array_equal(signals.tau_s, 0.04 * signals.qdot)  # τs = b·q̇, b = 0.04
     assert np.isfinite(robot.plant.q).all() and np.isfinite(robot.plant.v).all()
-    assert np.isfinite(tau_motor).all()
+    assert np.isfinite(signals.tau_motor).all() and np.isfinite(out.sent).all()

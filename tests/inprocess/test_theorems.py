@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from wavebed.analysis import check
+from wavebed.core.resolved import resolve
 from wavebed.core.scenario import load_scenario
 
 # -- Theorem 1: scattering, constant delays -----------------------------------
@@ -45,7 +46,7 @@ def test_theorem1_paper_fig6_regulates_with_the_papers_delays(run_scenario):
     assert run.summary["status"] == "converged"
     # measured 1.03e-3 rad over the last second, 8.5e-4 at t_end: still ringing down
     assert np.max(np.abs(run.last("q", 1.0) - run.qd)) <= 3e-3
-    assert all(g.applies for g in check.guarantees(run.scenario, 3))
+    assert all(g.applies for g in check.guarantees(run.raw.resolved))
 
 
 def test_theorem1_offset_controller_state_shifts_the_limit_by_equation_18(run_scenario):
@@ -63,7 +64,7 @@ def test_theorem1_offset_controller_state_shifts_the_limit_by_equation_18(run_sc
 
 def test_theorem1_check_flags_the_offset_as_breaking_exact_regulation(scenarios_dir):
     s = load_scenario(scenarios_dir / "paper_fig6_offset.toml")
-    by_claim = {g.claim: g for g in check.guarantees(s, 3)}
+    by_claim = {g.claim: g for g in check.guarantees(resolve(s, 3))}
     assert by_claim["Thm 1: passive; bounded; xc -> qd"].applies
     assert not by_claim["Thm 1: q -> qd"].applies
 
@@ -193,11 +194,11 @@ def test_corollary1_regulates_when_K2_is_below_K1_plus_Bn_over_T_M(
     s = run.scenario
     bounds = check.delay_bounds(s)
     assert bounds["T_M"] == pytest.approx(T_M, abs=1e-6)  # 1 ms grid reaches the peak to 1e-6 s
-    conds = check.conditions(s, 3)
+    conds = check.conditions(run.raw.resolved)
     assert conds["K1 = b"].holds and conds["K2 bound"].holds
     K2 = np.array(s.controller.K2)
     assert np.all(K2 < (s.controller.K1 + s.robot.damping) / T_M)
-    (guarantee,) = check.guarantees(s, 3)
+    (guarantee,) = check.guarantees(run.raw.resolved)
     assert guarantee.claim.startswith("Cor. 1") and guarantee.applies
     summary = run.summary
     assert summary["status"] == "converged"

@@ -52,9 +52,9 @@ def _seen_send_ticks(delay, send_first: bool = True) -> list[int]:
     for k in range(TICKS):
         if send_first:  # worst case for causality: the tick-k sample is already pushed
             channel.send(k, np.array([k + 1.0]))
-            seen.append(int(channel.receive(k)[0]) - 1)
+            seen.append(int(channel.receive(k).value[0]) - 1)
         else:
-            seen.append(int(channel.receive(k)[0]) - 1)
+            seen.append(int(channel.receive(k).value[0]) - 1)
             channel.send(k, np.array([k + 1.0]))
     return seen
 
@@ -77,7 +77,7 @@ def test_receiver_gets_zeros_before_the_first_release(name):
     first = ReleaseSchedule(delay, DT).release_tick(0)
     for k in range(first + 1):
         channel.send(k, np.full(2, k + 1.0))
-        got = channel.receive(k)
+        got = channel.receive(k).value
         if k < first:
             np.testing.assert_array_equal(got, 0.0)
             assert channel.buffer.send_tick == -1

@@ -15,7 +15,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from netem.delay import scenario_delay
-from wavebed.core.scenario import Scenario, joint_vector
+from wavebed.core.resolved import ResolvedScenario
+from wavebed.core.scenario import Scenario
 
 RELATIVE_TOLERANCE = 1e-9
 
@@ -34,10 +35,6 @@ class Guarantee:
     conditions: tuple[Condition, ...]
 
 
-def _gain(value: float | tuple[float, ...], n: int, key: str) -> np.ndarray:
-    return joint_vector(value if isinstance(value, tuple) else (value,), n, key)
-
-
 def delay_bounds(scenario: Scenario) -> dict[str, float]:
     """min and max T_i, max Ṫ_i and T_M = max(T1 + T2) over [0, t_end]."""
     t = np.arange(scenario.steps + 1) * scenario.dt
@@ -53,12 +50,11 @@ def delay_bounds(scenario: Scenario) -> dict[str, float]:
     }
 
 
-def conditions(scenario: Scenario, n: int) -> dict[str, Condition]:
+def conditions(resolved: ResolvedScenario) -> dict[str, Condition]:
     """Every condition of the theorems, with the numbers behind it."""
+    scenario, n = resolved.scenario, resolved.n
     c, bn = scenario.controller, scenario.robot.damping
-    K1, K2 = _gain(c.K1, n, "controller.K1"), _gain(c.K2, n, "controller.K2")
-    q0 = joint_vector(scenario.robot.q0, n, "robot.q0")
-    xc0 = joint_vector(c.xc0 or scenario.robot.q0, n, "controller.xc0")
+    K1, K2, q0, xc0 = resolved.K1, resolved.K2, resolved.q0, resolved.xc0
     d = delay_bounds(scenario)
     out = {
         "K1 = b": Condition(
@@ -99,9 +95,10 @@ def conditions(scenario: Scenario, n: int) -> dict[str, Condition]:
     return out
 
 
-def guarantees(scenario: Scenario, n: int) -> list[Guarantee]:
+def guarantees(resolved: ResolvedScenario) -> list[Guarantee]:
     """Which of the paper's claims apply to this scenario."""
-    cond, arch = conditions(scenario, n), scenario.architecture
+    scenario = resolved.scenario
+    cond, arch = conditions(resolved), scenario.architecture
     if arch == "direct":
         return [
             Guarantee("none: direct transmission has no delay-independent guarantee", False, ())
@@ -128,18 +125,19 @@ def guarantees(scenario: Scenario, n: int) -> list[Guarantee]:
     return [Guarantee(f"{name}: bounded; qdot -> 0 and q -> qd", _all(pf), pf)]
 
 
-def report(scenario: Scenario, n: int) -> dict:
+def report(resolved: ResolvedScenario) -> dict:
     """Conditions and guarantees as plain data (for summary.json)."""
     return {
-        "delay_bounds": delay_bounds(scenario),
-        "guarantees": [asdict(g) for g in guarantees(scenario, n)],
+        "delay_bounds": delay_bounds(resolved.scenario),
+        "guarantees": [asdict(g) for g in guarantees(resolved)],
     }
 
 
-def render(scenario: Scenario, n: int) -> str:
+def render(resolved: ResolvedScenario) -> str:
     """Human-readable check, one guarantee per block."""
+    scenario = resolved.scenario
     lines = [f"{scenario.name}: architecture {scenario.architecture}"]
-    for g in guarantees(scenario, n):
+    for g in guarantees(resolved):
         tag = "applies" if g.applies else ("none" if not g.conditions else "VIOLATED")
         lines.append(f"  [{tag}] {g.claim}")
         for c in g.conditions:

@@ -12,14 +12,15 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from wavebed.core.scenario import Scenario, joint_vector
+from wavebed.core.resolved import ResolvedScenario
 
 
-def paper_figure(scenario: Scenario, sig: dict[str, np.ndarray], summary: dict[str, Any]) -> bytes:
+def paper_figure(
+    resolved: ResolvedScenario, sig: dict[str, np.ndarray], summary: dict[str, Any]
+) -> bytes:
     """PNG bytes of the two-panel figure."""
     t, q, tau = sig["t"], sig["q"], sig["tau_motor"]
-    n = q.shape[1]
-    qd = joint_vector(scenario.controller.qd, n, "controller.qd")
+    scenario, n, qd = resolved.scenario, resolved.n, resolved.qd
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for i in range(n):

@@ -17,28 +17,22 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pinocchio as pin
 
 from netem.delay import scenario_delay
 from netem.link import Link
-from wavebed.core.scenario import Scenario, joint_vector
+from wavebed.core.resolved import ResolvedScenario
+from wavebed.core.scattering import wave_power
+from wavebed.core.scenario import Scenario
 
 STATUSES = ("converged", "bounded", "diverged")
 
 
-def storage_terms(scenario: Scenario, model: pin.Model, sig: dict[str, np.ndarray]) -> dict:
-    """Kinetic, spring and channel energies (J) and their sum S per tick."""
-    rows, n = sig["q"].shape
-    c = scenario.controller
-    K2 = joint_vector(c.K2 if isinstance(c.K2, tuple) else (c.K2,), n, "controller.K2")
-    qd = joint_vector(c.qd, n, "controller.qd")
-    data = model.createData()
-    kinetic = np.array(
-        [
-            pin.computeKineticEnergy(model, data, q, v)
-            for q, v in zip(sig["q"], sig["qdot"], strict=False)
-        ]
-    )
+def storage_terms(resolved: ResolvedScenario, sig: dict[str, np.ndarray]) -> dict:
+    """Spring and channel energies (J) and S per tick, with the robot's kinetic
+    energy signal ½q̇ᵀM(q)q̇ (robot_side/side.py)."""
+    scenario, rows = resolved.scenario, sig["q"].shape[0]
+    K2, qd = resolved.K2, resolved.qd
+    kinetic = sig["kinetic_energy"]
     spring_state = sig["q"] if scenario.architecture == "position_feedback" else sig["xc"]
     spring = 0.5 * np.sum(K2 * np.square(spring_state - qd), axis=1)
     channel = np.zeros(rows)
@@ -49,7 +43,6 @@ def storage_terms(scenario: Scenario, model: pin.Model, sig: dict[str, np.ndarra
     with_channel = scenario.architecture in ("scattering", "scattering_gains")
     storage = kinetic + spring + (channel if with_channel else 0.0)
     return {
-        "kinetic_energy": kinetic,
         "spring_energy": spring,
         "channel_energy": channel,
         "S": storage,
@@ -77,10 +70,10 @@ def requested_delays(scenario: Scenario, t: np.ndarray) -> dict[str, np.ndarray]
     return {ch: scenario_delay(scenario, ch).over(t) for ch in ("T1", "T2")}
 
 
-def verdict(scenario: Scenario, sig: dict[str, np.ndarray], diverged: bool) -> dict:
+def verdict(resolved: ResolvedScenario, sig: dict[str, np.ndarray], diverged: bool) -> dict:
     """Status, final error, settling time and bounds of a finished run."""
-    ev, n = scenario.evaluation, sig["q"].shape[1]
-    qd = joint_vector(scenario.controller.qd, n, "controller.qd")
+    scenario, qd = resolved.scenario, resolved.qd
+    ev = scenario.evaluation
     q_end, qdot_end = sig["q"][-1], sig["qdot"][-1]
     finite = bool(np.all(np.isfinite(sig["q"])) and np.all(np.isfinite(sig["qdot"])))
     error = np.max(np.abs(sig["q"] - qd), axis=1)
@@ -135,8 +128,8 @@ def port_energies(scenario: Scenario, sig: dict[str, np.ndarray]) -> tuple[np.nd
         robot = np.sum(sig["tau_s"] * sig["qdot"], axis=1)
         controller = -np.sum(sig["yc"] * sig["uc"], axis=1)
     else:
-        robot = 0.5 * np.sum(np.square(sig["v1"]) - np.square(sig["z1"]), axis=1)
-        controller = 0.5 * np.sum(np.square(sig["z2"]) - np.square(sig["v2"]), axis=1)
+        robot = wave_power(sig["v1"], sig["z1"])  # (4): out v1, in z1
+        controller = wave_power(sig["z2"], sig["v2"])  # out z2, in v2
     return scenario.dt * np.cumsum(robot), scenario.dt * np.cumsum(controller)
 
 

@@ -17,27 +17,28 @@ from wavebed.analysis import check
 from wavebed.analysis import metrics as analysis
 from wavebed.core.files import atomic_write
 from wavebed.core.run import RawRun
-from wavebed.core.scenario import Scenario
 
 
-def complete_signals(scenario: Scenario, raw: RawRun) -> dict[str, np.ndarray]:
+def complete_signals(raw: RawRun) -> dict[str, np.ndarray]:
     """Raw signals plus time, requested delays and the storage terms."""
+    scenario = raw.resolved.scenario
     sig = dict(raw.signals)
     t = np.arange(raw.steps) * scenario.dt
     sig["t"] = t
     sig.update(analysis.requested_delays(scenario, t))
-    sig.update(analysis.storage_terms(scenario, raw.model, sig))
+    sig.update(analysis.storage_terms(raw.resolved, sig))
     sig["robot_port_energy"], sig["controller_port_energy"] = analysis.port_energies(scenario, sig)
     sig["channel_energy_balance"] = sig["robot_port_energy"] + sig["controller_port_energy"]
     return sig
 
 
-def summarize(scenario: Scenario, raw: RawRun, sig: dict[str, np.ndarray]) -> dict[str, Any]:
+def summarize(raw: RawRun, sig: dict[str, np.ndarray]) -> dict[str, Any]:
     """The summary.json content."""
+    scenario = raw.resolved.scenario
     summary: dict[str, Any] = {
         "scenario": scenario.name,
         "architecture": scenario.architecture,
-        **analysis.verdict(scenario, sig, raw.diverged),
+        **analysis.verdict(raw.resolved, sig, raw.diverged),
         "ended_by": raw.ended_by,
         "t_end": raw.steps * scenario.dt,
         "t_end_requested": scenario.t_end,
@@ -45,11 +46,11 @@ def summarize(scenario: Scenario, raw: RawRun, sig: dict[str, np.ndarray]) -> di
         "dt": scenario.dt,
         "wall_time_s": raw.wall_time_s,
         "real_time_factor": raw.steps * scenario.dt / raw.wall_time_s if raw.wall_time_s else None,
-        "robot_joints": int(sig["q"].shape[1]),
+        "robot_joints": raw.resolved.n,
         "passivity": analysis.passivity(sig),
         "safety": analysis.safety(scenario, sig),
         "network": raw.network,
-        "theory": check.report(scenario, int(sig["q"].shape[1])),
+        "theory": check.report(raw.resolved),
         "config": scenario.to_dict(),
     }
     return summary
@@ -57,7 +58,6 @@ def summarize(scenario: Scenario, raw: RawRun, sig: dict[str, np.ndarray]) -> di
 
 def write_run(
     out: Path,
-    scenario: Scenario,
     raw: RawRun,
     figure: bool = True,
     extra: dict[str, Any] | None = None,
@@ -67,15 +67,15 @@ def write_run(
     ``extra`` is merged into the summary (e.g. the split run's per-process reports).
     """
     out.mkdir(parents=True, exist_ok=True)
-    sig = complete_signals(scenario, raw)
-    summary = {**summarize(scenario, raw, sig), **(extra or {})}
+    sig = complete_signals(raw)
+    summary = {**summarize(raw, sig), **(extra or {})}
     buffer = io.BytesIO()
     np.savez(buffer, allow_pickle=False, **sig)
     atomic_write(out / "signals.npz", buffer.getvalue())
     if figure:
         from wavebed.analysis.figure import paper_figure
 
-        atomic_write(out / "figure.png", paper_figure(scenario, sig, summary))
+        atomic_write(out / "figure.png", paper_figure(raw.resolved, sig, summary))
     text = json.dumps(_clean(summary), indent=2, allow_nan=False)
     atomic_write(out / "summary.json", text.encode())
     return summary

@@ -202,6 +202,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _sim(args: argparse.Namespace) -> int:
     from wavebed.analysis.results import human_summary, write_run
+    from wavebed.core.run import EndedBy
     from wavebed.core.scenario import load_scenario
     from wavebed.inprocess import simulate
 
@@ -211,16 +212,16 @@ def _sim(args: argparse.Namespace) -> int:
     raw = simulate(scenario, progress=_progress if show else None)
     if show:
         print(file=sys.stderr)
-    summary = write_run(out, scenario, raw, figure=not args.no_figure)
+    summary = write_run(out, raw, figure=not args.no_figure)
     if args.rerun != "off":
         from wavebed.cli.launch import default_run_name
         from wavebed.recording.record import log_sim
 
-        log_sim(args.rerun, default_run_name(scenario), scenario, raw.model, out)
+        log_sim(args.rerun, default_run_name(scenario), raw.resolved, out)
     if not args.quiet:
         print(human_summary(summary))
         print(f"  results in {out}/")
-    return 130 if raw.ended_by == "interrupted" else 0
+    return 130 if raw.ended_by == EndedBy.INTERRUPTED else 0
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -253,12 +254,12 @@ def _progress(tick: int, steps: int) -> None:
 
 
 def _check(args: argparse.Namespace) -> int:
-    from robot_side.robots import load_model
+    from robot_side.robots import load_resolved
     from wavebed.analysis.check import render
     from wavebed.core.scenario import load_scenario
 
-    scenario = load_scenario(args.scenario, args.overrides)
-    print(render(scenario, load_model(scenario.robot.urdf).nv))
+    _, resolved = load_resolved(load_scenario(args.scenario, args.overrides))
+    print(render(resolved))
     return 0
 
 

@@ -39,14 +39,13 @@ def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
     with open_transport(options) as transport:
         if role == "netem":
             return _run_proxy(scenario, options, transport)
+        from robot_side.robots import load_resolved
         from wavebed.split.side_runtime import SideNode
 
-        builder = _builder(role)
-        from robot_side.robots import load_model
-
-        block, width, status = builder(scenario, load_model(scenario.robot.urdf).nv)
-        node = SideNode(role, block, scenario, options, width, status)
-        node.recorder = recording.side_recorder(role, scenario, options)
+        _, resolved = load_resolved(scenario)  # the controller gets only ``resolved``
+        block, status = _builder(role)(resolved)
+        node = SideNode(role, block, scenario, options, status)
+        node.recorder = recording.side_recorder(role, resolved, options)
         subscription = transport.subscribe(inbox(options.run, role))
         try:
             start = join(transport, subscription, role, options, log=say)

@@ -1,11 +1,11 @@
 """The in-process loop: two side blocks and two channels, virtual time.
 
-Tick k (t = k·dt): the robot reads the downlink sample in use, sends its
-uplink and advances its plant; the controller reads the uplink sample in
-use and sends its downlink. Every channel delays by at least one tick, so
-the order of the two within a tick does not matter, and the result is a
-pure function of the blocks and channels: the same scenario gives the same
-bits (DESIGN §4, mode 1).
+Tick k (t = k·dt): the robot takes the downlink Sample in use, sends its
+uplink and advances its plant; the controller takes the uplink Sample in
+use and sends its downlink (both are :class:`~wavebed.core.ports.SideBlock`).
+Every channel delays by at least one tick, so the order of the two within
+a tick does not matter, and the result is a pure function of the blocks and
+channels: the same scenario gives the same bits (DESIGN §4, mode 1).
 """
 
 from __future__ import annotations
@@ -13,15 +13,26 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Protocol
 
 import numpy as np
 
+from wavebed.core.playout import PlayoutBuffer
+from wavebed.core.ports import SideBlock
 from wavebed.core.run import EndedBy, effective_delay
 from wavebed.core.signals import SignalLog
 
 DIVERGENCE_CHECK_TICKS = 10  # every mode checks |q| this often (ticks)
 PROGRESS_TICKS = 1000
+
+
+class Channel(Protocol):
+    """One direction between the blocks: ``send`` what a block sent; the
+    receiver's ``buffer`` hands out the Sample in use."""
+
+    buffer: PlayoutBuffer
+
+    def send(self, tick: int, payload: np.ndarray) -> None: ...
 
 
 @dataclass
@@ -35,36 +46,36 @@ class LoopResult:
 
 
 def run_loop(
-    robot: Any,
-    controller: Any,
-    uplink: Any,
-    downlink: Any,
+    robot: SideBlock,
+    controller: SideBlock,
+    uplink: Channel,
+    downlink: Channel,
     steps: int,
     dt: float,
     divergence_limit: float,
     progress: Callable[[int, int], None] | None = None,
 ) -> LoopResult:
-    """Step both blocks over their channels for ``steps`` ticks (or to divergence).
-
-    ``uplink``/``downlink``: channels with ``send(tick, payload)`` and a
-    ``buffer`` (the receiver's PlayoutBuffer).
-    """
-    robot_log = SignalLog(steps, robot.widths())
-    controller_log = SignalLog(steps, controller.widths())
+    """Step both blocks over their channels for ``steps`` ticks (or to divergence)."""
+    robot_log = SignalLog(steps, robot.ports.widths())
+    controller_log = SignalLog(steps, controller.ports.widths())
     used = np.zeros((steps, 2), dtype=np.int64)  # send tick of the sample in use
     ended_by = EndedBy.FINISHED
     start = time.perf_counter()
     up_buffer, down_buffer = uplink.buffer, downlink.buffer
     try:
         for k in range(steps):
-            sample = down_buffer.take(k)
-            uplink.send(k, robot.step(k, sample, down_buffer.fresh, down_buffer.unused_energy))
-            sample = up_buffer.take(k)
-            downlink.send(k, controller.step(k, sample, up_buffer.fresh, up_buffer.unused_energy))
-            robot_log.write(k, *robot.signals)
-            controller_log.write(k, *controller.signals)
-            used[k] = up_buffer.send_tick, down_buffer.send_tick
-            if k % DIVERGENCE_CHECK_TICKS == 0 and robot.diverged(divergence_limit):
+            down = down_buffer.take(k)
+            robot_out = robot.step(k, down)
+            uplink.send(k, robot_out.sent)
+            up = up_buffer.take(k)
+            controller_out = controller.step(k, up)
+            downlink.send(k, controller_out.sent)
+            robot_log.write(k, *robot_out.signals)
+            controller_log.write(k, *controller_out.signals)
+            used[k] = up.send_tick, down.send_tick
+            if k % DIVERGENCE_CHECK_TICKS == 0 and (
+                robot.diverged(divergence_limit) or controller.diverged(divergence_limit)
+            ):
                 ended_by = EndedBy.DIVERGED
                 break
             if progress is not None and k % PROGRESS_TICKS == 0:

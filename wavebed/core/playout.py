@@ -13,25 +13,27 @@ import heapq
 
 import numpy as np
 
+from wavebed.core.ports import Sample
+from wavebed.core.run import effective_delay
+
 
 class PlayoutBuffer:
-    """Ports: push(release_tick, send_tick, payload); take(t) → payload in use.
+    """Ports: push(release_tick, send_tick, payload); take(t) → the Sample in use.
 
-    ``send_tick`` is the send tick of the payload in use (−1 before any);
-    ``fresh`` says whether the last ``take`` brought a newer sample (the
-    receiver's loss policy and watchdog act on ticks that did not);
-    ``unused_energy`` is ½|x|² of the first ``wave_width`` values of every
-    sample the last ``take`` released but superseded by a newer one (delivered,
-    never used: the budget of a passive hold, wavebed/loss.py).
+    The Sample of ``take(t)``: the newest payload released at or before t, its
+    send tick (−1 before any), whether it is newer than the one the previous
+    ``take`` handed out (``fresh``: the receiver's loss policy and watchdog act
+    on ticks that are not), and ``unused_energy``, ½|x|² of the first
+    ``wave_width`` values of every sample this ``take`` released but
+    superseded by a newer one (delivered, never used: the budget of a passive
+    hold, wavebed/core/loss.py). ``send_tick`` stays readable between takes.
     """
 
     def __init__(self, width: int, wave_width: int = 0):
         self.value = np.zeros(width)
         self.send_tick = -1
         self.stale_dropped = 0
-        self.fresh = False
         self.wave_width = wave_width
-        self.unused_energy = 0.0
         self._pending: list[tuple[int, int, int, np.ndarray]] = []
         self._pushed = 0  # tie-breaker: a duplicate (release, send) never compares payloads
 
@@ -40,7 +42,7 @@ class PlayoutBuffer:
         heapq.heappush(self._pending, (release_tick, send_tick, self._pushed, payload))
         self._pushed += 1
 
-    def take(self, tick: int) -> np.ndarray:
+    def take(self, tick: int) -> Sample:
         """The newest sample released at or before ``tick`` (held in place)."""
         pending, before = self._pending, self.send_tick
         unused = 0.0
@@ -53,13 +55,11 @@ class PlayoutBuffer:
                 self.value, self.send_tick = payload, send_tick
             else:
                 self.stale_dropped += 1
-        self.fresh = self.send_tick != before
-        self.unused_energy = unused
-        return self.value
+        return Sample(self.value, self.send_tick != before, unused, self.send_tick)
 
     def effective_delay(self, tick: int, dt: float) -> float:
-        """Age of the sample in use, (tick − its send tick)·dt in s; NaN before any."""
-        return (tick - self.send_tick) * dt if self.send_tick >= 0 else float("nan")
+        """Age of the sample in use at ``tick``, s; NaN before any (core.run.effective_delay)."""
+        return float(effective_delay(np.array([self.send_tick]), dt, first_tick=tick)[0])
 
     @property
     def pending(self) -> int:

@@ -5,9 +5,10 @@ from __future__ import annotations
 import enum
 import hashlib
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
+
+from wavebed.core.resolved import ResolvedScenario
 
 
 class EndedBy(enum.StrEnum):
@@ -24,9 +25,10 @@ class EndedBy(enum.StrEnum):
 class RawRun:
     """Per-tick signals of a run and its cost.
 
-    ``network``: per channel (T1, T2), the link counters and the receiver's
-    late and stale counts. ``model``: the robot model the run used (analysis
-    needs M(q) for the kinetic energy).
+    ``resolved``: the scenario the run ran, resolved for its robot (analysis
+    reads its per-joint vectors; the robot's kinetic energy is a signal, so
+    analysis needs no robot model). ``network``: per channel (T1, T2), the
+    link counters and the receiver's late and stale counts.
     """
 
     signals: dict[str, np.ndarray]
@@ -34,17 +36,20 @@ class RawRun:
     diverged: bool
     wall_time_s: float
     ended_by: EndedBy
-    model: Any
+    resolved: ResolvedScenario
     network: dict = field(default_factory=dict)
 
 
-def effective_delay(sent: np.ndarray, dt: float) -> np.ndarray:
+def effective_delay(sent: np.ndarray, dt: float, first_tick: int = 0) -> np.ndarray:
     """(tick − send tick of the sample in use)·dt, s; NaN while nothing had arrived.
 
-    ``sent[k]`` is the send tick of the sample a receiver used at tick k
-    (−1 before the first one): the delay it actually saw (DESIGN §3).
+    ``sent[i]`` is the send tick of the sample a receiver used at tick
+    ``first_tick + i`` (−1 before the first one): the delay it actually saw
+    (DESIGN §3). The one place this age is computed (loop, merge, status line,
+    Rerun).
     """
-    return np.where(sent < 0, np.nan, (np.arange(sent.shape[0]) - sent) * dt)
+    ticks = np.arange(first_tick, first_tick + sent.shape[0])
+    return np.where(sent < 0, np.nan, (ticks - sent) * dt)
 
 
 def run_id_from_name(name: str) -> int:

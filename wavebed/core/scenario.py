@@ -18,8 +18,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from wavebed.core.schema import ScenarioError, build, parse_override, set_path
 
 ARCHITECTURES = ("direct", "scattering", "scattering_gains", "position_feedback")
@@ -334,14 +332,3 @@ def _validate_impairment(m: ImpairmentConfig, key: str) -> None:
 def _require(ok: bool, key: str, expected: str) -> None:
     if not ok:
         raise ScenarioError(f"{key}: must be {expected}")
-
-
-def joint_vector(values: tuple[float, ...], n: int, key: str, default: float = 0.0) -> np.ndarray:
-    """A per-joint vector from a config tuple (empty → default; 1 value → all joints)."""
-    if len(values) == 0:
-        return np.full(n, default)
-    if len(values) == 1:
-        return np.full(n, values[0])
-    if len(values) != n:
-        raise ScenarioError(f"{key}: expected {n} values (one per joint), got {len(values)}")
-    return np.array(values, dtype=float)

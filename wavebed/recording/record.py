@@ -26,7 +26,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from wavebed.core.run import run_hex, run_id_from_name
+from wavebed.core.resolved import ResolvedScenario
+from wavebed.core.run import effective_delay, run_hex, run_id_from_name
 from wavebed.core.scenario import Scenario
 
 if TYPE_CHECKING:
@@ -96,18 +97,21 @@ def send_scalars(rec, ticks: np.ndarray, dt: float, columns: dict[str, np.ndarra
     rr.send_record_batch(batch, recording=rec, index=["tick", "time"])
 
 
-def log_sim(sink: str, run: str, scenario: Scenario, model: pin.Model, out: Path) -> None:
+def log_sim(sink: str, run: str, resolved: ResolvedScenario, out: Path) -> None:
     """``wavebed sim``: the whole run from ``out/signals.npz``, in column batches."""
     rec = open_stream(sink, run, out / "run.rrd")
     if rec is None:
         return
+    from robot_side.robots import load_model
     from wavebed.recording import view
+
+    scenario, model = resolved.scenario, load_model(resolved.scenario.robot.urdf)  # the 3D arm
 
     with np.load(out / "signals.npz") as data:
         sig = {k: data[k] for k in data.files}
     rows = len(sig["t"])
-    arm = view.send_layout(rec, scenario, model)
-    cols = view.robot_columns(sig, sig["kinetic_energy"]) | view.controller_columns(sig, scenario)
+    arm = view.send_layout(rec, resolved, model)
+    cols = view.robot_columns(sig) | view.controller_columns(sig, resolved)
     cols |= {"/netem/T1/requested": sig["T1"], "/netem/T2/requested": sig["T2"]}
     send_scalars(rec, np.arange(rows), scenario.dt, cols | view.analysis_columns(sig))
     at = view.arm_ticks(0, rows, scenario.dt)
@@ -143,16 +147,18 @@ def close(rec, timeout_s: float = 5.0) -> None:
 class SideRecorder:
     """A side node's live log: ``poll(node)`` at each I/O edge, ``close(node)`` at the end."""
 
-    def __init__(self, rec, role: str, scenario: Scenario, model: pin.Model, realtime: bool):
-        self.rec, self.role, self.scenario, self.dt = rec, role, scenario, scenario.dt
+    def __init__(
+        self, rec, role: str, resolved: ResolvedScenario, model: pin.Model, realtime: bool
+    ):
+        self.rec, self.role, self.resolved = rec, role, resolved
+        self.dt = resolved.scenario.dt
         self.drain = not realtime  # virtual time: send at once; real time: one job per tick
         self.sent = 0
         self.jobs: list = []
-        self.model, self.data = model, model.createData()
         from wavebed.recording import view as recording_view
 
         self.view = recording_view
-        self.arm = recording_view.send_layout(rec, scenario, model) if role == "robot" else None
+        self.arm = recording_view.send_layout(rec, resolved, model) if role == "robot" else None
         zero = {f"/{role}/packets/{k}": np.zeros(1) for k in ("received", "late", "rejected")}
         send_scalars(rec, np.zeros(1), self.dt, zero)  # also warms up the Arrow path
 
@@ -180,15 +186,13 @@ class SideRecorder:
         first, self.sent, dt = self.sent, stop, self.dt
         sig = {k: v[first:stop] for k, v in node.log.arrays().items()}
         ticks = np.arange(first, stop)
-        used = node.used[first:stop]
-        effective = np.where(used < 0, np.nan, (ticks - used) * dt)
+        effective = effective_delay(node.used[first:stop], dt, first)
         if self.role == "robot":
             sig["T2_effective"] = effective
-            kinetic = self.view.kinetic_energy(self.model, self.data, sig["q"], sig["qdot"])
-            cols = self.view.robot_columns(sig, kinetic)
+            cols = self.view.robot_columns(sig)
         else:
             sig["T1_effective"] = effective
-            cols = self.view.controller_columns(sig, self.scenario)
+            cols = self.view.controller_columns(sig, self.resolved)
         items = list(cols.items())
         for i in range(0, len(items), GROUP):
             self.jobs.append(partial(send_scalars, self.rec, ticks, dt, dict(items[i : i + GROUP])))
@@ -261,15 +265,15 @@ class ProxyRecorder:
         close(self.rec)
 
 
-def side_recorder(role: str, scenario: Scenario, options) -> SideRecorder | None:
+def side_recorder(role: str, resolved: ResolvedScenario, options) -> SideRecorder | None:
     """The live log of a side node (``options``: NodeOptions); None when off."""
     rec = open_stream(options.rerun, options.run, options.out / f"{role}.rrd")
     if rec is None:
         return None
     from robot_side.robots import load_model
 
-    model = load_model(scenario.robot.urdf)
-    return SideRecorder(rec, role, scenario, model, options.mode == "realtime")
+    model = load_model(resolved.scenario.robot.urdf)  # the 3D arm
+    return SideRecorder(rec, role, resolved, model, options.mode == "realtime")
 
 
 def proxy_recorder(

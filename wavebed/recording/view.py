@@ -36,7 +36,7 @@ import pinocchio as pin
 import rerun as rr
 import rerun.blueprint as rrb
 
-from wavebed.core.scenario import Scenario, joint_vector
+from wavebed.core.resolved import ResolvedScenario
 
 ROBOT = ("q", "qdot", "tau_s", "tau_motor", "v1", "z1")
 CONTROLLER = ("v2", "uc", "yc", "z2", "xc", "q_fb", "qd")
@@ -105,19 +105,19 @@ def joint_columns(role: str, sig: dict[str, np.ndarray], names) -> dict[str, np.
     }
 
 
-def robot_columns(sig: dict[str, np.ndarray], kinetic: np.ndarray) -> dict[str, np.ndarray]:
+def robot_columns(sig: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     cols = joint_columns("robot", sig, ROBOT)
-    cols["/robot/energy/kinetic"] = kinetic
+    cols["/robot/energy/kinetic"] = sig["kinetic_energy"]
     cols["/robot/energy/power"] = np.einsum("ij,ij->i", sig["tau_s"], sig["qdot"])
     cols["/robot/T2_effective"] = sig["T2_effective"]
     return cols
 
 
-def controller_columns(sig: dict[str, np.ndarray], scenario: Scenario) -> dict[str, np.ndarray]:
+def controller_columns(
+    sig: dict[str, np.ndarray], resolved: ResolvedScenario
+) -> dict[str, np.ndarray]:
     rows, n = sig["uc"].shape
-    c = scenario.controller
-    qd = joint_vector(c.qd, n, "controller.qd")
-    K2 = joint_vector(c.K2 if isinstance(c.K2, tuple) else (c.K2,), n, "controller.K2")
+    qd, K2 = resolved.qd, resolved.K2
     held = sig["q_fb"] if "q_fb" in sig else sig["xc"]
     cols = joint_columns("controller", {**sig, "qd": np.broadcast_to(qd, (rows, n))}, CONTROLLER)
     cols["/controller/energy/spring"] = 0.5 * np.sum(K2 * np.square(held - qd), axis=1)
@@ -134,16 +134,9 @@ def analysis_columns(sig: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     }
 
 
-def kinetic_energy(model: pin.Model, data, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
-    """½q̇ᵀM(q)q̇ per row (J)."""
-    return np.array(
-        [pin.computeKineticEnergy(model, data, a, b) for a, b in zip(q, qdot, strict=True)]
-    )
-
-
-def send_layout(rec, scenario: Scenario, model: pin.Model) -> Arm:
+def send_layout(rec, resolved: ResolvedScenario, model: pin.Model) -> Arm:
     """The blueprint, series names and the arm's static parts; returns the Arm."""
-    feedback = scenario.architecture == "position_feedback"
+    feedback = resolved.scenario.architecture == "position_feedback"
     rec.send_blueprint(blueprint(model.nv, feedback))
     for j in range(model.nv):
         for name in ("q", "qd", "q_fb" if feedback else "xc"):
@@ -152,7 +145,7 @@ def send_layout(rec, scenario: Scenario, model: pin.Model) -> Arm:
             style = rr.SeriesLines(names=f"{name} (joint {j})", colors=grey)
             rec.log(f"/{role}/joint/{j}/{name}", style, static=True)
     arm = Arm(model)
-    arm.log_static(rec, joint_vector(scenario.controller.qd, model.nv, "controller.qd"))
+    arm.log_static(rec, resolved.qd)
     return arm
 
 

@@ -32,7 +32,8 @@ from typing import Any
 import numpy as np
 
 from wavebed.core.files import atomic_write
-from wavebed.core.scenario import ARCHITECTURES, Scenario, joint_vector, load_scenario
+from wavebed.core.resolved import ResolvedScenario
+from wavebed.core.scenario import ARCHITECTURES, Scenario, load_scenario
 from wavebed.core.schema import ScenarioError
 
 COLUMNS = (
@@ -70,12 +71,11 @@ def run_one(job: tuple[str, list[str], str]) -> dict[str, Any]:
     path, overrides, architecture = job
     scenario = load_scenario(path, [*overrides, f'architecture="{architecture}"'])
     raw = simulate(scenario)
-    sig = complete_signals(scenario, raw)
-    verdict = analysis.verdict(scenario, sig, raw.diverged)
+    sig = complete_signals(raw)
+    verdict = analysis.verdict(raw.resolved, sig, raw.diverged)
     energy = analysis.channel_energy_balance(scenario, sig)
-    n = sig["q"].shape[1]
-    metrics = step_metrics(scenario, sig)
-    guarantees = check.guarantees(scenario, n)
+    metrics = step_metrics(raw.resolved, sig)
+    guarantees = check.guarantees(raw.resolved)
     return {
         "architecture": architecture,
         "status": verdict["status"],
@@ -87,14 +87,13 @@ def run_one(job: tuple[str, list[str], str]) -> dict[str, Any]:
         "t": sig["t"],
         "q": sig["q"],
         "tau_s": sig["tau_s"],
-        "qd": joint_vector(scenario.controller.qd, n, "controller.qd"),
+        "qd": raw.resolved.qd,
     }
 
 
-def step_metrics(scenario: Scenario, sig: dict[str, np.ndarray]) -> dict[str, float | None]:
+def step_metrics(resolved: ResolvedScenario, sig: dict[str, np.ndarray]) -> dict[str, float | None]:
     """2 % settling time (s) and overshoot (% of the step) of the joint angles."""
-    q, n = sig["q"], sig["q"].shape[1]
-    qd = joint_vector(scenario.controller.qd, n, "controller.qd")
+    q, qd, scenario = sig["q"], resolved.qd, resolved.scenario
     step = qd - q[0]
     size = np.abs(step)
     largest = float(np.max(size)) if size.size else 0.0

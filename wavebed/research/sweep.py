@@ -108,23 +108,20 @@ class Task:
 
 def run_task(task: Task) -> dict[str, Any]:
     """Simulate one point in this process and return its CSV row."""
-    from robot_side.robots import load_model
     from wavebed.analysis import check
     from wavebed.analysis import metrics as analysis
     from wavebed.analysis.results import complete_signals
-    from wavebed.core.scenario import joint_vector
+    from wavebed.core.run import EndedBy
     from wavebed.inprocess import simulate
 
     scenario = load_scenario(task.scenario, task.all_overrides())
     raw = simulate(scenario)
-    if raw.ended_by == "interrupted":  # never record a run cut short
+    if raw.ended_by == EndedBy.INTERRUPTED:  # never record a run cut short
         raise KeyboardInterrupt
-    sig = complete_signals(scenario, raw)
-    verdict = analysis.verdict(scenario, sig, raw.diverged)
+    sig = complete_signals(raw)
+    verdict = analysis.verdict(raw.resolved, sig, raw.diverged)
     energy = analysis.channel_energy_balance(scenario, sig)
-    n = load_model(scenario.robot.urdf).nv
-    c, t_m = scenario.controller, check.delay_bounds(scenario)["T_M"]
-    k1 = joint_vector(c.K1 if isinstance(c.K1, tuple) else (c.K1,), n, "controller.K1")
+    t_m, k1 = check.delay_bounds(scenario)["T_M"], raw.resolved.K1
     bound = float(np.min(k1 + scenario.robot.damping) / t_m) if t_m > 0 else math.inf
     errors = [abs(e) if e is not None else math.inf for e in verdict["final_error"]]
     row: dict[str, Any] = dict(zip(task.keys, task.point, strict=True))

@@ -30,7 +30,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from wavebed.core.files import atomic_write
-from wavebed.core.scenario import Scenario, joint_vector, load_scenario
+from wavebed.core.resolved import ResolvedScenario, resolve
+from wavebed.core.scenario import Scenario, load_scenario
 from wavebed.core.schema import ScenarioError
 
 COLORS = {"converged": "#2ca02c", "bounded": "#ff7f0e", "diverged": "#d62728"}
@@ -38,16 +39,16 @@ ORDER = ("converged", "bounded", "diverged")
 K2 = "controller.K2"
 
 
-def margin(s: Scenario, n: int) -> float:
+def margin(resolved: ResolvedScenario) -> float:
     """How far inside the guarantee's condition s is (> 0 inside); NaN if it has none."""
     from wavebed.analysis import check
 
+    s = resolved.scenario
     d = check.delay_bounds(s)
     c = s.controller
     if s.architecture == "position_feedback":
-        k1 = joint_vector(c.K1 if isinstance(c.K1, tuple) else (c.K1,), n, "controller.K1")
-        k2 = joint_vector(c.K2 if isinstance(c.K2, tuple) else (c.K2,), n, "controller.K2")
-        bound = (k1 + s.robot.damping) / d["T_M"] if d["T_M"] > 0 else np.full(n, np.inf)
+        k1, k2 = resolved.K1, resolved.K2
+        bound = (k1 + s.robot.damping) / d["T_M"] if d["T_M"] > 0 else np.full(resolved.n, np.inf)
         return float(np.min(bound - k2))
     if s.architecture == "scattering_gains":
         return min(1 - d["T1_rate"] - c.d1**2, 1 - d["T2_rate"] - c.d2**2)
@@ -155,11 +156,7 @@ def _draw_bound(ax, scenario, overrides, grids, x_key, y_key, rows, base) -> boo
     if base.architecture == "position_feedback" and K2 in (x_key, y_key):
         other = y_key if x_key == K2 else x_key
         values = np.linspace(*_pad(y_range if other == y_key else x_range), 200)
-        k1 = joint_vector(
-            base.controller.K1 if isinstance(base.controller.K1, tuple) else (base.controller.K1,),
-            n,
-            "controller.K1",
-        )
+        k1 = resolve(base, n).K1
         if other == "T_M":
             curve = float(np.min(k1) + base.robot.damping) / values
         else:
@@ -195,14 +192,13 @@ def _pf_bound(scenario, overrides, first, key, value, n) -> float:
         s = load_scenario(scenario, [*overrides, *_sets({**first, key: value}, skip=K2)])
     except ScenarioError:
         return math.nan
-    c, t_m = s.controller, check.delay_bounds(s)["T_M"]
-    k1 = joint_vector(c.K1 if isinstance(c.K1, tuple) else (c.K1,), n, "controller.K1")
+    t_m, k1 = check.delay_bounds(s)["T_M"], resolve(s, n).K1
     return float(np.min(k1 + s.robot.damping) / t_m) if t_m > 0 else math.inf
 
 
 def _margin_at(scenario, overrides, values: dict[str, Any], n: int) -> float:
     try:
-        return margin(load_scenario(scenario, [*overrides, *_sets(values)]), n)
+        return margin(resolve(load_scenario(scenario, [*overrides, *_sets(values)]), n))
     except ScenarioError:
         return math.nan
 

@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from robot_side.robots import load_model
 from wavebed.analysis.results import write_run
+from wavebed.core.resolved import resolve
 from wavebed.core.run import EndedBy, RawRun, effective_delay
 from wavebed.core.scenario import Scenario
 
@@ -34,11 +34,11 @@ def merge_if_complete(out: Path, scenario: Scenario) -> dict[str, Any] | None:
     ended = [reports[r].get("ended_by", "error") for r in ("robot", "controller")]
     ended_by = EndedBy(next((e for e in ended if e != "finished"), "finished"))
     wall = max(reports[r].get("wall_time_s", 0.0) for r in ("robot", "controller"))
-    model = load_model(scenario.robot.urdf)
+    resolved = resolve(scenario, robot["q"].shape[1])  # the joints the robot logged
     raw = RawRun(
-        signals, rows, ended_by == "diverged", wall, ended_by, model, split_network(reports)
+        signals, rows, ended_by == "diverged", wall, ended_by, resolved, split_network(reports)
     )
-    return write_run(out, scenario, raw, extra={"split": reports})
+    return write_run(out, raw, extra={"split": reports})
 
 
 def split_network(reports: dict[str, dict[str, Any]]) -> dict[str, Any]:

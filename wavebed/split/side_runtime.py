@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import time
 import traceback
 from dataclasses import dataclass, field
@@ -26,8 +27,9 @@ import numpy as np
 
 from wavebed.core.files import atomic_write
 from wavebed.core.loop import DIVERGENCE_CHECK_TICKS
-from wavebed.core.messages import wave_width
 from wavebed.core.playout import PlayoutBuffer
+from wavebed.core.ports import SideBlock
+from wavebed.core.run import EndedBy
 from wavebed.core.scenario import Scenario
 from wavebed.core.signals import SignalLog
 from wavebed.split import wire, wire_block
@@ -63,24 +65,24 @@ class SideNode:
     recorder: Any = None  # a wavebed.recording.SideRecorder when Rerun is on (set by run_node)
 
     def __init__(
-        self, role: str, block, scenario: Scenario, options: NodeOptions, in_width: int, status=None
+        self, role: str, block: SideBlock, scenario: Scenario, options: NodeOptions, status=None
     ):
         self.role, self.block, self.scenario, self.options = role, block, scenario, options
         self.status = status or (lambda: "")
         self.run_id = options.run_id
         self.in_channel, self.out_channel = IN_CHANNEL[role], OUT_CHANNEL[role]
-        self.buffer = PlayoutBuffer(in_width, wave_width(scenario.architecture, block.n))
-        self.in_width = in_width
+        ports = block.ports
+        self.buffer = PlayoutBuffer(ports.received, ports.wave)
+        self.in_width = ports.received
         steps = scenario.steps
-        self.log = SignalLog(steps, block.widths())
+        self.log = SignalLog(steps, ports.widths())
         self.used = np.full(steps, -1, dtype=np.int64)
         self.lateness = np.full(steps, np.nan)
         self.stats = SideStats()
         self.stop_at = steps
         self.horizon = -1
-        self.ended_by = "finished"
+        self.ended_by: str = EndedBy.FINISHED
         self.wall_time_s = 0.0
-        self.check_divergence = hasattr(block, "diverged")
         self.last_rx = time.monotonic()
 
     # -- receiving ---------------------------------------------------------
@@ -153,18 +155,16 @@ class SideNode:
     # -- one tick ----------------------------------------------------------
     def tick(self, k: int) -> np.ndarray:
         """Step the block at tick k and log it; returns the outgoing sample."""
-        buffer = self.buffer
-        out = self.block.step(k, buffer.take(k), buffer.fresh, buffer.unused_energy)
-        self.log.write(k, *self.block.signals)
-        self.used[k] = self.buffer.send_tick
-        if (
-            self.check_divergence
-            and k % DIVERGENCE_CHECK_TICKS == 0
-            and self.block.diverged(self.scenario.evaluation.divergence_limit)
+        sample = self.buffer.take(k)
+        out = self.block.step(k, sample)
+        self.log.write(k, *out.signals)
+        self.used[k] = sample.send_tick
+        if k % DIVERGENCE_CHECK_TICKS == 0 and self.block.diverged(
+            self.scenario.evaluation.divergence_limit
         ):
-            self.ended_by = "diverged"
+            self.ended_by = EndedBy.DIVERGED
             self.stop_at = k + 1
-        return out
+        return out.sent
 
     def publish(self, transport, first_tick: int, outs: list[np.ndarray]) -> None:
         """Send the samples of ticks first_tick, first_tick + 1, ... as blocks."""
@@ -265,8 +265,8 @@ class SideNode:
     # -- reporting ---------------------------------------------------------
     def status_line(self, k: int) -> str:
         t = k * self.scenario.dt
-        age = (k - self.buffer.send_tick) * self.scenario.dt if self.buffer.send_tick >= 0 else None
-        delay = "n/a" if age is None else f"{age * 1e3:.0f} ms"
+        age = self.buffer.effective_delay(k, self.scenario.dt)
+        delay = "n/a" if math.isnan(age) else f"{age * 1e3:.0f} ms"
         extra = self.status()
         return (
             f"{self.role} t={t:6.2f} s {extra} delay in use {delay} "
