@@ -79,3 +79,17 @@ def test_a_duplicated_sample_is_dropped_and_counted():
     buf.push(5, 2, np.full(3, 7.0))
     np.testing.assert_array_equal(buf.take(5).value, 7.0)
     assert (buf.send_tick, buf.stale_dropped, buf.pending) == (2, 1, 0)
+
+
+def test_take_hands_out_a_sample_fresh_on_the_tick_a_newer_one_arrives():
+    buf = PlayoutBuffer(2, wave_width=2)
+    buf.push(5, 1, np.array([3.0, 4.0]))  # ½|x|² = 12.5
+    buf.push(5, 2, np.array([1.0, 0.0]))
+    before = buf.take(4)
+    assert (before.fresh, before.send_tick, before.unused_energy) == (False, -1, 0.0)
+    both = buf.take(5)  # send 2 wins; send 1 was delivered, never used
+    assert (both.fresh, both.send_tick, both.unused_energy) == (True, 2, 12.5)
+    np.testing.assert_array_equal(both.value, [1.0, 0.0])
+    held = buf.take(6)
+    assert (held.fresh, held.send_tick, held.unused_energy) == (False, 2, 0.0)
+    assert held.value is both.value  # held in place, not copied

@@ -129,3 +129,17 @@ def test_torque_limit_saturates_the_motor_torque(run_scenario):
     limited = run_scenario("paper_fig6", "t_end=2", "robot.torque_limit=0.05").sig["tau_motor"]
     assert np.max(np.abs(free)) > 0.1  # measured 0.385 N·m unlimited
     assert np.max(np.abs(limited)) == 0.05  # clipped exactly at the limit
+
+
+@pytest.mark.parametrize("name", ["paper_fig6", "paper_fig9"])
+def test_kinetic_energy_signal_is_half_qdot_M_qdot_of_the_ticks_state(run_scenario, name):
+    # the robot side logs ½q̇ᵀM(q)q̇ (Pinocchio) of (q, q̇) at t_k; analysis
+    # computed exactly this from the logged signals before, so bit for bit
+    import pinocchio as pin
+
+    run = run_scenario(name, "t_end=2")
+    model = load_model(run.scenario.robot.urdf)
+    data = model.createData()
+    states = zip(run.sig["q"], run.sig["qdot"], strict=True)
+    expected = np.array([pin.computeKineticEnergy(model, data, q, v) for q, v in states])
+    assert run.sig["kinetic_energy"].tobytes() == expected.tobytes()

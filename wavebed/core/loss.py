@@ -36,8 +36,10 @@ class Reconstructor:
         self.budget = 0.0  # ½|x|² units (W·tick), like the samples' energies
 
     def feed(self, unused_energy: float) -> None:
-        """Energy of samples delivered this tick but superseded unused."""
-        self.budget += unused_energy
+        """Energy of samples delivered this tick but superseded unused (a
+        non-finite one, from a NaN/inf sample, brings none)."""
+        if math.isfinite(unused_energy):
+            self.budget += unused_energy
 
     def wave(self, held: np.ndarray, out_of: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
         if self.policy == "zero":

@@ -1,0 +1,179 @@
+"""The block contract checker (wavebed.core.contract), over every block we ship.
+
+Robot side and controller side for each architecture and loss policy, both
+wave ends, the playout buffer and the netem link; then toy blocks, one per
+rule, that the checker must reject (so no rule is a check that cannot fail).
+"""
+
+from __future__ import annotations
+
+import functools
+import itertools
+from typing import NamedTuple
+
+import numpy as np
+import pytest
+
+from controller_side.side import ControllerSide
+from robot_side.robots import load_resolved
+from robot_side.side import RobotSide
+from tests.conftest import SCENARIOS
+from tests.core.block_adapters import (
+    ControllerWaveEndBlock,
+    LinkBlock,
+    PlayoutBlock,
+    RobotWaveEndBlock,
+)
+from wavebed.core.contract import ContractError, check_block
+from wavebed.core.ports import Output, Ports, Sample
+from wavebed.core.scenario import ARCHITECTURES, LOSS_POLICIES, load_scenario, scenario_from_dict
+
+SIDES = list(itertools.product(ARCHITECTURES, LOSS_POLICIES))
+
+
+@functools.cache
+def _resolved(architecture: str, policy: str):
+    overrides = [
+        f'architecture="{architecture}"',
+        "controller.d1=0.8",  # (20) for Thm 2 (paper_fig7); unused by the others
+        "controller.d2=0.8",
+        f'robot.loss_policy="{policy}"',
+        f'controller.loss_policy="{policy}"',
+    ]
+    return load_resolved(load_scenario(SCENARIOS / "paper_fig6.toml", overrides))
+
+
+@pytest.mark.parametrize(("architecture", "policy"), SIDES)
+def test_robot_side_keeps_its_port_contract(architecture, policy):
+    model, resolved = _resolved(architecture, policy)
+    check_block(lambda: RobotSide(resolved, model))
+
+
+@pytest.mark.parametrize(("architecture", "policy"), SIDES)
+def test_controller_side_keeps_its_port_contract(architecture, policy):
+    _, resolved = _resolved(architecture, policy)
+    check_block(lambda: ControllerSide(resolved))
+
+
+@pytest.mark.parametrize("b", [0.04, 0.05, 2.0])
+def test_robot_wave_end_keeps_its_port_contract(b):
+    check_block(lambda: RobotWaveEndBlock(b, 3))
+
+
+@pytest.mark.parametrize("K1", [[0.04, 0.04, 0.04], [0.01, 0.2, 1.0]])
+def test_controller_wave_end_keeps_its_port_contract(K1):
+    check_block(lambda: ControllerWaveEndBlock(0.04, np.array(K1)))
+
+
+@pytest.mark.parametrize(("width", "wave"), [(3, 3), (6, 3), (3, 0)])
+def test_playout_buffer_keeps_its_port_contract(width, wave):
+    check_block(lambda: PlayoutBlock(width, wave), ticks=200)
+
+
+def test_netem_link_keeps_its_port_contract():
+    # delay, loss, duplicates and jitter (reordering), all seeded
+    impaired = {"loss": 0.2, "duplicate": 0.2, "jitter": 0.004}
+    scenario = scenario_from_dict(
+        {
+            "controller": {"qd": [0.0, 0.0, 0.0]},
+            "delay": {"T1": {"kind": "random", "offset": 0.005, "amplitude": 0.003}},
+            "impairments": {"T1": impaired},
+            "seed": 3,
+        }
+    )
+    check_block(lambda: LinkBlock(scenario, 6, 3), ticks=300)
+
+
+# -- toy blocks: one correct, then one per broken rule --------------------
+
+
+class Torque(NamedTuple):
+    tau: np.ndarray
+
+
+class Damper:
+    """A correct toy block: τ = −b·(received wave), zero on a stale tick."""
+
+    def __init__(self, sent: int = 2):
+        self.ports = Ports(2, sent, (("tau", 2),), wave=2, loss_policy="zero", torque="tau")
+
+    def step(self, tick: int, received: Sample) -> Output:
+        wave = received.value if received.fresh else np.zeros(2)
+        tau = -0.5 * wave
+        if not np.isfinite(tau).all():
+            tau = np.zeros(2)
+        return Output(tau.copy(), Torque(tau))
+
+    def diverged(self, limit: float) -> bool:
+        return False
+
+
+class WrongWidth(Damper):
+    def __init__(self):
+        super().__init__(sent=3)  # declares 3, sends 2
+
+
+class ReusesItsArray(Damper):
+    def __init__(self):
+        super().__init__()
+        self.out = np.zeros(2)
+
+    def step(self, tick: int, received: Sample) -> Output:
+        out = super().step(tick, received)
+        self.out[:] = out.sent  # the same array every tick: the log's rows would change
+        return Output(self.out, out.signals)
+
+
+class Counter(Damper):
+    ticks_everywhere = 0  # state shared between instances: twins differ
+
+    def step(self, tick: int, received: Sample) -> Output:
+        Counter.ticks_everywhere += 1
+        out = super().step(tick, received)
+        return Output(out.sent + Counter.ticks_everywhere, out.signals)
+
+
+class IgnoresFresh(Damper):
+    def step(self, tick: int, received: Sample) -> Output:
+        return super().step(tick, received._replace(fresh=True))  # uses the held wave
+
+
+class DeclaresHoldButZeroes(Damper):
+    def __init__(self):
+        super().__init__()
+        self.ports = Ports(2, 2, (("tau", 2),), wave=2, loss_policy="hold", torque="tau")
+
+
+class PassesNaN(Damper):
+    def step(self, tick: int, received: Sample) -> Output:
+        tau = -0.5 * (received.value if received.fresh else np.zeros(2))
+        return Output(tau.copy(), Torque(tau))
+
+
+def test_a_correct_toy_block_passes():
+    check_block(Damper)
+
+
+@pytest.mark.parametrize(
+    ("block", "rule"),
+    [
+        (WrongWidth, "widths"),
+        (ReusesItsArray, "handed out"),
+        (Counter, "same bits"),
+        (IgnoresFresh, "stale tick"),
+        (DeclaresHoldButZeroes, "stale tick"),
+        (PassesNaN, "finite torque"),
+    ],
+)
+def test_the_checker_rejects_a_block_that_breaks_a_rule(block, rule):
+    with pytest.raises(ContractError, match=f"block contract, {rule}"):
+        check_block(block)
+
+
+def test_the_checker_rejects_an_inconsistent_declaration():
+    class NoWave(Damper):
+        def __init__(self):
+            self.ports = Ports(2, 2, (("tau", 2),), wave=0, loss_policy="zero", torque="tau")
+
+    with pytest.raises(ContractError, match="block contract, ports"):
+        check_block(NoWave)

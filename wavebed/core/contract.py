@@ -1,0 +1,208 @@
+"""The block contract checker: does a block keep the promises of its ports?
+
+In the spirit of Gymnasium's ``gymnasium/utils/env_checker.py``: one call,
+``check_block(make)``, steps fresh instances of a block (``make()`` returns
+one) with seeded Samples and raises :class:`ContractError` naming the first
+rule broken. Any :class:`~wavebed.core.ports.SideBlock` can be checked: the
+shipped robot and controller sides, or a block a user brings. The rules:
+
+1. **ports**: the declaration is consistent (the wave fits in the received
+   vector, the loss policy is known, the torque names a per-joint signal);
+2. **widths**: every Output's ``sent`` is a float64 vector of ``ports.sent``
+   floats and its ``signals`` a NamedTuple with the declared names, each of
+   its declared width (0: a scalar);
+3. **handed out, not lent**: arrays a block returned keep their bits after
+   later ticks (the signal log keeps references, core/signals.py), and the
+   received vectors are never changed (the playout buffer keeps them);
+4. **the same inputs give the same bits**: two fresh instances fed the same
+   Samples return byte-identical outputs, tick after tick;
+5. **a stale tick takes the loss path** (fresh=False after samples came):
+   under ``zero`` (and ``passive_hold`` with no unused energy delivered) the
+   held wave never reaches the outputs; under ``hold`` the tick gives the
+   sent vector and per-joint signals a fresh tick with the same value would
+   (scalar signals such as a ``fresh`` flag may tell the two apart);
+6. **a non-finite input never yields a non-finite plant torque**: NaN or ±inf
+   in a fresh or held sample leaves the ``ports.torque`` signal finite.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import numpy as np
+
+from wavebed.core.ports import Output, Ports, Sample, SideBlock
+from wavebed.core.scenario import LOSS_POLICIES
+
+SCALE = 0.05  # size of the checker's random inputs (rad/s, N·m, wave units)
+WARM_TICKS = 5  # fresh ticks before a stale one (the loss path acts once armed)
+
+
+class ContractError(AssertionError):
+    """A block broke a rule of its ports; the message names the rule and the tick."""
+
+
+def check_block(make: Callable[[], SideBlock], ticks: int = 64, seed: int = 0) -> None:
+    """Run every rule on fresh instances of ``make()``; ContractError on the first broken."""
+    ports = make().ports
+    check_ports(ports)
+    inputs = list(random_samples(ports, ticks, seed))
+    first = run(make(), inputs)
+    check_widths(ports, first)
+    check_handed_out(make(), inputs)
+    check_same_bits(first, run(make(), inputs))
+    check_stale_takes_loss_path(make, ports, seed)
+    if ports.torque is not None:
+        check_finite_torque(make, ports, seed)
+
+
+def check_ports(ports: Ports) -> None:
+    """Rule 1: the declaration itself."""
+    names = ports.names
+    _require(len(set(names)) == len(names), "ports", f"signal names repeat: {names}")
+    _require(0 <= ports.wave <= ports.received, "ports", f"wave {ports.wave} not in received")
+    _require(ports.loss_policy in LOSS_POLICIES, "ports", f"loss policy {ports.loss_policy!r}")
+    _require(
+        ports.loss_policy == "hold" or ports.wave > 0,
+        "ports",
+        f"loss policy {ports.loss_policy!r} without a wave part",
+    )
+    if ports.torque is not None:
+        _require(ports.widths().get(ports.torque, 0) > 0, "ports", f"torque {ports.torque!r}")
+
+
+def check_widths(ports: Ports, outputs: list[Output]) -> None:
+    """Rule 2: what comes out has the declared shapes."""
+    for k, out in enumerate(outputs):
+        _require(isinstance(out, Output), "widths", f"tick {k}: step returned {type(out)}")
+        _require(_is_vector(out.sent, ports.sent), "widths", f"tick {k}: sent {_shape(out.sent)}")
+        fields = getattr(type(out.signals), "_fields", None)
+        _require(fields == ports.names, "widths", f"tick {k}: signals {fields} != {ports.names}")
+        for (name, width), value in zip(ports.signals, out.signals, strict=True):
+            ok = np.ndim(value) == 0 and _is_real(value) if width == 0 else _is_vector(value, width)
+            _require(ok, "widths", f"tick {k}: {name} is {_shape(value)}, declared {width}")
+
+
+def check_handed_out(block: SideBlock, inputs: list[Sample]) -> None:
+    """Rule 3: returned arrays and received vectors keep their bits."""
+    kept: list[tuple[str, Any, bytes]] = []
+    for k, sample in enumerate(inputs):
+        out = block.step(k, sample)
+        kept.append((f"tick {k}: received value", sample.value, sample.value.tobytes()))
+        kept.append((f"tick {k}: sent", out.sent, out.sent.tobytes()))
+        for name, value in zip(type(out.signals)._fields, out.signals, strict=True):
+            if isinstance(value, np.ndarray):
+                kept.append((f"tick {k}: signal {name}", value, value.tobytes()))
+    for where, array, bits in kept:
+        _require(array.tobytes() == bits, "handed out", f"{where} changed after it was handed on")
+
+
+def check_same_bits(first: list[Output], second: list[Output]) -> None:
+    """Rule 4: two fresh instances, the same inputs, the same bits."""
+    for k, (a, b) in enumerate(zip(first, second, strict=True)):
+        for name, x, y in _named_values(a, b):
+            _require(_bits(x) == _bits(y), "same bits", f"tick {k}: {name} differs between twins")
+
+
+def check_stale_takes_loss_path(make: Callable[[], SideBlock], ports: Ports, seed: int) -> None:
+    """Rule 5: after WARM_TICKS fresh ticks, one stale tick, on two twins."""
+    rng = np.random.default_rng(seed + 1)
+    history = [_fresh(rng, ports, k, unused=0.0) for k in range(WARM_TICKS)]
+    held = history[-1]
+    stale = held._replace(fresh=False)
+    if ports.loss_policy == "hold":
+        per_joint = tuple(name for name, width in ports.signals if width)
+        other, compare, what = held, ("sent", *per_joint), "a stale tick did not hold"
+    else:  # zero, passive_hold with an empty budget: the held wave is not used
+        wave = rng.normal(size=ports.wave) * SCALE
+        other = stale._replace(value=np.concatenate((wave, held.value[ports.wave :])))
+        compare, what = (), "the held wave of a stale tick reached the outputs"
+    outs = []
+    for last in (stale, other):
+        block = make()
+        for k, sample in enumerate(history):
+            block.step(k, sample)
+        outs.append(block.step(WARM_TICKS, last))
+    for name, x, y in _named_values(*outs):
+        if not compare or name in compare:
+            _require(np.array_equal(x, y), "stale tick", f"{what} ({name})")
+
+
+def check_finite_torque(make: Callable[[], SideBlock], ports: Ports, seed: int) -> None:
+    """Rule 6: NaN, +inf, −inf in fresh and held samples; the torque stays finite."""
+    rng = np.random.default_rng(seed + 2)
+    assert ports.torque is not None
+    index = ports.names.index(ports.torque)
+    for bad in (math.nan, math.inf, -math.inf):
+        for position in range(ports.received):
+            block = make()
+            for k, sample in enumerate(_poisoned(rng, ports, bad, position)):
+                with np.errstate(invalid="ignore", over="ignore"):  # the inputs are bad on purpose
+                    torque = block.step(k, sample).signals[index]
+                _require(
+                    bool(np.all(np.isfinite(torque))),
+                    "finite torque",
+                    f"tick {k}: {bad} at received[{position}] gave {ports.torque} = {torque}",
+                )
+
+
+def run(block: SideBlock, inputs: list[Sample]) -> list[Output]:
+    """Step ``block`` over ``inputs`` (tick k gets inputs[k]); the outputs."""
+    return [block.step(k, sample) for k, sample in enumerate(inputs)]
+
+
+def random_samples(ports: Ports, ticks: int, seed: int) -> Iterator[Sample]:
+    """Samples as a playout buffer hands them out: zeros until the first one
+    (2 ticks), then fresh (3 in 4, some with unused energy) or stale (held)."""
+    rng = np.random.default_rng(seed)
+    current = Sample(np.zeros(ports.received), False, 0.0, -1)
+    for k in range(ticks):
+        if k >= 2 and rng.random() < 0.75:
+            unused = float(rng.uniform(0.0, 1e-3)) if ports.wave and rng.random() < 0.3 else 0.0
+            current = _fresh(rng, ports, k, unused)
+            yield current
+        else:
+            yield current._replace(value=current.value.copy(), fresh=False, unused_energy=0.0)
+
+
+def _poisoned(rng: np.random.Generator, ports: Ports, bad: float, position: int) -> list[Sample]:
+    """Fresh finite ticks, a fresh tick with ``bad`` at ``position``, three stale
+    ticks holding it, then a fresh finite tick again."""
+    samples = [_fresh(rng, ports, k, 0.0) for k in range(WARM_TICKS)]
+    value = rng.normal(size=ports.received) * SCALE
+    value[position] = bad
+    poisoned = Sample(value, True, 0.0, WARM_TICKS)
+    samples += [poisoned] + [poisoned._replace(fresh=False)] * 3
+    return [*samples, _fresh(rng, ports, len(samples) + 1, 0.0)]
+
+
+def _fresh(rng: np.random.Generator, ports: Ports, k: int, unused: float) -> Sample:
+    return Sample(rng.normal(size=ports.received) * SCALE, True, unused, max(k - 1, 0))
+
+
+def _named_values(a: Output, b: Output) -> Iterator[tuple[str, Any, Any]]:
+    yield "sent", a.sent, b.sent
+    yield from zip(type(a.signals)._fields, a.signals, b.signals, strict=True)
+
+
+def _bits(value: Any) -> bytes:
+    return np.asarray(value, dtype=float).tobytes()
+
+
+def _is_vector(value: Any, width: int) -> bool:
+    return isinstance(value, np.ndarray) and value.shape == (width,) and value.dtype == np.float64
+
+
+def _is_real(value: Any) -> bool:
+    return isinstance(value, float | np.floating) and not isinstance(value, bool)
+
+
+def _shape(value: Any) -> str:
+    return f"{type(value).__name__} of shape {np.shape(value)}"
+
+
+def _require(ok: bool, rule: str, detail: str) -> None:
+    if not ok:
+        raise ContractError(f"block contract, {rule}: {detail}")
