@@ -50,10 +50,15 @@ class FeedbackControllerSignals(NamedTuple):
 class ControllerSide:
     """The controller side block (a SideBlock, wavebed/core/ports.py).
 
-    Ports: in ``uplink`` (v1(t − T1), then q(t − T1) for position feedback,
-    or q̇(t − T1) for direct); out ``downlink`` (z2, or yc for direct: n
-    floats) and the tick's :class:`ControllerSignals` (or
-    :class:`FeedbackControllerSignals` for position feedback).
+        received: uplink (n, or 2n) ──► [ ControllerSide ] ──► sent: downlink (n)
+                                               └──► signals: ControllerSignals
+
+    received: v1(t − T1), then q(t − T1) for position feedback, or q̇(t − T1)
+    for direct. sent: z2, or yc for direct. Each tick: v2 = d1·v1(t − T1)
+    (21); w = K2·(xc − qd) (3) or K2·(q(t − T1) − qd) (24); from (4) with
+    yc = K1·uc + w: uc = (√(2b)·v2 − w)/(K1 + b), z2 = (yc − b·uc)/√(2b);
+    then ẋc = uc (forward Euler). Signals: :class:`ControllerSignals`, or
+    :class:`FeedbackControllerSignals` for position feedback.
     """
 
     def __init__(self, resolved: ResolvedScenario):

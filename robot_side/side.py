@@ -53,9 +53,14 @@ SCALARS = ("kinetic_energy", "fresh", "safe_mode")
 class RobotSide:
     """The robot side block (a SideBlock, wavebed/core/ports.py).
 
-    Ports: in ``downlink`` (z2(t − T2), or yc(t − T2) for direct: n floats);
-    out ``uplink`` (v1, then q for position feedback, or q̇ for direct) and
-    the :class:`RobotSignals` of the tick; ``tau_motor`` reaches the plant.
+        received: downlink (n) ──► [ RobotSide ] ──► sent: uplink (n, or 2n)
+                                         └──► signals: RobotSignals
+
+    received: z2(t − T2), or yc(t − T2) for direct. sent: v1, then q for
+    position feedback (Fig. 5), or q̇ for direct. Each tick, from the state
+    (q, q̇) at t_k: z1 = d2·z2(t − T2) (21), τs = √(2b)·z1 + b·q̇ and
+    v1 = z1 + √(2b)·q̇ (4) (direct: τs = yc(t − T2)), then the plant (34)
+    advances one period under τ = sat(g_c(q) − τs) + τe (``tau_motor`` + τe).
     """
 
     def __init__(self, resolved: ResolvedScenario, model: pin.Model):

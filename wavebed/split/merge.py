@@ -35,9 +35,8 @@ def merge_if_complete(out: Path, scenario: Scenario) -> dict[str, Any] | None:
     ended_by = EndedBy(next((e for e in ended if e != "finished"), "finished"))
     wall = max(reports[r].get("wall_time_s", 0.0) for r in ("robot", "controller"))
     resolved = resolve(scenario, robot["q"].shape[1])  # the joints the robot logged
-    raw = RawRun(
-        signals, rows, ended_by == "diverged", wall, ended_by, resolved, split_network(reports)
-    )
+    diverged = ended_by == EndedBy.DIVERGED
+    raw = RawRun(signals, rows, diverged, wall, ended_by, resolved, split_network(reports))
     return write_run(out, raw, extra={"split": reports})
 
 
