@@ -23,6 +23,11 @@ shipped robot and controller sides, or a block a user brings. The rules:
    (scalar signals such as a ``fresh`` flag may tell the two apart);
 6. **a non-finite input never yields a non-finite plant torque**: NaN or ±inf
    in a fresh or held sample leaves the ``ports.torque`` signal finite.
+
+Usage, e.g. in a test of your own block::
+
+    from wavebed.core.contract import check_block
+    check_block(lambda: MyRobotSide(resolved, model))  # raises ContractError
 """
 
 from __future__ import annotations
@@ -49,8 +54,10 @@ def check_block(make: Callable[[], SideBlock], ticks: int = 64, seed: int = 0) -
     ports = make().ports
     check_ports(ports)
     inputs = list(random_samples(ports, ticks, seed))
-    first = run(make(), inputs)
+    block = make()
+    first = run(block, inputs)
     check_widths(ports, first)
+    _require(isinstance(block.diverged(math.inf), bool), "widths", "diverged() is not a bool")
     check_handed_out(make(), inputs)
     check_same_bits(first, run(make(), inputs))
     check_stale_takes_loss_path(make, ports, seed)
