@@ -131,16 +131,18 @@ def test_halves_in_two_folders_merge_as_in_one_folder(tmp_path):
 
 
 def test_a_child_failing_on_bad_input_ends_wavebed_run_at_once_with_its_error(tmp_path):
-    bad = tmp_path / "bad.urdf"
-    bad.write_text("not a robot")  # valid scenario for the launcher; the sides cannot load it
+    # the launcher checks the scenario, the URDF and that the Zenoh config file exists
+    # before any child starts; only a child's Zenoh session can find the config bad
+    bad = tmp_path / "bad.json5"
+    bad.write_text('{ mode: "nonsense" }')
     out = tmp_path / "out"
     began = time.monotonic()
-    done = run_cli("run", str(SCENARIO), "--out", str(out), "--set", f"robot.urdf={bad}")
+    done = run_cli("run", str(SCENARIO), "--out", str(out), "--zenoh-config", str(bad))
     ended = time.time()
     assert done.returncode == 2, done.stdout + done.stderr
     failed = re.search(r"wavebed run: (\w+) failed \(exit 2\)", done.stderr)
     assert failed, done.stderr
-    assert f"robot.urdf: cannot read {bad}" in done.stderr  # its error, not only in its log
+    assert f"Zenoh config {bad}: unknown variant `nonsense`" in done.stderr  # not only in its log
     # the failed child's last write is its exit; the run ended ~at once, not after the
     # 30 s the proxy waits for a side to join (--peer-timeout)
     exited = (out / f"{failed.group(1)}.log").stat().st_mtime

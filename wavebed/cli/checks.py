@@ -158,11 +158,11 @@ def check_run(scenario: Scenario) -> None:
     counts, the delays against t_end and the memory of the run (ScenarioError)."""
     from controller_side.side import ControllerSide
     from netem.delay import scenario_delay
-    from robot_side.robots import load_model
+    from robot_side.robots import load_resolved
     from robot_side.side import RobotSide
 
-    model = load_model(scenario.robot.urdf)
-    robot, controller = RobotSide(scenario, model), ControllerSide(scenario, model.nv)
+    model, resolved = load_resolved(scenario)  # also checks the joint counts
+    robot, controller = RobotSide(resolved, model), ControllerSide(resolved)
     for channel in ("T1", "T2"):
         scenario_delay(scenario, channel)
-    check_run_memory(scenario.steps, scenario.dt, robot.widths(), controller.widths())
+    check_run_memory(scenario.steps, scenario.dt, robot.ports.widths(), controller.ports.widths())

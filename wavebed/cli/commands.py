@@ -274,6 +274,7 @@ def _load_run(args: argparse.Namespace) -> tuple[Scenario, Path]:
 
 def _sim(args: argparse.Namespace) -> int:
     from wavebed.analysis.results import human_summary, write_run
+    from wavebed.core.run import EndedBy
     from wavebed.inprocess import simulate
 
     scenario, out = _load_run(args)
@@ -281,16 +282,16 @@ def _sim(args: argparse.Namespace) -> int:
     raw = simulate(scenario, progress=_progress if show else None)
     if show:
         print(file=sys.stderr)
-    summary = write_run(out, scenario, raw, figure=not args.no_figure)
+    summary = write_run(out, raw, figure=not args.no_figure)
     if args.rerun != "off":
         from wavebed.cli.launch import default_run_name
         from wavebed.recording import log_sim
 
-        log_sim(args.rerun, default_run_name(scenario), scenario, raw.model, out)
+        log_sim(args.rerun, default_run_name(scenario), raw.resolved, out)
     if not args.quiet:
         print(human_summary(summary))
         print(f"  results in {out}/")
-    return exits.INTERRUPTED if raw.ended_by == "interrupted" else exits.COMPLETE
+    return exits.INTERRUPTED if raw.ended_by == EndedBy.INTERRUPTED else exits.COMPLETE
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -336,12 +337,12 @@ def _progress(tick: int, steps: int) -> None:
 
 
 def _check(args: argparse.Namespace) -> int:
-    from robot_side.robots import load_model
+    from robot_side.robots import load_resolved
     from wavebed.analysis.check import render
     from wavebed.core.scenario_load import load_scenario
 
-    scenario = load_scenario(args.scenario, args.overrides)
-    print(render(scenario, load_model(scenario.robot.urdf).nv))
+    _, resolved = load_resolved(load_scenario(args.scenario, args.overrides))
+    print(render(resolved))
     return 0
 
 

@@ -23,9 +23,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
-from wavebed.core.schema import NO_LIMIT, ScenarioError
+from wavebed.core.schema import NO_LIMIT
 
 ARCHITECTURES = ("direct", "scattering", "scattering_gains", "position_feedback")
 DELAY_KINDS = ("constant", "sinusoid", "trace", "random", "paper37", "paper38")
@@ -223,14 +221,3 @@ class Scenario:
     def to_dict(self) -> dict[str, Any]:
         """The scenario as plain data (for summary.json)."""
         return dataclasses.asdict(self)
-
-
-def joint_vector(values: tuple[float, ...], n: int, key: str, default: float = 0.0) -> np.ndarray:
-    """A per-joint vector from a config tuple (empty → default; 1 value → all joints)."""
-    if len(values) == 0:
-        return np.full(n, default)
-    if len(values) == 1:
-        return np.full(n, values[0])
-    if len(values) != n:
-        raise ScenarioError(f"{key}: expected {n} values (one per joint), got {len(values)}")
-    return np.array(values, dtype=float)

@@ -8,32 +8,32 @@ after a split run's merge, the storage function and its terms.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from netem.delay import CHANNELS
 from netem.packet_log import TickLog
+from wavebed.core.resolved import ResolvedScenario
 from wavebed.core.scenario import Scenario
 from wavebed.recording.packets import send_tick_log
 from wavebed.recording.sinks import close, open_stream, send_scalars
 
-if TYPE_CHECKING:
-    import pinocchio as pin
 
-
-def log_sim(sink: str, run: str, scenario: Scenario, model: pin.Model, out: Path) -> None:
+def log_sim(sink: str, run: str, resolved: ResolvedScenario, out: Path) -> None:
     """``wavebed sim``: the whole run from ``out/signals.npz``, in column batches."""
     rec = open_stream(sink, run, out / "run.rrd")
     if rec is None:
         return
+    from robot_side.robots import load_model
     from wavebed.recording import view
+
+    scenario, model = resolved.scenario, load_model(resolved.scenario.robot.urdf)  # the 3D arm
 
     with np.load(out / "signals.npz") as data:
         sig = {k: data[k] for k in data.files}
     rows = len(sig["t"])
-    arm = view.send_layout(rec, scenario, model)
-    cols = view.robot_columns(sig, sig["kinetic_energy"]) | view.controller_columns(sig, scenario)
+    arm = view.send_layout(rec, resolved, model)
+    cols = view.robot_columns(sig) | view.controller_columns(sig, resolved)
     send_scalars(rec, np.arange(rows), scenario.dt, cols | view.analysis_columns(sig))
     for channel in CHANNELS:
         send_tick_log(rec, scenario, channel, TickLog.from_signals(sig, channel))

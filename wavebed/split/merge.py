@@ -35,8 +35,8 @@ import numpy as np
 
 from netem.delay import CHANNELS, scenario_delay
 from netem.packet_log import PacketLog, TickLog, read_logs
-from robot_side.robots import load_model
 from wavebed.analysis.results import write_run
+from wavebed.core.resolved import resolve
 from wavebed.core.run import EndedBy, RawRun, effective_delay
 from wavebed.core.scenario import Scenario
 from wavebed.core.scenario_load import scenario_from_dict
@@ -161,7 +161,7 @@ def write_session(out: Path, session: Session, figure: bool = True) -> dict[str,
     log = session.netem.folder / "netem.npz" if session.netem is not None else None
     raw = raw_run(scenario, robot, controller, reports, merged_ended_by(session), log)
     extra = {**summary_fields(session, scenario), "split": reports}
-    return write_run(out, scenario, raw, figure=figure, extra=extra)
+    return write_run(out, raw, figure=figure, extra=extra)
 
 
 def session_scenario(session: Session) -> Scenario:
@@ -200,8 +200,8 @@ def raw_run(
         signals |= TickLog.of(log, rows).signals(channel)
     wall = max(reports[r].get("wall_time_s", 0.0) for r in SIDES)
     diverged = ended_by == EndedBy.DIVERGED
-    model = load_model(scenario.robot.urdf)
-    return RawRun(signals, rows, diverged, wall, ended_by, model, split_network(reports))
+    resolved = resolve(scenario, robot["q"].shape[1])  # the joints the robot logged
+    return RawRun(signals, rows, diverged, wall, ended_by, resolved, split_network(reports))
 
 
 def merged_ended_by(session: Session) -> EndedBy:
