@@ -2,6 +2,7 @@
 
 wavebed sim SCENARIO.toml [--out DIR] [--set KEY=VALUE ...]
 wavebed check SCENARIO.toml [--set KEY=VALUE ...]
+wavebed rtcheck [SCENARIO.toml] [--seconds 10] [--json FILE]
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from wavebed.cli import realtime as realtime_cli
 from wavebed.core.schema import ScenarioError
 from wavebed.split.session import DEFAULT_ENDPOINT
 
@@ -22,6 +24,7 @@ examples:
       --set controller.K2=0.4 --set controller.qd=[0.1]   (one value: every joint)
   wavebed run scenarios/paper_fig9.toml --mode realtime
   wavebed check scenarios/paper_fig8.toml
+  wavebed rtcheck scenarios/paper_fig9.toml --seconds 10
 """
 
 
@@ -72,6 +75,7 @@ def build_parser() -> argparse.ArgumentParser:
     from wavebed.cli import research as research_cli
 
     research_cli.add_commands(sub, _scenario_args)
+    realtime_cli.add_rtcheck(sub)
     return parser
 
 
@@ -129,12 +133,8 @@ def _node_args(parser: argparse.ArgumentParser, endpoints: bool) -> None:
     parser.add_argument(
         "--peer-timeout", type=float, default=30.0, help="s to wait for the peers (default 30)"
     )
-    parser.add_argument(
-        "--margin",
-        type=float,
-        default=0.005,
-        help="real time: s before its release tick that netem forwards a packet (default 0.005)",
-    )
+    parser.add_argument("--margin", type=float, help=realtime_cli.MARGIN_HELP)
+    realtime_cli.add_realtime_args(parser, "--cpu" if endpoints else "--cpus")
     parser.add_argument("--quiet", action="store_true", help="no status lines")
     if endpoints:
         parser.add_argument(
@@ -154,6 +154,7 @@ def _node_args(parser: argparse.ArgumentParser, endpoints: bool) -> None:
 
 
 def _node_options(args: argparse.Namespace, scenario, default_run: str):
+    from wavebed.split.margin import default_margin
     from wavebed.split.session import NodeOptions
 
     listen = tuple(getattr(args, "listen", ()) or ())
@@ -170,10 +171,11 @@ def _node_options(args: argparse.Namespace, scenario, default_run: str):
         zenoh_config=args.zenoh_config,
         out=args.out or Path("results") / scenario.name,
         peer_timeout=args.peer_timeout,
-        margin=args.margin,
+        margin=default_margin(scenario) if args.margin is None else args.margin,
         status=not args.quiet,
         merge=not getattr(args, "no_merge", False),
         rerun=args.rerun,
+        realtime=realtime_cli.realtime_options(args),
     )
 
 
@@ -190,6 +192,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             from wavebed.recording.record import view
 
             return view(args.path)
+        if args.command == "rtcheck":
+            return realtime_cli.rtcheck(args)
         if args.command in ("sweep", "compare", "bench"):
             from wavebed.cli import research as research_cli
 
@@ -230,7 +234,7 @@ def _run(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario, args.overrides)
     options = _node_options(args, scenario, default_run_name(scenario))
-    code = run_split(args.scenario, args.overrides, options)
+    code = run_split(args.scenario, args.overrides, options, args.cpus)
     summary_path = options.out / "summary.json"
     if summary_path.exists() and not args.quiet:
         import json

@@ -21,8 +21,8 @@ from pathlib import Path
 from wavebed.core.scenario import Scenario, load_scenario
 from wavebed.core.schema import ScenarioError
 from wavebed.recording import record as recording
-from wavebed.split.clock import raise_priority
 from wavebed.split.merge import merge_if_complete
+from wavebed.split.realtime import apply_scheduling
 from wavebed.split.session import NodeOptions, PeerTimeout, Stop, install_stop_handlers, say
 from wavebed.transport.base import free_port
 
@@ -34,11 +34,12 @@ def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
     from wavebed.split.session import inbox, join, open_transport
 
     install_stop_handlers()
-    if options.mode == "realtime":
-        raise_priority()  # before Zenoh starts its threads, so they inherit it
+    scheduling = None
+    if options.mode == "realtime":  # before Zenoh starts its threads, so they inherit it
+        scheduling = apply_scheduling(options.realtime, role, log=say)
     with open_transport(options) as transport:
         if role == "netem":
-            return _run_proxy(scenario, options, transport)
+            return _run_proxy(scenario, options, transport, scheduling)
         from wavebed.split.side_runtime import SideNode
 
         builder = _builder(role)
@@ -46,6 +47,7 @@ def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
 
         block, width, status = builder(scenario, load_model(scenario.robot.urdf).nv)
         node = SideNode(role, block, scenario, options, width, status)
+        node.scheduling = scheduling
         node.recorder = recording.side_recorder(role, scenario, options)
         subscription = transport.subscribe(inbox(options.run, role))
         try:
@@ -77,10 +79,10 @@ def _builder(role: str):
     return build
 
 
-def _run_proxy(scenario: Scenario, options: NodeOptions, transport) -> int:
+def _run_proxy(scenario: Scenario, options: NodeOptions, transport, scheduling=None) -> int:
     from wavebed.split.proxy import DELAY_OF, Proxy
 
-    proxy = Proxy(scenario, options)
+    proxy = Proxy(scenario, options, scheduling=scheduling)
     recorder = recording.proxy_recorder(proxy, scenario, options, DELAY_OF)
     code = 0
     try:
@@ -97,8 +99,14 @@ def _run_proxy(scenario: Scenario, options: NodeOptions, transport) -> int:
     return code
 
 
-def run_split(scenario_path: Path, overrides: list[str], options: NodeOptions) -> int:
-    """``wavebed run``: netem, robot and controller as three processes."""
+def run_split(
+    scenario_path: Path,
+    overrides: list[str],
+    options: NodeOptions,
+    cpus: dict[str, int] | None = None,
+) -> int:
+    """``wavebed run``: netem, robot and controller as three processes (``cpus``: each
+    role's CPU in real time)."""
     out = options.out
     out.mkdir(parents=True, exist_ok=True)
     for stale in ("robot.npz", "controller.npz", "robot.json", "controller.json", "netem.json"):
@@ -107,6 +115,8 @@ def run_split(scenario_path: Path, overrides: list[str], options: NodeOptions) -
     common = [str(scenario_path), "--run", options.run, "--out", str(out), "--mode", options.mode]
     common += [f"--set={o}" for o in overrides]
     common += ["--peer-timeout", str(options.peer_timeout), "--margin", str(options.margin)]
+    rt = options.realtime
+    common += ["--rt", rt.policy, "--rt-priority", str(rt.priority), "--spin", str(rt.spin)]
     if options.zenoh_config:
         common += ["--zenoh-config", options.zenoh_config]
     roles = {
@@ -121,6 +131,8 @@ def run_split(scenario_path: Path, overrides: list[str], options: NodeOptions) -
             log = open(out / f"{role}.log", "w")  # noqa: SIM115 (closed with the child)
             cmd = [sys.executable, "-m", "wavebed.cli", role, *common, *extra]
             cmd += ["--no-merge", "--rerun", sinks[role]]
+            if cpus:
+                cmd += ["--cpu", str(cpus[role])]
             if not options.status:
                 cmd.append("--quiet")
             children[role] = (subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), log)

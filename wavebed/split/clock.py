@@ -2,8 +2,11 @@
 
 The epoch is agreed in wall time (``time.time()``, shared by every process
 on a host) and mapped once onto ``time.perf_counter()`` for the waits. A
-wait sleeps until shortly before the deadline and spins the rest, which
-holds 1 kHz ticks to a few tens of µs on an idle core.
+wait sleeps until ``spin`` s before the deadline and spins the rest, which
+holds 1 kHz ticks to a few tens of µs on an idle core. The spin is a
+parameter (``--spin``): under SCHED_FIFO a sleeping wake-up is already
+precise, and spinning processes at real-time priority take the cores from
+everything else (wavebed.split.realtime, DESIGN §4).
 """
 
 from __future__ import annotations
@@ -13,14 +16,19 @@ import gc
 import time
 from collections.abc import Iterator
 
-SPIN_S = 300e-6  # spin (do not sleep) for the last 300 µs before a deadline
+SPIN_S = 300e-6  # default: spin (do not sleep) for the last 300 µs before a deadline
 
 
 class TickClock:
-    """Ports: ``wait(k)`` blocks until tick k is due; returns its lateness (s)."""
+    """Ports: ``wait(k)`` blocks until tick k is due; returns its lateness (s).
 
-    def __init__(self, epoch_wall: float, dt: float):
+    epoch_wall: wall time (s, ``time.time()``) of tick 0; dt: tick period (s);
+    spin: s before each deadline to stop sleeping and spin (0: sleep only).
+    """
+
+    def __init__(self, epoch_wall: float, dt: float, spin: float = SPIN_S):
         self.dt = dt
+        self.spin = spin
         self.epoch = time.perf_counter() + (epoch_wall - time.time())
 
     def deadline(self, tick: int) -> float:
@@ -29,8 +37,8 @@ class TickClock:
     def wait(self, tick: int) -> float:
         due = self.epoch + tick * self.dt
         now = time.perf_counter()
-        if due - now > SPIN_S:
-            time.sleep(due - now - SPIN_S)
+        if due - now > self.spin:
+            time.sleep(due - now - self.spin)
         while (now := time.perf_counter()) < due:
             pass
         return now - due
@@ -53,15 +61,3 @@ def no_gc_pauses() -> Iterator[None]:
     finally:
         gc.enable()
         gc.unfreeze()
-
-
-def raise_priority(niceness: int = -10) -> bool:
-    """Real time: run before ordinary processes (needs root or CAP_SYS_NICE;
-    without it the node runs at normal priority). True if it took effect."""
-    import os
-
-    try:
-        os.nice(niceness)
-    except (OSError, PermissionError):
-        return False
-    return True

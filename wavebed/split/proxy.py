@@ -84,6 +84,7 @@ class Proxy:
     ended: set[str] = field(default_factory=set)
     rejected: wire.RejectCounter = field(default_factory=wire.RejectCounter)
     epoch: float = 0.0
+    scheduling: dict[str, Any] | None = None  # real time: what took effect (set by run_node)
 
     def __post_init__(self) -> None:
         self.directions = {
@@ -268,7 +269,7 @@ class Proxy:
 
     # -- reporting -----------------------------------------------------------
     def report(self) -> dict[str, Any]:
-        return {
+        report: dict[str, Any] = {
             "role": "netem",
             "run": self.options.run,
             "mode": self.options.mode,
@@ -282,6 +283,9 @@ class Proxy:
                 for role, d in self.directions.items()
             },
         }
+        if self.options.mode == "realtime":
+            report |= {"margin_s": self.options.margin, "scheduling": self.scheduling}
+        return report
 
     def save(self) -> dict[str, Any]:
         self.options.out.mkdir(parents=True, exist_ok=True)

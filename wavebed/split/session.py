@@ -25,6 +25,7 @@ import numpy as np
 
 from wavebed.core.run import run_hex, run_id_from_name
 from wavebed.split import wire
+from wavebed.split.realtime import RealtimeOptions
 from wavebed.split.wire import Channel, Flag, Frame
 
 ROLES = ("robot", "controller")
@@ -54,6 +55,7 @@ class NodeOptions:
     = START + start_delay. status: print a status line once a second.
     merge: when both sides' parts are in ``out``, the side that ends last
     writes the merged result (two-terminal runs; ``wavebed run`` merges itself).
+    realtime: real time, how the node is scheduled (wavebed.split.realtime).
     """
 
     mode: str = "virtual"
@@ -68,6 +70,7 @@ class NodeOptions:
     status: bool = True
     merge: bool = True  # a side merges both parts into the run's results when it ends last
     rerun: str = "off"  # Rerun sink: off | spawn | connect[=URL] | save[=PATH] (wavebed.recording)
+    realtime: RealtimeOptions = field(default_factory=RealtimeOptions)
 
     @property
     def run_id(self) -> int:

@@ -61,6 +61,7 @@ class SideNode:
     """Runs one side block against the proxy; ``run()`` returns how it ended."""
 
     recorder: Any = None  # a wavebed.recording.SideRecorder when Rerun is on (set by run_node)
+    scheduling: dict[str, Any] | None = None  # real time: what took effect (set by run_node)
 
     def __init__(
         self, role: str, block, scenario: Scenario, options: NodeOptions, in_width: int, status=None
@@ -210,7 +211,7 @@ class SideNode:
 
     def run_realtime(self, transport, subscription, start: Start) -> None:
         """Tick k at epoch + k·dt: drain the inbox, step, publish at once."""
-        clock = TickClock(start.epoch, self.scenario.dt)
+        clock = TickClock(start.epoch, self.scenario.dt, self.options.realtime.spin)
         self.last_rx = time.monotonic() + max(0.0, start.epoch - time.time())
         k = 0
         while k < self.stop_at:
@@ -306,6 +307,7 @@ class SideNode:
         }
         if self.options.mode == "realtime":
             report["timing"] = timing_report(self.lateness[:rows], self.scenario.dt)
+            report["scheduling"] = self.scheduling
         return report
 
 

@@ -1,0 +1,205 @@
+"""Real-time scheduling of a node, where the system allows it (DESIGN §4).
+
+A real-time node (robot, controller, netem) and ``wavebed rtcheck`` call
+:func:`apply_scheduling` once at start, before Zenoh starts its threads, so
+the threads inherit what it sets (glibc creates threads with
+PTHREAD_INHERIT_SCHED, and ``mlockall(MCL_FUTURE)`` covers their stacks):
+
+1. SCHED_FIFO at ``priority``, capped by ``RLIMIT_RTPRIO`` unless the
+   process has CAP_SYS_NICE (root has);
+2. ``mlockall(MCL_CURRENT | MCL_FUTURE)``: no page fault, and no page
+   swapped out, inside the tick loop. Only with CAP_IPC_LOCK or an unlimited
+   ``RLIMIT_MEMLOCK``: under a finite limit MCL_FUTURE would make every later
+   allocation past the limit fail;
+3. timer slack 1 µs (``prctl(PR_SET_TIMERSLACK)``; the default 50 µs is
+   added to every sleep of a SCHED_OTHER thread);
+4. optionally, one CPU (``--cpu N``).
+
+Each step that is not permitted is skipped; the node says so in one line
+and runs on. :func:`apply_scheduling` returns what took effect, read back
+from the kernel: the ``"scheduling"`` dict of the node's report.
+
+Starvation: SCHED_FIFO threads run before every ordinary thread, kernel
+workers included, until they block. The nodes block in ``time.sleep`` and
+in ``recv``; the spin before each deadline (``spin``, TickClock) is the one
+busy wait, so it is a parameter here (bench/realtime_vs_rtcheck.py measures
+it against no spin). The kernel's RT throttling (sched_rt_runtime_us, 95 %
+by default) leaves the rest of the machine 5 % even if a node runs away.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import resource
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from wavebed.split.clock import SPIN_S
+
+POLICIES = ("auto", "off")
+DEFAULT_PRIORITY = 20  # SCHED_FIFO 1..99; below the kernel's threaded IRQs (50)
+TIMER_SLACK_NS = 1000
+MCL_CURRENT, MCL_FUTURE = 1, 2
+PR_SET_TIMERSLACK, PR_GET_TIMERSLACK = 29, 30
+CAP_IPC_LOCK, CAP_SYS_NICE = 14, 23
+
+
+@dataclass(frozen=True)
+class RealtimeOptions:
+    """How a real-time node asks to be scheduled; built once from the command line.
+
+    policy: ``auto`` (try each step, fall back where not permitted) or ``off``
+    (ordinary scheduling). priority: SCHED_FIFO priority, 1..99. cpu: the
+    one CPU to run on, or None (any). spin: s TickClock spins before each
+    deadline instead of sleeping.
+    """
+
+    policy: str = "auto"
+    priority: int = DEFAULT_PRIORITY
+    cpu: int | None = None
+    spin: float = SPIN_S
+
+
+def apply_scheduling(options: RealtimeOptions, who: str, log=print) -> dict[str, Any]:
+    """Apply ``options`` to this process; one ``log`` line if a step was not permitted.
+
+    Returns :func:`scheduling_state` plus ``requested`` and ``not_permitted``
+    (a list of "step: reason").
+    """
+    failures: list[str] = []
+    if options.policy == "auto":
+        for why in (_fifo(options.priority), _lock_memory(), _timer_slack()):
+            if why is not None:
+                failures.append(why)
+    if options.cpu is not None and (why := _pin_cpu(options.cpu)) is not None:
+        failures.append(why)
+    if failures:
+        log(f"{who}: real-time scheduling: not permitted: {'; '.join(failures)}; running on")
+    return {
+        "requested": _requested(options),
+        **scheduling_state(),
+        "spin_us": options.spin * 1e6,
+        "not_permitted": failures,
+    }
+
+
+def scheduling_state() -> dict[str, Any]:
+    """What this thread has now: policy, priority, memory lock, timer slack, CPUs."""
+    state: dict[str, Any] = {"policy": "unknown", "priority": 0}
+    if hasattr(os, "sched_getscheduler"):
+        names = {os.SCHED_OTHER: "SCHED_OTHER", os.SCHED_FIFO: "SCHED_FIFO"}
+        names |= {os.SCHED_RR: "SCHED_RR", os.SCHED_BATCH: "SCHED_BATCH"}
+        state["policy"] = names.get(os.sched_getscheduler(0), "other")
+        state["priority"] = os.sched_getparam(0).sched_priority
+    state["memory_locked_kib"] = _status_kib("VmLck")
+    state["timer_slack_ns"] = _prctl(PR_GET_TIMERSLACK)
+    if hasattr(os, "sched_getaffinity"):
+        state["cpus"] = sorted(os.sched_getaffinity(0))
+    return state
+
+
+def _requested(options: RealtimeOptions) -> str:
+    if options.policy == "off":
+        return "off"
+    cpu = "" if options.cpu is None else f", cpu {options.cpu}"
+    return f"SCHED_FIFO {options.priority}, mlockall, timer slack {TIMER_SLACK_NS} ns{cpu}"
+
+
+def _fifo(requested: int) -> str | None:
+    """SCHED_FIFO at the requested priority, or the highest RLIMIT_RTPRIO allows."""
+    if not hasattr(os, "sched_setscheduler"):
+        return "SCHED_FIFO: not supported on this system"
+    top = os.sched_get_priority_max(os.SCHED_FIFO)
+    priority = min(max(requested, 1), top)
+    if not _has_capability(CAP_SYS_NICE):
+        soft, _ = resource.getrlimit(resource.RLIMIT_RTPRIO)
+        if soft == 0:
+            return "SCHED_FIFO: RLIMIT_RTPRIO is 0 and no CAP_SYS_NICE"
+        if soft != resource.RLIM_INFINITY:
+            priority = min(priority, soft)
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except OSError as err:
+        return f"SCHED_FIFO {priority}: {err.strerror}"
+    return None
+
+
+def _lock_memory() -> str | None:
+    soft, _ = resource.getrlimit(resource.RLIMIT_MEMLOCK)
+    if soft != resource.RLIM_INFINITY and not _has_capability(CAP_IPC_LOCK):
+        return f"mlockall: RLIMIT_MEMLOCK is {soft // 1024} KiB and no CAP_IPC_LOCK"
+    libc = _libc()
+    if libc is None:
+        return "mlockall: no C library"
+    if libc.mlockall(MCL_CURRENT | MCL_FUTURE) != 0:
+        return f"mlockall: {os.strerror(ctypes.get_errno())}"
+    return None
+
+
+def _timer_slack() -> str | None:
+    libc = _libc()
+    if libc is None or libc.prctl(PR_SET_TIMERSLACK, TIMER_SLACK_NS, 0, 0, 0) != 0:
+        return "timer slack: prctl(PR_SET_TIMERSLACK) failed"
+    return None
+
+
+def _pin_cpu(cpu: int) -> str | None:
+    if not hasattr(os, "sched_setaffinity"):
+        return f"cpu {cpu}: affinity not supported on this system"
+    try:
+        os.sched_setaffinity(0, {cpu})
+    except (OSError, ValueError) as err:
+        allowed = sorted(os.sched_getaffinity(0))
+        return f"cpu {cpu}: {getattr(err, 'strerror', None) or err} (allowed: {allowed})"
+    return None
+
+
+def _libc():
+    try:
+        return ctypes.CDLL(None, use_errno=True)
+    except OSError:
+        return None
+
+
+def _prctl(option: int) -> int | None:
+    libc = _libc()
+    if libc is None or not hasattr(libc, "prctl"):
+        return None
+    value = libc.prctl(option, 0, 0, 0, 0)
+    return None if value < 0 else int(value)
+
+
+def _status_field(name: str) -> str | None:
+    """The first word of a /proc/self/status field (None where there is none)."""
+    try:
+        lines = Path("/proc/self/status").read_text().splitlines()
+    except OSError:
+        return None
+    for line in lines:
+        if line.startswith(f"{name}:") and len(line.split()) > 1:
+            return line.split()[1]
+    return None
+
+
+def _status_kib(name: str) -> int | None:
+    value = _status_field(name)
+    return int(value) if value is not None and value.isdigit() else None
+
+
+def _has_capability(bit: int) -> bool:
+    """Whether this process holds capability ``bit`` (CapEff of /proc/self/status)."""
+    value = _status_field("CapEff")
+    try:
+        return value is not None and bool(int(value, 16) >> bit & 1)
+    except ValueError:
+        return False
+
+
+def parse_cpus(text: str) -> dict[str, int]:
+    """``wavebed run --cpus R,C,N``: the CPU of robot, controller and netem."""
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != 3 or not all(p.isdigit() for p in parts):
+        raise ValueError(f"--cpus wants three CPU numbers ROBOT,CONTROLLER,NETEM, not {text!r}")
+    return dict(zip(("robot", "controller", "netem"), map(int, parts), strict=True))
