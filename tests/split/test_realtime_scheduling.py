@@ -1,0 +1,177 @@
+"""Real-time scheduling: requested, reported, and a one-line fallback where not permitted.
+
+Each case runs in its own interpreter (SCHED_FIFO and mlockall must not reach
+the test process). As root (this VM, CI) every step takes effect; as the
+unprivileged user ``nobody`` (``setpriv``) SCHED_FIFO and mlockall do not.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from tests.split.helpers import ROOT, load_signals, run_cli, sim
+from wavebed.cli.commands import build_parser
+from wavebed.core.scenario import load_scenario
+from wavebed.split.margin import default_margin
+
+ROOT_ONLY = pytest.mark.skipif(os.geteuid() != 0, reason="needs root (CAP_SYS_NICE)")
+NEEDS_SETPRIV = pytest.mark.skipif(
+    os.geteuid() != 0 or shutil.which("setpriv") is None or shutil.which("prlimit") is None,
+    reason="needs root, setpriv and prlimit to run a process unprivileged",
+)
+NOBODY = ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"]
+PROBE = """
+import json
+from wavebed.split.realtime import RealtimeOptions, apply_scheduling
+options = RealtimeOptions(**json.loads({options!r}))
+print(json.dumps(apply_scheduling(options, "probe")))
+"""
+
+
+def _probe(prefix: list[str] = (), **options) -> tuple[dict, list[str]]:
+    """(the report, the lines printed besides it) of apply_scheduling in a new process."""
+    done = subprocess.run(
+        [*prefix, sys.executable, "-c", PROBE.format(options=json.dumps(options))],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert done.returncode == 0, done.stderr
+    *said, report = done.stdout.strip().splitlines()
+    return json.loads(report), said + done.stderr.strip().splitlines()
+
+
+@ROOT_ONLY
+def test_as_root_fifo_locked_memory_and_the_cpu_take_effect_silently():
+    report, said = _probe(priority=30, cpu=0)
+    assert said == []
+    assert report["policy"] == "SCHED_FIFO" and report["priority"] == 30
+    assert report["memory_locked_kib"] > 0
+    assert report["cpus"] == [0]
+    assert report["not_permitted"] == []
+    # the kernel gives SCHED_FIFO threads no timer slack at all (reads back 0); else 1 µs
+    assert report["timer_slack_ns"] in (0, 1000)
+
+
+def test_rt_off_changes_nothing():
+    report, said = _probe(policy="off")
+    assert said == []
+    assert report["requested"] == "off"
+    assert report["policy"] == "SCHED_OTHER" and report["memory_locked_kib"] == 0
+
+
+@NEEDS_SETPRIV
+def test_unprivileged_falls_back_with_one_line_and_reports_what_took_effect():
+    report, said = _probe(NOBODY)
+    assert len(said) == 1, said
+    assert said[0].startswith("probe: real-time scheduling: not permitted: SCHED_FIFO")
+    assert "mlockall" in said[0]
+    assert report["policy"] == "SCHED_OTHER" and report["memory_locked_kib"] == 0
+    assert report["timer_slack_ns"] == 1000  # needs no privilege: took effect
+    assert [why.split(":")[0] for why in report["not_permitted"]] == ["SCHED_FIFO", "mlockall"]
+
+
+def _can_set_rtprio() -> bool:
+    """Raising RLIMIT_RTPRIO above its hard limit needs CAP_SYS_RESOURCE (not in every
+    container: this VM's hard limit is 0 and it lacks the capability)."""
+    if shutil.which("prlimit") is None:
+        return False
+    return subprocess.run(["prlimit", "--rtprio=5", "true"], capture_output=True).returncode == 0
+
+
+@NEEDS_SETPRIV
+@pytest.mark.skipif(not _can_set_rtprio(), reason="cannot raise RLIMIT_RTPRIO here")
+def test_priority_is_capped_by_rlimit_rtprio():
+    report, said = _probe(["prlimit", "--rtprio=5", *NOBODY], priority=20)
+    assert report["policy"] == "SCHED_FIFO" and report["priority"] == 5
+    assert len(said) == 1 and "SCHED_FIFO" not in said[0]  # only mlockall fell back
+
+
+@NEEDS_SETPRIV
+def test_an_unprivileged_node_says_so_in_one_line_and_runs_on(tmp_path):
+    """The robot node alone, as nobody: one scheduling line, then it waits for netem."""
+    out = tmp_path / "out"
+    out.mkdir()
+    os.chmod(tmp_path, 0o777)
+    os.chmod(out, 0o777)
+    scenario = str(ROOT / "scenarios" / "paper_fig9.toml")
+    args = ["robot", scenario, "--mode", "realtime", "--peer-timeout", "1", "--out", str(out)]
+    args += ["--connect", "tcp/127.0.0.1:9"]  # nobody listens: the node times out
+    done = subprocess.run(
+        [*NOBODY, sys.executable, "-m", "wavebed.cli", *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    lines = (done.stdout + done.stderr).splitlines()
+    scheduling = [line for line in lines if "real-time scheduling" in line]
+    assert len(scheduling) == 1, lines
+    assert scheduling[0].startswith("robot: real-time scheduling: not permitted: SCHED_FIFO")
+    assert done.returncode == 1 and any("did not join" in line for line in lines), lines
+
+
+@ROOT_ONLY
+def test_a_realtime_run_reports_fifo_everywhere_and_uses_the_default_margin(tmp_path):
+    """`wavebed run --mode realtime` with the default options (and each node on its CPU),
+    2 s of paper_fig9."""
+    scenario_path = ROOT / "scenarios" / "paper_fig9.toml"
+    overrides = ["--set", "t_end=2"]
+    done = run_cli(
+        "run",
+        str(scenario_path),
+        "--mode",
+        "realtime",
+        "--cpus",
+        "0,1,1",
+        "--out",
+        str(tmp_path / "rt"),
+        "--quiet",
+        *overrides,
+    )
+    assert done.returncode == 0, done.stdout + done.stderr
+    split = json.loads((tmp_path / "rt" / "summary.json").read_text())["split"]
+    for role in ("robot", "controller", "netem"):
+        scheduling = split[role]["scheduling"]
+        assert scheduling["policy"] == "SCHED_FIFO", (role, scheduling)
+        assert scheduling["priority"] == 20 and scheduling["not_permitted"] == []
+        assert scheduling["spin_us"] == pytest.approx(300.0)
+        assert scheduling["cpus"] == [{"robot": 0, "controller": 1, "netem": 1}[role]]
+    margin = default_margin(load_scenario(scenario_path))
+    assert split["netem"]["margin_s"] == margin == pytest.approx(0.039)
+    # late packets are possible on a loaded machine (counted, see test_split_realtime);
+    # every tick before the first late one used the virtual-time samples
+    late = [split[r]["first_late_tick"] for r in ("robot", "controller")]
+    clean = min((t for t in late if t is not None), default=2000)
+    expected = sim(scenario_path, tmp_path / "virtual", overrides)
+    got = load_signals(tmp_path / "rt")
+    assert clean > 0
+    assert got["q"][:clean].tobytes() == expected["q"][:clean].tobytes()
+    np.testing.assert_array_equal(got["tau_s"][:clean], expected["tau_s"][:clean])
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        ["--rt-priority", "0"],
+        ["--rt-priority", "100"],
+        ["--rt", "on"],
+        ["--spin", "-1"],
+        ["--cpus", "0,1"],
+        ["--cpus", "0,1,x"],
+    ],
+)
+def test_bad_real_time_options_are_refused_with_exit_2(bad, capsys):
+    scenario = str(ROOT / "scenarios" / "paper_fig9.toml")
+    with pytest.raises(SystemExit) as stop:
+        build_parser().parse_args(["run", scenario, "--mode", "realtime", *bad])
+    assert stop.value.code == 2
+    assert bad[0] in capsys.readouterr().err
