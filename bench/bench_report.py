@@ -201,6 +201,50 @@ def delay_accuracy(r: dict) -> list[Figure]:
     return out
 
 
+def realtime_vs_rtcheck(r: dict) -> list[Figure]:
+    s, t = r["summary"], r["targets"]
+    n = s["runs"]
+    where = f"{n} x {r['t_end']:g} s {r['scenario']}"
+    out = [
+        fig("machine tick lateness p99, own loop (rtcheck)", s["machine_loop_p99_us"], "µs"),
+        fig("machine wake-up latency p99, cyclictest", s["machine_cyclictest_p99_us"], "µs"),
+        fig(
+            f"node tick lateness p99 / machine loop p99, worst of {where}",
+            s["worst_node_p99_over_loop_p99"],
+            "ratio",
+            None if s["target_ratio"] is None else f"<= {s['target_ratio']:.3g}",
+        ),
+        fig(
+            f"runs with 0 late packets and = virtual time bit for bit, {where}",
+            100 * s["clean_run_fraction"],
+            "%",
+            f">= {100 * t['clean_run_fraction']:g}",
+        ),
+        fig(f"late packets, all of {where}", s["packets_late_all_runs"], "packets"),
+        fig(
+            f"ticks within 0.5 ms, worst side of {where}",
+            100 * s["worst_within_0.5ms_fraction"],
+            "%",
+        ),
+        fig(f"runs with every node under SCHED_FIFO, {where}", s["runs_under_fifo"], "runs"),
+    ]
+    if s["median_node_p99_over_cyclictest_p99"] is not None:  # None: cyclictest did not run
+        out.insert(
+            3,
+            fig(
+                f"node p99 / cyclictest p99, median of {where}",
+                s["median_node_p99_over_cyclictest_p99"],
+                "ratio",
+            ),
+        )
+    if "no_spin_over_spin_p99" in s:
+        out.append(
+            fig("node p99, --spin 0 / spin 300 µs (medians)", s["no_spin_over_spin_p99"], "ratio")
+        )
+        out.append(fig("late packets, --spin 0 runs", s["packets_late_no_spin_runs"], "packets"))
+    return out
+
+
 EXTRACTORS: dict[str, Callable[[dict], list[Figure]]] = {
     "sim_speed": sim_speed,
     "split_speed": split_speed,
@@ -208,6 +252,7 @@ EXTRACTORS: dict[str, Callable[[dict], list[Figure]]] = {
     "transport_latency": transport_latency,
     "rerun_overhead": rerun_overhead,
     "delay_accuracy": delay_accuracy,
+    "realtime_vs_rtcheck": realtime_vs_rtcheck,
 }
 
 

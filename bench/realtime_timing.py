@@ -1,11 +1,12 @@
 """Real-time timing at 1 kHz: `wavebed run --mode realtime` for 60 s.
 
-    python bench/realtime_timing.py [--t-end 60] [--scenario paper_fig9] [--margin 0.005]
+    python bench/realtime_timing.py [--t-end 60] [--scenario paper_fig9] [--margin S]
                                     [--keep DIR]
 
 Reports, per side, the fraction of ticks started within 0.5 ms of their
 deadline (target >= 99.9 %), tick lateness p50/p99/max (target p99 <= 200 µs),
-deadline misses, and late packets at the playout margin (target 0), and
+deadline misses, and late packets at the playout margin (target 0; the
+default margin rule of wavebed.split.margin unless ``--margin``), and
 whether the trajectory equals the virtual-time one bit for bit. Writes
 bench/results/realtime_timing.json; ``--keep DIR`` keeps the real-time run's
 result files (bench/delay_accuracy.py reads its delays).
@@ -32,7 +33,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--t-end", type=float, default=60.0)
     parser.add_argument("--scenario", default="paper_fig9")
-    parser.add_argument("--margin", type=float, default=0.005)
+    parser.add_argument("--margin", type=float, help="default: the scenario's default margin")
     parser.add_argument("--out", type=Path, default=ROOT / "bench/results/realtime_timing.json")
     parser.add_argument("--keep", type=Path, help="copy the real-time run's result files here")
     args = parser.parse_args()
@@ -48,8 +49,7 @@ def main() -> None:
                 *common,
                 "--mode",
                 "realtime",
-                "--margin",
-                str(args.margin),
+                *([] if args.margin is None else ["--margin", str(args.margin)]),
                 "--out",
                 str(rt),
             ],
@@ -63,6 +63,7 @@ def main() -> None:
         if args.keep:
             shutil.copytree(rt, args.keep, dirs_exist_ok=True)
         summary = json.loads((rt / "summary.json").read_text())
+        margin = summary["split"]["netem"]["margin_s"]
         same = (
             np.load(rt / "signals.npz")["q"].tobytes() == np.load(vt / "signals.npz")["q"].tobytes()
         )
@@ -77,7 +78,7 @@ def main() -> None:
         "machine": {"platform": platform.platform(), "python": platform.python_version()},
         "scenario": args.scenario,
         "t_end": args.t_end,
-        "margin_s": args.margin,
+        "margin_s": margin,
         "targets": TARGETS,
         "sides": sides,
         "netem": summary["split"]["netem"]["directions"],

@@ -13,7 +13,10 @@ Runs, each as its own process (so one failing does not stop the others):
   in quick mode only if it has a ``--quick``);
 - ``delay_accuracy``: effective vs requested delay, with and without the
   playout buffer (bench/delay_accuracy.py; in quick mode its buffered
-  real-time figures come from realtime_timing's run).
+  real-time figures come from realtime_timing's run);
+- ``realtime_vs_rtcheck``: ``wavebed rtcheck`` and 10 live 20 s runs with the
+  default options in the same run: node p99 / machine p99, late packets,
+  bit identity, spin vs no spin (bench/realtime_vs_rtcheck.py).
 
 Writes ``DIR/results.json`` (the machine, every benchmark's figures with
 their targets, and each script's own JSON) and ``DIR/results.md`` (one
@@ -54,6 +57,7 @@ ORDER = (
     "transport_latency",
     "rerun_overhead",
     "delay_accuracy",
+    "realtime_vs_rtcheck",
 )
 
 
@@ -83,6 +87,9 @@ def arguments(name: str, quick: bool, keep: Path) -> list[str] | None:
             return ["--rt-t-end", "20"]
         reuse = ["--realtime-buffered", str(keep)] if (keep / "summary.json").exists() else []
         return ["--t-end", "1", "--rt-t-end", "1.5", "--scenarios", "paper_fig9", *reuse]
+    if name == "realtime_vs_rtcheck":
+        quick_args = ["--runs", "1", "--spin-runs", "1", "--t-end", "1.5", "--seconds", "1"]
+        return quick_args if quick else []
     raise ValueError(name)
 
 

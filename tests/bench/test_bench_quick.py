@@ -23,6 +23,7 @@ BENCHMARKS = (
     "transport_latency",
     "rerun_overhead",
     "delay_accuracy",
+    "realtime_vs_rtcheck",
 )
 
 
@@ -75,7 +76,13 @@ def test_comparisons_are_ratios_from_the_same_run(quick_bench):
         name: [f for f in e.get("figures", []) if f["unit"] == "ratio"]
         for name, e in report["benchmarks"].items()
     }
-    for name in ("sim_speed", "split_speed", "transport_latency", "delay_accuracy"):
+    for name in (
+        "sim_speed",
+        "split_speed",
+        "transport_latency",
+        "delay_accuracy",
+        "realtime_vs_rtcheck",
+    ):
         assert units[name], f"{name} reports no ratio"
         assert all(f["value"] > 0 for f in units[name])
 
