@@ -61,6 +61,34 @@ def test_as_root_fifo_locked_memory_and_the_cpu_take_effect_silently():
     assert report["timer_slack_ns"] in (0, 1000)
 
 
+RESERVE = """
+import json, mmap
+from wavebed.split.realtime import RealtimeOptions, apply_scheduling, scheduling_state
+apply_scheduling(RealtimeOptions(), "probe")
+def rss():
+    return int(open("/proc/self/status").read().split("VmRSS:")[1].split()[0])
+before = rss()
+reserved = mmap.mmap(-1, 1 << 30)  # 1 GiB reserved, one page touched
+reserved[0] = 1
+locked = scheduling_state()["memory_locked_kib"]
+print(json.dumps({"grew_kib": rss() - before, "locked_kib": locked}))
+"""
+
+
+@ROOT_ONLY
+def test_memory_mapped_later_is_locked_when_touched_not_faulted_in_whole():
+    """Defect: plain mlockall(MCL_FUTURE) faulted in every later mapping whole; Rerun's and
+    Zenoh's threads reserve gigabytes, so with --rerun save each node locked 3.7 GB and the
+    proxy stalled for seconds (a real-time run with 0 packets received)."""
+    done = subprocess.run(
+        [sys.executable, "-c", RESERVE], cwd=ROOT, capture_output=True, text=True, timeout=60
+    )
+    assert done.returncode == 0, done.stderr
+    got = json.loads(done.stdout.strip().splitlines()[-1])
+    assert got["grew_kib"] < 64 * 1024  # not the 1 GiB
+    assert got["locked_kib"] >= 1 << 20  # but the mapping is locked (on fault)
+
+
 def test_rt_off_changes_nothing():
     report, said = _probe(policy="off")
     assert said == []

@@ -7,10 +7,15 @@ PTHREAD_INHERIT_SCHED, and ``mlockall(MCL_FUTURE)`` covers their stacks):
 
 1. SCHED_FIFO at ``priority``, capped by ``RLIMIT_RTPRIO`` unless the
    process has CAP_SYS_NICE (root has);
-2. ``mlockall(MCL_CURRENT | MCL_FUTURE)``: no page fault, and no page
-   swapped out, inside the tick loop. Only with CAP_IPC_LOCK or an unlimited
-   ``RLIMIT_MEMLOCK``: under a finite limit MCL_FUTURE would make every later
-   allocation past the limit fail;
+2. ``mlockall(MCL_CURRENT)``, then ``mlockall(MCL_FUTURE | MCL_ONFAULT)``:
+   what is mapped now (the interpreter, numpy, the libraries: ~250 MB) is
+   faulted in and locked, and every later page is locked when first touched,
+   so nothing is swapped out and the loop's code takes no page fault. Not
+   plain MCL_FUTURE: it faults in every later mapping whole, and Rerun's and
+   Zenoh's threads reserve gigabytes (measured: 3.7 GB locked per node with
+   ``--rerun save``, the proxy stalled for seconds faulting them in). Only
+   with CAP_IPC_LOCK or an unlimited ``RLIMIT_MEMLOCK``: under a finite
+   limit every allocation past it would fail;
 3. timer slack 1 µs (``prctl(PR_SET_TIMERSLACK)``; the default 50 µs is
    added to every sleep of a SCHED_OTHER thread);
 4. optionally, one CPU (``--cpu N``).
@@ -41,7 +46,7 @@ from wavebed.split.clock import SPIN_S
 POLICIES = ("auto", "off")
 DEFAULT_PRIORITY = 20  # SCHED_FIFO 1..99; below the kernel's threaded IRQs (50)
 TIMER_SLACK_NS = 1000
-MCL_CURRENT, MCL_FUTURE = 1, 2
+MCL_CURRENT, MCL_FUTURE, MCL_ONFAULT = 1, 2, 4
 PR_SET_TIMERSLACK, PR_GET_TIMERSLACK = 29, 30
 CAP_IPC_LOCK, CAP_SYS_NICE = 14, 23
 
@@ -104,7 +109,8 @@ def _requested(options: RealtimeOptions) -> str:
     if options.policy == "off":
         return "off"
     cpu = "" if options.cpu is None else f", cpu {options.cpu}"
-    return f"SCHED_FIFO {options.priority}, mlockall, timer slack {TIMER_SLACK_NS} ns{cpu}"
+    locking = "mlockall (current, future on fault)"
+    return f"SCHED_FIFO {options.priority}, {locking}, timer slack {TIMER_SLACK_NS} ns{cpu}"
 
 
 def _fifo(requested: int) -> str | None:
@@ -133,8 +139,10 @@ def _lock_memory() -> str | None:
     libc = _libc()
     if libc is None:
         return "mlockall: no C library"
-    if libc.mlockall(MCL_CURRENT | MCL_FUTURE) != 0:
+    if libc.mlockall(MCL_CURRENT) != 0:
         return f"mlockall: {os.strerror(ctypes.get_errno())}"
+    if libc.mlockall(MCL_FUTURE | MCL_ONFAULT) != 0:  # Linux >= 4.4
+        return f"mlockall(MCL_FUTURE|MCL_ONFAULT): {os.strerror(ctypes.get_errno())}"
     return None
 
 
