@@ -3,21 +3,22 @@
 A real-time node (robot, controller, netem) and ``wavebed rtcheck`` call
 :func:`apply_scheduling` once at start, before Zenoh starts its threads, so
 the threads inherit what it sets (glibc creates threads with
-PTHREAD_INHERIT_SCHED, and ``mlockall(MCL_FUTURE)`` covers their stacks):
+PTHREAD_INHERIT_SCHED; the memory lock covers their stacks as they grow):
 
 1. SCHED_FIFO at ``priority``, capped by ``RLIMIT_RTPRIO`` unless the
    process has CAP_SYS_NICE (root has);
 2. ``mlockall(MCL_CURRENT)``, then ``mlockall(MCL_FUTURE | MCL_ONFAULT)``:
    what is mapped now (the interpreter, numpy, the libraries: ~250 MB) is
    faulted in and locked, and every later page is locked when first touched,
-   so nothing is swapped out and the loop's code takes no page fault. Not
+   so nothing is swapped out and no page of the start-up faults again. Not
    plain MCL_FUTURE: it faults in every later mapping whole, and Rerun's and
    Zenoh's threads reserve gigabytes (measured: 3.7 GB locked per node with
    ``--rerun save``, the proxy stalled for seconds faulting them in). Only
    with CAP_IPC_LOCK or an unlimited ``RLIMIT_MEMLOCK``: under a finite
    limit every allocation past it would fail;
 3. timer slack 1 µs (``prctl(PR_SET_TIMERSLACK)``; the default 50 µs is
-   added to every sleep of a SCHED_OTHER thread);
+   added to every sleep of a SCHED_OTHER thread; a SCHED_FIFO thread has
+   none at all and reads back 0);
 4. optionally, one CPU (``--cpu N``).
 
 Each step that is not permitted is skipped; the node says so in one line
