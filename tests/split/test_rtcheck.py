@@ -127,3 +127,12 @@ def test_rtcheck_without_cyclictest_and_scheduling(tmp_path):
     assert result["cyclictest"]["ran"] is False and "cyclictest: not run" in done.stdout
     assert result["scheduling"]["policy"] == "SCHED_OTHER"
     assert result["margin_s"] == 0.05 and result["loop"]["ticks"] == 500
+
+
+@pytest.mark.parametrize("bad", [["--dt", "0"], ["--seconds", "0"], ["--seconds", "-1"]])
+def test_rtcheck_refuses_a_period_or_duration_that_is_not_positive(bad, capsys):
+    from wavebed.cli.commands import build_parser
+
+    with pytest.raises(SystemExit) as stop:
+        build_parser().parse_args(["rtcheck", *bad])
+    assert stop.value.code == 2 and bad[0] in capsys.readouterr().err

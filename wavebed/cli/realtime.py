@@ -36,6 +36,13 @@ def _seconds(text: str) -> float:
     return value
 
 
+def _positive(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"want s > 0, not {text}")
+    return value
+
+
 def _cpus(text: str) -> dict[str, int]:
     try:
         return parse_cpus(text)
@@ -95,9 +102,9 @@ def add_rtcheck(sub) -> None:
     check.add_argument(
         "scenario", type=Path, nargs="?", help="take dt and the default margin from it"
     )
-    check.add_argument("--seconds", type=_seconds, default=10.0, help="s per measurement (10)")
+    check.add_argument("--seconds", type=_positive, default=10.0, help="s per measurement (10)")
     check.add_argument(
-        "--dt", type=float, help="tick period, s (default: the scenario's, or 0.001)"
+        "--dt", type=_positive, help="tick period, s (default: the scenario's, or 0.001)"
     )
     check.add_argument(
         "--margin",
