@@ -140,10 +140,13 @@ def check_output_dir(path: Path, option: str = "--out") -> Path:
     writable directory (a file there, a read-only folder or file system, and
     a folder without search permission are refused).
     """
-    existing = path
-    while not existing.exists() and existing != existing.parent:
-        existing = existing.parent
     name = f"{option} {path}".lstrip()
+    existing = path
+    try:
+        while not existing.exists() and existing != existing.parent:
+            existing = existing.parent
+    except PermissionError:  # a folder on the way that this user may not search
+        raise BadOption(f"{name}: not accessible (no search permission on a parent)") from None
     if not existing.is_dir():
         where = "" if existing == path else f" ({existing} is a file)"
         raise BadOption(f"{name}: not a directory{where}")

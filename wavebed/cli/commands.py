@@ -3,6 +3,7 @@
 wavebed sim SCENARIO.toml [--out DIR] [--set KEY=VALUE ...]
 wavebed check SCENARIO.toml [--set KEY=VALUE ...]
 wavebed merge DIR [DIR ...] [--out DIR]
+wavebed rtcheck [SCENARIO.toml] [--seconds 10] [--json FILE]
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from wavebed.cli import checks, exits
+from wavebed.cli import realtime as realtime_cli
 from wavebed.cli.checks import BadOption, OneLineParser
 from wavebed.core.scenario import Scenario
 from wavebed.core.schema import ScenarioError
@@ -29,7 +31,7 @@ examples:
   wavebed run scenarios/paper_fig9.toml --mode realtime
   wavebed check scenarios/paper_fig8.toml
   wavebed merge robot_host/ controller_host/ --out results/fig9   (halves of one session)
-
+  wavebed rtcheck scenarios/paper_fig9.toml --seconds 10
 """
 
 
@@ -83,6 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
     from wavebed.cli import research as research_cli
 
     research_cli.add_commands(sub, _scenario_args)
+    realtime_cli.add_rtcheck(sub)
     return parser
 
 
@@ -166,12 +169,8 @@ def _node_args(parser: argparse.ArgumentParser, endpoints: bool) -> None:
         default=30.0,
         help="s to wait for the peers (default 30)",
     )
-    parser.add_argument(
-        "--margin",
-        type=checks.nonnegative_seconds,
-        default=0.005,
-        help="real time: s before its release tick that netem forwards a packet (default 0.005)",
-    )
+    parser.add_argument("--margin", type=checks.nonnegative_seconds, help=realtime_cli.MARGIN_HELP)
+    realtime_cli.add_realtime_args(parser, "--cpu" if endpoints else "--cpus")
     parser.add_argument("--quiet", action="store_true", help="no status lines")
     parser.add_argument(
         "--force",
@@ -201,7 +200,8 @@ def _node_args(parser: argparse.ArgumentParser, endpoints: bool) -> None:
         )
 
 
-def _node_options(args: argparse.Namespace, out: Path, default_run: str):
+def _node_options(args: argparse.Namespace, scenario: Scenario, out: Path, default_run: str):
+    from wavebed.split.margin import default_margin
     from wavebed.split.session import NodeOptions
 
     listen = tuple(getattr(args, "listen", ()) or ())
@@ -218,11 +218,12 @@ def _node_options(args: argparse.Namespace, out: Path, default_run: str):
         zenoh_config=args.zenoh_config,
         out=out,
         peer_timeout=args.peer_timeout,
-        margin=args.margin,
+        margin=default_margin(scenario) if args.margin is None else args.margin,
         status=not args.quiet,
         merge=not getattr(args, "no_merge", False),
         figure=not args.no_figure,
         rerun=args.rerun,
+        realtime=realtime_cli.realtime_options(args),
     )
 
 
@@ -255,6 +256,8 @@ def _dispatch(args: argparse.Namespace) -> int:
         from wavebed.recording import open_viewer
 
         return open_viewer(args.path)
+    if args.command == "rtcheck":
+        return realtime_cli.rtcheck(args)
     if args.command in ("sweep", "compare", "bench"):
         from wavebed.cli import research as research_cli
 
@@ -298,8 +301,8 @@ def _run(args: argparse.Namespace) -> int:
     from wavebed.cli.launch import default_run_name, run_split
 
     scenario, out = _load_run(args)
-    options = _node_options(args, out, default_run_name(scenario))
-    return run_split(args.scenario, args.overrides, options, force=args.force)
+    options = _node_options(args, scenario, out, default_run_name(scenario))
+    return run_split(args.scenario, args.overrides, options, force=args.force, cpus=args.cpus)
 
 
 def _node(args: argparse.Namespace) -> int:
@@ -307,7 +310,7 @@ def _node(args: argparse.Namespace) -> int:
     from wavebed.split.halves import claim_out
 
     scenario, out = _load_run(args)
-    options = _node_options(args, out, scenario.name)
+    options = _node_options(args, scenario, out, scenario.name)
     claim_out(options.out, args.force)  # before it joins: no part of its session exists yet
     return run_node(args.command, scenario, options)
 

@@ -29,9 +29,9 @@ from wavebed import recording
 from wavebed.core.scenario import Scenario
 from wavebed.core.scenario_load import load_scenario
 from wavebed.core.schema import ScenarioError
-from wavebed.split.clock import raise_priority
 from wavebed.split.halves import claim_out, read_json, report_name
 from wavebed.split.merge import MergeError, merge_launched, merge_when_complete, proxy_wait_s
+from wavebed.split.realtime import apply_scheduling
 from wavebed.split.session import NodeOptions, PeerTimeout, Stop, install_stop_handlers, say
 from wavebed.transport.base import free_port
 
@@ -46,11 +46,12 @@ def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
     from wavebed.split.session import inbox, join, open_transport
 
     install_stop_handlers()
-    if options.mode == "realtime":
-        raise_priority()  # before Zenoh starts its threads, so they inherit it
+    scheduling = None
+    if options.mode == "realtime":  # before Zenoh starts its threads, so they inherit it
+        scheduling = apply_scheduling(options.realtime, role, log=say)
     if role == "netem":
         with open_transport(options) as transport:
-            code = _run_proxy(scenario, options, transport)
+            code = _run_proxy(scenario, options, transport, scheduling)
         return merge_after_node(role, scenario, options, code) if options.merge else code
     with open_transport(options) as transport:
         from robot_side.robots import load_resolved
@@ -59,6 +60,7 @@ def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
         _, resolved = load_resolved(scenario)  # the controller gets only ``resolved``
         block, status = _builder(role)(resolved)
         node = SideNode(role, block, scenario, options, status)
+        node.scheduling = scheduling
         node.recorder = recording.side_recorder(role, resolved, options)
         subscription = transport.subscribe(inbox(options.run, role))
         try:
@@ -112,10 +114,10 @@ def _builder(role: str):
     return build
 
 
-def _run_proxy(scenario: Scenario, options: NodeOptions, transport) -> int:
+def _run_proxy(scenario: Scenario, options: NodeOptions, transport, scheduling=None) -> int:
     from wavebed.split.proxy import DELAY_OF, Proxy
 
-    proxy = Proxy(scenario, options)
+    proxy = Proxy(scenario, options, scheduling=scheduling)
     recorder = recording.proxy_recorder(proxy, scenario, options, DELAY_OF)
     code = 0
     try:
@@ -133,12 +135,17 @@ def _run_proxy(scenario: Scenario, options: NodeOptions, transport) -> int:
 
 
 def run_split(
-    scenario_path: Path, overrides: list[str], options: NodeOptions, force: bool = False
+    scenario_path: Path,
+    overrides: list[str],
+    options: NodeOptions,
+    force: bool = False,
+    cpus: dict[str, int] | None = None,
 ) -> int:
     """``wavebed run``: netem, robot and controller as three processes; the exit code.
 
     ``force``: delete another session's results in ``options.out`` first
     (else :class:`~wavebed.split.halves.OutInUse`, before anything starts).
+    ``cpus``: each role's CPU in real time.
     """
     out = options.out
     claim_out(out, force)
@@ -147,7 +154,7 @@ def run_split(
     children: dict[str, Child] = {}
     failed, interrupted = None, False
     try:
-        for role, cmd in _child_commands(scenario_path, overrides, options).items():
+        for role, cmd in _child_commands(scenario_path, overrides, options, cpus).items():
             log = open(out / f"{role}.log", "w")  # noqa: SIM115 (closed with the child)
             children[role] = Child(subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), log)
         failed = watch_children(children)
@@ -171,7 +178,10 @@ class Child:
 
 
 def _child_commands(
-    scenario_path: Path, overrides: list[str], options: NodeOptions
+    scenario_path: Path,
+    overrides: list[str],
+    options: NodeOptions,
+    cpus: dict[str, int] | None = None,
 ) -> dict[str, list[str]]:
     """The three nodes' command lines: one loopback endpoint, no merging of their own."""
     out = options.out
@@ -179,6 +189,8 @@ def _child_commands(
     common = [str(scenario_path), "--run", options.run, "--out", str(out), "--mode", options.mode]
     common += [f"--set={o}" for o in overrides]
     common += ["--peer-timeout", str(options.peer_timeout), "--margin", str(options.margin)]
+    rt = options.realtime
+    common += ["--rt", rt.policy, "--rt-priority", str(rt.priority), "--spin", str(rt.spin)]
     if options.zenoh_config:
         common += ["--zenoh-config", options.zenoh_config]
     roles = {
@@ -191,6 +203,8 @@ def _child_commands(
     for role, extra in roles.items():
         cmd = [sys.executable, "-m", "wavebed.cli", role, *common, *extra]
         cmd += ["--no-merge", "--rerun", sinks[role]]
+        if cpus:
+            cmd += ["--cpu", str(cpus[role])]
         if not options.status:
             cmd.append("--quiet")
         commands[role] = cmd

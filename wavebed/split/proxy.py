@@ -102,6 +102,7 @@ class Proxy:
     ended: set[str] = field(default_factory=set)
     rejected: wire.RejectCounter = field(default_factory=wire.RejectCounter)
     epoch: float = 0.0
+    scheduling: dict[str, Any] | None = None  # real time: what took effect (set by run_node)
 
     def __post_init__(self) -> None:
         self.directions = {
@@ -286,7 +287,7 @@ class Proxy:
 
     # -- reporting -----------------------------------------------------------
     def report(self) -> dict[str, Any]:
-        return {
+        report: dict[str, Any] = {
             "role": "netem",
             "run": self.options.run,
             "session": provisional_session(self.options.run_id, self.epoch) if self.epoch else None,
@@ -301,6 +302,9 @@ class Proxy:
                 for role, d in self.directions.items()
             },
         }
+        if self.options.mode == "realtime":
+            report |= {"margin_s": self.options.margin, "scheduling": self.scheduling}
+        return report
 
     def save(self) -> dict[str, Any]:
         """``netem.json`` (the report) and ``netem.npz`` (each link's packet log)."""

@@ -26,6 +26,7 @@ import numpy as np
 
 from wavebed.core.run import run_hex, run_id_from_name
 from wavebed.split import wire
+from wavebed.split.realtime import RealtimeOptions
 from wavebed.split.wire import Channel, Flag, Frame
 
 ROLES = ("robot", "controller")
@@ -56,6 +57,7 @@ class NodeOptions:
     merge: at its end, the process that completes its session's parts in
     ``out`` merges them (split/merge.py; ``wavebed run`` merges itself).
     figure: the merge writes figure.png.
+    realtime: real time, how the node is scheduled (wavebed.split.realtime).
     """
 
     mode: str = "virtual"
@@ -71,6 +73,7 @@ class NodeOptions:
     merge: bool = True  # the process that completes its session's parts merges them
     figure: bool = True  # the merge writes figure.png
     rerun: str = "off"  # Rerun sink: off | spawn | connect[=URL] | save[=PATH] (wavebed.recording)
+    realtime: RealtimeOptions = field(default_factory=RealtimeOptions)
 
     @property
     def run_id(self) -> int:

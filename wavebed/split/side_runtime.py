@@ -73,6 +73,7 @@ class SideNode:
 
     recorder: Any = None  # a wavebed.recording.SideRecorder when Rerun is on (set by run_node)
     session: str | None = None  # the session id from START, in every report (split/merge.py)
+    scheduling: dict[str, Any] | None = None  # real time: what took effect (set by run_node)
 
     def __init__(
         self, role: str, block: SideBlock, scenario: Scenario, options: NodeOptions, status=None
@@ -220,7 +221,7 @@ class SideNode:
 
     def run_realtime(self, transport, subscription, start: Start) -> None:
         """Tick k at epoch + k·dt: drain the inbox, step, publish at once."""
-        clock = TickClock(start.epoch, self.scenario.dt)
+        clock = TickClock(start.epoch, self.scenario.dt, self.options.realtime.spin)
         self.last_rx = time.monotonic() + max(0.0, start.epoch - time.time())
         k = 0
         while k < self.stop_at:
@@ -324,6 +325,7 @@ class SideNode:
         }
         if self.options.mode == "realtime":
             report["timing"] = timing_report(self.lateness[:rows], self.scenario.dt)
+            report["scheduling"] = self.scheduling
         return report
 
 
