@@ -3,7 +3,7 @@
     python bench/sim_speed.py [--repeat 3] [--t-end 10] [--out bench/results/sim_speed.json]
 
 For each paper scenario (PHANToM Omni, dt = 1 ms) and each physics substep
-count, runs `wavebed.sim.simulate` `--repeat` times and keeps the fastest
+count, runs `wavebed.inprocess.simulate` `--repeat` times and keeps the fastest
 (the least disturbed by other load on a shared machine). Reports ticks per
 second and the real-time factor beside the issue's target (>= 50x), and the
 ratio of each substep count to the default (1), measured in the same run.

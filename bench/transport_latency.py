@@ -9,7 +9,7 @@ receives unchanged. The round-trip time RTT is timed with perf_counter_ns
 from just before publish to just after recv returns; one-way latency is
 RTT/2 (µs). Nothing else runs in the loop: one message in flight at a time.
 
-Backends (key expressions from wavebed.transport.key, ports picked free):
+Backends (key expressions from wavebed.split.session.key, ports picked free):
 
 - ``zenoh``: ZenohTransport peers over tcp/127.0.0.1 (ping listens, echo
   connects), low latency on, both sides blocking ``recv()``.

@@ -7,12 +7,13 @@ is advanced by ``substeps`` steps of h = dt/substeps, q̈ from Pinocchio's
 ABA with τ − Bn·q̇. Integrators:
 
 - ``rk4`` (default): classical Runge-Kutta, 4 ABA calls a step; on the Omni
-  falling freely from rest (no control, no damping) the energy error over
-  2 s at h = 1 ms is 2e-5 of the peak kinetic energy.
+  falling freely from rest (no control, no damping) the largest energy error
+  over 2 s at h = 1 ms is 1.6e-7 J, 1.9e-6 of the peak kinetic energy
+  (0.084 J; tests/robot_side/test_plant_energy.py).
 - ``semi_implicit_euler``: q̇ ← q̇ + q̈·h; q ← q ⊕ q̇·h, 1 ABA call, about
-  1.6x faster per tick; first order, and on the same free fall it loses
-  half the peak kinetic energy at h = 1 ms (fine for a well-damped closed
-  loop, wrong for free motion).
+  1.6x faster per tick; first order, and on the same free fall at h = 1 ms
+  it loses 0.023 J, 27 % of RK4's peak kinetic energy (31 % of its own,
+  0.073 J) (fine for a well-damped closed loop, wrong for free motion).
 
 Ports: in τ (N·m, per joint); state q (rad), v = q̇ (rad/s). ``step``
 rebinds q and v to new arrays, so a caller may keep the old ones.

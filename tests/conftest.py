@@ -1,6 +1,6 @@
 """Shared fixtures: paths, and an in-process scenario runner with a session cache.
 
-A run is a pure function of its scenario (wavebed.sim is deterministic), so
+A run is a pure function of its scenario (wavebed.inprocess is deterministic), so
 tests that look at the same scenario with the same overrides share one run.
 Runs are read-only: never modify the arrays of a cached run.
 """

@@ -1,4 +1,4 @@
-"""``wavebed.check``: the theorems' conditions with the paper's numbers."""
+"""``wavebed.analysis.check``: the theorems' conditions with the paper's numbers."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The paper's claims, run in-process on the Omni model (wavebed.sim).
+"""The paper's claims, run in-process on the Omni model (wavebed.inprocess).
 
 Measured values behind each tolerance are quoted next to it (dt = 1 ms,
 substeps = 1, the scenarios' defaults). Bn = 0 unless a scenario says

@@ -14,7 +14,7 @@
     was delivered to it: α²·½|h|² ≤ budget, where the budget is the energy
     of delivered samples that were never used (superseded in the playout
     buffer) less what holds already spent. With it, the channel's energy
-    balance (wavebed.analysis.channel_energy_balance) never goes negative.
+    balance (wavebed.analysis.metrics.channel_energy_balance) never goes negative.
 
 A :class:`Reconstructor` is the per-port state (the budget); pure, no I/O.
 """

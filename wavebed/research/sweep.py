@@ -9,7 +9,7 @@ in the output directory:
   channel energy (``analysis.channel_energy_balance``), T_M and the K2 bound
   of Thm 3 / Cor. 1, wall time and the pid of the process that ran it;
 - ``sweep.json``: what was swept (scenario file and its hash, fixed overrides);
-- ``map.png``: the stability map over two grid keys (``wavebed.sweep_map``).
+- ``map.png``: the stability map over two grid keys (``wavebed.research.sweep_map``).
 
 Rerunning the same command skips the rows already in ``sweep.csv``, so a sweep
 stopped by Ctrl-C (or a crash) resumes where it was. A grid is

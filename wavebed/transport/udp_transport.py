@@ -1,4 +1,4 @@
-"""Plain UDP backend of :class:`wavebed.transport.Transport`: the latency baseline.
+"""Plain UDP backend of :class:`wavebed.transport.base.Transport`: the latency baseline.
 
 There is no discovery: an explicit table maps each key to an address.
 ``targets[key] = (host, port)`` is where ``publish(key, ...)`` sends (one

@@ -1,4 +1,4 @@
-"""Eclipse Zenoh backend of :class:`wavebed.transport.Transport` (DESIGN §5).
+"""Eclipse Zenoh backend of :class:`wavebed.transport.base.Transport` (DESIGN §5).
 
 A peer-mode session with explicit endpoints (e.g. ``tcp/127.0.0.1:7447``),
 multicast scouting off (Docker carries no multicast), and
@@ -11,7 +11,7 @@ Low latency has a price: that transport does not fragment, and on this
 machine (zenoh 1.10.2, loopback) it silently lost messages of about 50 kB
 and more while smaller ones never went missing, BLOCK or not. So with
 ``low_latency`` a publish larger than :data:`LOW_LATENCY_MAX_MESSAGE` raises
-ValueError; split batches with :func:`wavebed.wire.encode_batches` and
+ValueError; split batches with :func:`wavebed.split.wire.encode_batches` and
 ``transport.max_message``. Without it messages of any size arrive.
 
 Opening errors (an endpoint in use or malformed, a config file that is
