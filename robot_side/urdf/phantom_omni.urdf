@@ -31,9 +31,29 @@
     base inertia by the Omni/Premium length ratio squared (0.135/0.215)^2
     and its lighter build.
   Damping is NOT in this file: set robot.damping (Bn, eq. (34)) in the scenario.
+
+  Visual geometry (<visual> only: for the Rerun viewer; the dynamics read the
+  <inertial> and <joint> elements alone, tests/test_bit_identity.py proves it)
+  - upper arm and forearm: cylinders of length l1 = l2 = 0.135 m between the
+    joint axes (the published kinematics above); radius 8 mm / 7 mm: the
+    Omni's tubular links, estimated from product photos (illustrative).
+  - turret: cylinder r 30 mm, 50 mm high about the yaw axis, and base: a
+    plate with the Omni's footprint, 168 mm x 203 mm (SensAble PHANToM Omni
+    specification sheet: 6 5/8 in W x 8 in D), placed 30 mm below the tip's
+    reach at q = 0; their heights are illustrative.
+  - tip: sphere r 10 mm, the stylus gimbal (illustrative).
 -->
 <robot name="phantom_omni">
+  <material name="base_grey"><color rgba="0.35 0.37 0.40 1"/></material>
+  <material name="arm_blue"><color rgba="0.20 0.55 0.95 1"/></material>
+  <material name="tip_orange"><color rgba="1.0 0.55 0.1 1"/></material>
+
   <link name="base">
+    <visual>
+      <origin xyz="-0.03 0 -0.175" rpy="0 0 0"/>
+      <geometry><box size="0.203 0.168 0.02"/></geometry>
+      <material name="base_grey"/>
+    </visual>
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.5"/>
@@ -50,6 +70,11 @@
   </joint>
 
   <link name="turret">
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.03" length="0.05"/></geometry>
+      <material name="base_grey"/>
+    </visual>
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.1"/>
@@ -66,6 +91,11 @@
   </joint>
 
   <link name="upper_arm">
+    <visual>
+      <origin xyz="0.0675 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="0.008" length="0.135"/></geometry>
+      <material name="arm_blue"/>
+    </visual>
     <inertial>
       <origin xyz="0.0675 0 0" rpy="0 0 0"/>
       <mass value="0.0141956431456941"/>
@@ -82,6 +112,11 @@
   </joint>
 
   <link name="forearm">
+    <visual>
+      <origin xyz="0 0 -0.0675" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.007" length="0.135"/></geometry>
+      <material name="arm_blue"/>
+    </visual>
     <inertial>
       <origin xyz="0 0 -0.125" rpy="0 0 0"/>
       <mass value="0.05708460754332314"/>
@@ -89,7 +124,13 @@
     </inertial>
   </link>
 
-  <link name="tip"/>
+  <link name="tip">
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.01"/></geometry>
+      <material name="tip_orange"/>
+    </visual>
+  </link>
   <joint name="tip_fixed" type="fixed">
     <parent link="forearm"/>
     <child link="tip"/>
