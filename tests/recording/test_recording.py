@@ -18,7 +18,7 @@ from tests.recording.rrd_helpers import read_rrd
 from wavebed.cli import commands as cli
 from wavebed.core.run import run_id_from_name
 from wavebed.recording import parse_sink, recording_id
-from wavebed.recording.view import arm_ticks
+from wavebed.recording.columns import arm_ticks
 from wavebed.transport.base import free_port
 
 T_END = 2.0

@@ -24,27 +24,32 @@ def log_sim(sink: str, run: str, resolved: ResolvedScenario, out: Path) -> None:
     rec = open_stream(sink, run, out / "run.rrd")
     if rec is None:
         return
-    from robot_side.robots import load_model
     from wavebed.recording import view
+    from wavebed.recording.columns import (
+        analysis_columns,
+        arm_ticks,
+        controller_columns,
+        robot_columns,
+    )
 
-    scenario, model = resolved.scenario, load_model(resolved.scenario.robot.urdf)  # the 3D arm
+    scenario = resolved.scenario
 
     with np.load(out / "signals.npz") as data:
         sig = {k: data[k] for k in data.files}
     rows = len(sig["t"])
-    arm = view.send_layout(rec, resolved, model)
-    cols = view.robot_columns(sig) | view.controller_columns(sig, resolved)
-    send_scalars(rec, np.arange(rows), scenario.dt, cols | view.analysis_columns(sig))
+    arm = view.send_layout(rec, resolved, live=False)
+    cols = robot_columns(sig) | controller_columns(sig, resolved)
+    send_scalars(rec, np.arange(rows), scenario.dt, cols | analysis_columns(sig))
     for channel in CHANNELS:
         send_tick_log(rec, scenario, channel, TickLog.from_signals(sig, channel))
-    at = view.arm_ticks(0, rows, scenario.dt)
+    at = arm_ticks(0, rows, scenario.dt)
     arm.send(rec, at, scenario.dt, sig["q"][at])
     close(rec)
 
 
 def log_analysis(sink: str, run: str, scenario: Scenario, out: Path) -> None:
     """After a split run's merge: S and its terms from ``out/signals.npz``."""
-    from wavebed.recording.view import analysis_columns
+    from wavebed.recording.columns import analysis_columns
 
     if not (out / "signals.npz").exists():
         return

@@ -8,33 +8,29 @@ it used each tick and its counters (entities: :mod:`wavebed.recording.view`).
 from __future__ import annotations
 
 from functools import partial
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from wavebed.core.resolved import ResolvedScenario
 from wavebed.core.run import effective_delay
+from wavebed.recording import columns
+from wavebed.recording.columns import arm_ticks
 from wavebed.recording.jobs import BACKLOG, GROUP, LATE_S, WINDOW, Jobs
 from wavebed.recording.sinks import close, open_stream, send_scalars
-
-if TYPE_CHECKING:
-    import pinocchio as pin
 
 
 class SideRecorder:
     """A side node's live log: ``poll(node)`` at each I/O edge, ``close(node)`` at the end."""
 
-    def __init__(
-        self, rec, role: str, resolved: ResolvedScenario, model: pin.Model, realtime: bool
-    ):
+    def __init__(self, rec, role: str, resolved: ResolvedScenario, realtime: bool):
         self.rec, self.role, self.resolved = rec, role, resolved
         self.dt = resolved.scenario.dt
         self.jobs = Jobs(realtime)  # virtual time: send at once; real time: one job per tick
         self.sent = 0
-        from wavebed.recording import view as recording_view
+        from wavebed.recording import view
 
-        self.view = recording_view
-        self.arm = recording_view.send_layout(rec, resolved, model) if role == "robot" else None
+        self.columns = columns  # the entities (no rerun import)
+        self.arm = view.send_layout(rec, resolved, live=True) if role == "robot" else None
         zero = {f"/{role}/packets/{k}": np.zeros(1) for k in ("received", "late", "rejected")}
         send_scalars(rec, np.zeros(1), self.dt, zero)  # also warms up the Arrow path
 
@@ -63,10 +59,10 @@ class SideRecorder:
         effective = effective_delay(node.used[first:stop], dt, first)
         if self.role == "robot":
             sig["T2_effective"] = effective
-            cols = self.view.robot_columns(sig)
+            cols = self.columns.robot_columns(sig)
         else:
             sig["T1_effective"] = effective
-            cols = self.view.controller_columns(sig, self.resolved)
+            cols = self.columns.controller_columns(sig, self.resolved)
         items = list(cols.items())
         for i in range(0, len(items), GROUP):
             self.jobs.add(partial(send_scalars, self.rec, ticks, dt, dict(items[i : i + GROUP])))
@@ -76,7 +72,7 @@ class SideRecorder:
         counters = {f"/{self.role}/packets/{k}": np.array([v], float) for k, v in counts.items()}
         self.jobs.add(partial(send_scalars, self.rec, ticks[-1:], dt, counters))
         if self.arm is not None:
-            at = self.view.arm_ticks(first, stop, dt)
+            at = arm_ticks(first, stop, dt)
             self.jobs.add(partial(self._arm, at, sig["q"][at - first]))
 
     def _arm(self, ticks: np.ndarray, q: np.ndarray) -> None:
@@ -91,7 +87,4 @@ def side_recorder(role: str, resolved: ResolvedScenario, options) -> SideRecorde
     rec = open_stream(options.rerun, options.run, options.out / f"{role}.rrd")
     if rec is None:
         return None
-    from robot_side.robots import load_model
-
-    model = load_model(resolved.scenario.robot.urdf)  # the 3D arm
-    return SideRecorder(rec, role, resolved, model, options.mode == "realtime")
+    return SideRecorder(rec, role, resolved, options.mode == "realtime")

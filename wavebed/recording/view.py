@@ -1,215 +1,255 @@
-"""What a run looks like in Rerun: entity names, the default blueprint, the 3D robot.
+"""What a run looks like in Rerun: the default layout, one name and colour per series.
 
-Entities (timelines ``tick`` and ``time``):
+The layout (DESIGN §6) fills a 1920×1080 screen: side panels collapsed, four
+columns of equal width (``COLUMN_SHARES``), each a stack of views with the
+row shares in ``ROWS``. Every view lists its entities by full path (Rerun's
+entity path filters accept no ``*`` but a trailing ``/**``), so a view shows
+exactly what its title says:
 
-- ``/robot/joint/<j>/{q,qdot,tau_s,tau_motor,v1,z1}``, ``/robot/energy/kinetic``
-  (½q̇ᵀMq̇, J), ``/robot/energy/power`` (τsᵀq̇, W: into the channel),
-  ``/robot/T2_effective`` (age of the z sample in use, s), ``/robot/packets/*``,
-  ``/robot/arm/*`` (3D, ~50 Hz)
-- ``/controller/joint/<j>/{v2,uc,yc,z2,xc|q_fb,qd}``, ``/controller/energy/spring``
-  (½(x − qd)ᵀK2(x − qd) with the controller's x, J), ``/controller/energy/power``
-  (ycᵀuc, W: out of the channel), ``/controller/T1_effective``, ``/controller/packets/*``
-- ``/netem/T1|T2/{requested,applied}`` (T(t) at each packet's release tick, and
-  release − send), ``/netem/T1|T2/packets/*`` (the link's counters), from the
-  links' packet logs in every mode (:mod:`wavebed.recording.packets`)
-- ``/energy/{S,spring,channel}``: the theorem's storage function and its terms
-  (after the run, from ``signals.npz``).
+1. the robot in 3D (:mod:`.arm`), the torque to the robot τ, and τs (N·m)
+2. per joint: q, q_d and x_c (or q(t − T1) with position feedback), rad
+3. the waves at the robot (v1, z1) and at the controller (v2, z2), uc and
+   yc, the power at both ends (W)
+4. the delays T1 and T2 (requested, applied per packet, in use; s), the
+   packet counters (losses, duplicates, reorders, late), the storage S (J)
 
-The blueprint (one per run, sent by the process that knows the joint count):
-per-joint q against q_d (and x_c or the received q), the torque to the robot,
-the wave variables at both ends, the delays T1 and T2 (requested, per packet
-and in use), the storage function with its terms, the power at both ends,
-and a 3D view of the arm.
-
-The arm: the shipped Omni URDF has no meshes, and Rerun's URDF loader then
-logs only frames (nothing to see), so the links are drawn as line segments
-between joint origins from Pinocchio's forward kinematics (``data.oMi``),
-plus one segment to every fixed frame (the Omni's tip). Works for any URDF
-the testbed loads, meshes or not.
+``send_layout`` sends the blueprint and every series' name and colour
+(``SeriesLines``, static); the entities are in :mod:`.columns`,
+:mod:`.packets` and :mod:`.arm`.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 import rerun as rr
 import rerun.blueprint as rrb
 
 from wavebed.core.resolved import ResolvedScenario
+from wavebed.recording.arm import Arm
 
-ROBOT = ("q", "qdot", "tau_s", "tau_motor", "v1", "z1")
-CONTROLLER = ("v2", "uc", "yc", "z2", "xc", "q_fb", "qd")
-ARM = "/robot/arm"
-ARM_RATE_HZ = 50.0  # decimated rate of the 3D arm
+Color = tuple[int, int, int]
+# Tableau 10: distinct hues, all saturated enough to tell from the grey grid
+PALETTE: tuple[Color, ...] = (
+    (31, 119, 180),
+    (255, 127, 14),
+    (44, 160, 44),
+    (214, 39, 40),
+    (148, 103, 189),
+    (23, 190, 207),
+    (227, 119, 194),
+    (188, 189, 34),
+)
+GREY: Color = (160, 160, 160)
+COLUMN_SHARES = (1.0, 1.0, 1.0, 1.0)
+COUNTERS = ("dropped", "duplicated", "reordered")  # the link's; sent/forwarded: streams panel
+SIDE_COUNTERS = ("late", "rejected")  # a receiver's
 
 
-def blueprint(n: int, feedback: bool) -> rrb.Blueprint:
-    """The default layout for an n-joint run (``feedback``: position feedback)."""
-    held = "q_fb" if feedback else "xc"
-    joints = [
-        rrb.TimeSeriesView(
-            name=f"joint {j}: q vs q_d",
-            contents=[
-                f"/robot/joint/{j}/q",
-                f"/controller/joint/{j}/qd",
-                f"/controller/joint/{j}/{held}",
-            ],
+@dataclass(frozen=True)
+class Series:
+    path: str
+    name: str
+    color: Color
+
+
+@dataclass(frozen=True)
+class Plot:
+    """A time-series view: its title (with units) and its series."""
+
+    title: str
+    series: tuple[Series, ...]
+    legend: rrb.components.Corner2D = rrb.components.Corner2D.RightBottom
+
+    @property
+    def contents(self) -> list[str]:
+        return [s.path for s in self.series]
+
+
+@dataclass(frozen=True)
+class Layout:
+    """The default views, column by column: (view, row share); the 3D view is ``None``."""
+
+    columns: tuple[tuple[tuple[Plot | None, float], ...], ...]
+
+    def plots(self) -> list[Plot]:
+        return [view for column in self.columns for view, _ in column if view is not None]
+
+
+def layout(joint_names: tuple[str, ...], feedback: bool, live: bool) -> Layout:
+    """The default views of a run with these joints (``feedback``: position feedback;
+    ``live``: a split run, with the side nodes' packet counters)."""
+    names = joint_names
+    per_joint = [(_joint_plot(j, name, feedback), 1.0) for j, name in enumerate(names)]
+    return Layout(
+        (
+            (
+                (None, 2.0),
+                (_per_joint("torque to the robot τ (N·m)", "robot", "tau_motor", "τ", names), 1.0),
+                (_per_joint("τs = yc(t − T2) (N·m)", "robot", "tau_s", "τs", names), 1.0),
+            ),
+            tuple(per_joint),
+            (
+                (_waves("waves at the robot v1, z1", "robot", ("v1", "z1"), names), 1.0),
+                (_waves("waves at the controller v2, z2", "controller", ("v2", "z2"), names), 1.0),
+                (_waves("controller uc, yc", "controller", ("uc", "yc"), names), 1.0),
+                (_power_plot(), 1.0),
+            ),
+            (
+                (_delay_plot("T1", "robot → controller", "controller"), 1.0),
+                (_delay_plot("T2", "controller → robot", "robot"), 1.0),
+                (_packets_plot(live), 1.0),
+                (_storage_plot(), 1.0),
+            ),
         )
-        for j in range(n)
+    )
+
+
+def _joint_plot(j: int, name: str, feedback: bool) -> Plot:
+    held = (
+        Series(f"/controller/joint/{j}/q_fb", "q(t − T1)", PALETTE[1])
+        if feedback
+        else Series(f"/controller/joint/{j}/xc", "x_c", PALETTE[1])
+    )
+    return Plot(
+        f"{name}: q, q_d (rad)",
+        (
+            Series(f"/robot/joint/{j}/q", "q", PALETTE[0]),
+            held,
+            Series(f"/controller/joint/{j}/qd", "q_d", GREY),
+        ),
+    )
+
+
+def _per_joint(title: str, role: str, signal: str, label: str, names: tuple[str, ...]) -> Plot:
+    return Plot(
+        title,
+        tuple(
+            Series(f"/{role}/joint/{j}/{signal}", f"{label} {name}", _color(j))
+            for j, name in enumerate(names)
+        ),
+    )
+
+
+def _waves(title: str, role: str, pair: tuple[str, str], names: tuple[str, ...]) -> Plot:
+    return Plot(
+        title,
+        tuple(
+            Series(f"/{role}/joint/{j}/{signal}", f"{signal} {name}", _color(2 * j + k))
+            for j, name in enumerate(names)
+            for k, signal in enumerate(pair)
+        ),
+    )
+
+
+def _delay_plot(channel: str, direction: str, receiver: str) -> Plot:
+    return Plot(
+        f"{channel} {direction} (s)",
+        (
+            Series(f"/netem/{channel}/requested", f"{channel} requested", PALETTE[0]),
+            Series(f"/netem/{channel}/applied", f"{channel} applied per packet", PALETTE[1]),
+            Series(f"/{receiver}/{channel}_effective", f"{channel} in use", PALETTE[2]),
+        ),
+        rrb.components.Corner2D.LeftTop,
+    )
+
+
+def _packets_plot(live: bool) -> Plot:
+    link = [
+        Series(f"/netem/{ch}/packets/{name}", f"{ch} {name}", _color(2 * i + k))
+        for i, name in enumerate(COUNTERS)
+        for k, ch in enumerate(("T1", "T2"))
     ]
-    joint_panel = rrb.Vertical(*joints) if n <= 4 else rrb.Tabs(*joints)
-    waves = rrb.Tabs(
-        _series("waves at the robot: v1, z1", "/robot/joint/*/v1", "/robot/joint/*/z1"),
-        _series(
-            "waves at the controller: v2, z2", "/controller/joint/*/v2", "/controller/joint/*/z2"
+    side = [
+        Series(f"/{role}/packets/{name}", f"{role} {name}", _color(6 + 2 * i + k))
+        for i, name in enumerate(SIDE_COUNTERS if live else ())
+        for k, role in enumerate(("controller", "robot"))
+    ]
+    return Plot("packets lost, duplicated, reordered, late (count)", (*link, *side))
+
+
+def _storage_plot() -> Plot:
+    return Plot(
+        "storage S and its terms (J)",
+        (
+            Series("/energy/S", "S", PALETTE[3]),
+            Series("/robot/energy/kinetic", "kinetic ½q̇ᵀMq̇", PALETTE[0]),
+            Series("/energy/spring", "spring ½(q−q_d)ᵀK2(q−q_d)", PALETTE[2]),
+            Series("/energy/channel", "in the channel", PALETTE[4]),
+            Series("/controller/energy/spring", "spring seen by the controller", PALETTE[1]),
         ),
-        _series("controller: uc, yc", "/controller/joint/*/uc", "/controller/joint/*/yc"),
+        rrb.components.Corner2D.RightTop,
     )
-    delays = rrb.Tabs(
-        _series("T1 robot → controller (s)", "/netem/T1/**", "/controller/T1_effective"),
-        _series("T2 controller → robot (s)", "/netem/T2/**", "/robot/T2_effective"),
-        _series("packets", "/netem/*/packets/**", "/robot/packets/**", "/controller/packets/**"),
-    )
-    energy = rrb.Tabs(
-        _series(
-            "storage S (J)", "/energy/**", "/robot/energy/kinetic", "/controller/energy/spring"
+
+
+def _power_plot() -> Plot:
+    return Plot(
+        "power at the ends (W)",
+        (
+            Series("/robot/energy/power", "robot τsᵀq̇", PALETTE[0]),
+            Series("/controller/energy/power", "controller ycᵀuc", PALETTE[1]),
         ),
-        _series("power (W)", "/robot/energy/power", "/controller/energy/power"),
-    )
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Vertical(
-                rrb.Spatial3DView(name="robot", origin=ARM),
-                _series("torque to the robot (N·m)", "/robot/joint/*/tau_motor"),
-                _series("τs (N·m)", "/robot/joint/*/tau_s"),
-            ),
-            joint_panel,
-            rrb.Vertical(waves, delays, energy),
-        ),
-        collapse_panels=False,
     )
 
 
-def _series(name: str, *contents: str) -> rrb.TimeSeriesView:
-    return rrb.TimeSeriesView(name=name, contents=list(contents))
+def _color(i: int) -> Color:
+    return PALETTE[i % len(PALETTE)]
 
 
-def joint_columns(role: str, sig: dict[str, np.ndarray], names) -> dict[str, np.ndarray]:
-    """``/<role>/joint/<j>/<name>`` for every per-joint signal of ``names`` in ``sig``."""
-    return {
-        f"/{role}/joint/{j}/{name}": sig[name][:, j]
-        for name in names
-        if name in sig
-        for j in range(sig[name].shape[1])
-    }
-
-
-def robot_columns(sig: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    cols = joint_columns("robot", sig, ROBOT)
-    cols["/robot/energy/kinetic"] = sig["kinetic_energy"]
-    cols["/robot/energy/power"] = np.einsum("ij,ij->i", sig["tau_s"], sig["qdot"])
-    cols["/robot/T2_effective"] = sig["T2_effective"]
-    return cols
-
-
-def controller_columns(
-    sig: dict[str, np.ndarray], resolved: ResolvedScenario
-) -> dict[str, np.ndarray]:
-    rows, n = sig["uc"].shape
-    qd, K2 = resolved.qd, resolved.K2
-    held = sig["q_fb"] if "q_fb" in sig else sig["xc"]
-    cols = joint_columns("controller", {**sig, "qd": np.broadcast_to(qd, (rows, n))}, CONTROLLER)
-    cols["/controller/energy/spring"] = 0.5 * np.sum(K2 * np.square(held - qd), axis=1)
-    cols["/controller/energy/power"] = np.einsum("ij,ij->i", sig["yc"], sig["uc"])
-    cols["/controller/T1_effective"] = sig["T1_effective"]
-    return cols
-
-
-def analysis_columns(sig: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    return {
-        "/energy/S": sig["S"],
-        "/energy/spring": sig["spring_energy"],
-        "/energy/channel": sig["channel_energy"],
-    }
-
-
-def send_layout(rec, resolved: ResolvedScenario, model: pin.Model) -> Arm:
-    """The blueprint, series names and the arm's static parts; returns the Arm."""
-    feedback = resolved.scenario.architecture == "position_feedback"
-    rec.send_blueprint(blueprint(model.nv, feedback))
-    for j in range(model.nv):
-        for name in ("q", "qd", "q_fb" if feedback else "xc"):
-            role = "robot" if name == "q" else "controller"
-            grey = [150, 150, 150] if name == "qd" else None
-            style = rr.SeriesLines(names=f"{name} (joint {j})", colors=grey)
-            rec.log(f"/{role}/joint/{j}/{name}", style, static=True)
-    arm = Arm(model)
-    arm.log_static(rec, resolved.qd)
-    return arm
-
-
-class Arm:
-    """Line segments of the arm from joint angles (forward kinematics)."""
-
-    def __init__(self, model: pin.Model):
-        self.model, self.data = model, model.createData()
-        self.pairs = [(int(model.parents[i]), i) for i in range(1, model.njoints)]
-        self.tips = [
-            (int(f.parentJoint), fid)
-            for fid, f in enumerate(model.frames)
-            if f.type == pin.FrameType.FIXED_JOINT
-        ]
-        lengths = [np.linalg.norm(p.translation) for p in model.jointPlacements]
-        lengths += [np.linalg.norm(model.frames[f].placement.translation) for _, f in self.tips]
-        self.radius = 0.02 * max(float(sum(lengths)), 0.1)  # link thickness ~2 % of reach
-
-    def segments(self, q: np.ndarray) -> np.ndarray:
-        """(segments, 2, 3) world positions for one configuration."""
-        model, data = self.model, self.data
-        pin.forwardKinematics(model, data, q)
-        pin.updateFramePlacements(model, data)
-        ends = [(data.oMi[a].translation, data.oMi[b].translation) for a, b in self.pairs]
-        ends += [(data.oMi[j].translation, data.oMf[f].translation) for j, f in self.tips]
-        return np.array(ends)
-
-    def log_static(self, rec: rr.RecordingStream, qd: np.ndarray) -> None:
-        """Axes convention (z up, as Pinocchio) and the set point q_d as a grey ghost."""
-        rec.log(ARM, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        rec.log(
-            f"{ARM}/target",
-            rr.LineStrips3D(
-                self.segments(qd), radii=self.radius / 3, colors=[150, 150, 150], labels="q_d"
-            ),
-            static=True,
+def blueprint(plan: Layout, arm_contents: list[str]) -> rrb.Blueprint:
+    """The layout as a Rerun blueprint: panels collapsed, paused, timeline ``time``
+    (``arm_contents``: the 3D view's entity filter, ``Arm.contents``)."""
+    columns = [
+        rrb.Vertical(
+            *[_view(v, arm_contents) for v, _ in column], row_shares=[s for _, s in column]
         )
-
-    def batches(self, ticks: np.ndarray, dt: float, q: np.ndarray) -> list[tuple[str, list, Any]]:
-        """(entity, indexes, columns) for ``send_columns``: links and joints at ``ticks``."""
-        if not len(ticks):
-            return []
-        strips = np.stack([self.segments(row) for row in q])  # (rows, segments, 2, 3)
-        rows, count = strips.shape[:2]
-        indexes = [
-            rr.TimeColumn("tick", sequence=ticks),
-            rr.TimeColumn("time", duration=ticks * dt),
-        ]
-        links = rr.LineStrips3D.columns(strips=strips.reshape(rows * count, 2, 3))
-        joints = rr.Points3D.columns(positions=strips[:, :, 1, :].reshape(rows * count, 3))
-        return [
-            (f"{ARM}/links", indexes, links.partition([count] * rows)),
-            (f"{ARM}/joints", indexes, joints.partition([count] * rows)),
-        ]
-
-    def send(self, rec: rr.RecordingStream, ticks: np.ndarray, dt: float, q: np.ndarray) -> None:
-        """The arm at each of ``ticks`` (rows of ``q``), one column batch per entity."""
-        for entity, indexes, columns in self.batches(ticks, dt, q):
-            rec.send_columns(entity, indexes, columns)
+        for column in plan.columns
+    ]
+    return rrb.Blueprint(
+        rrb.Horizontal(*columns, column_shares=list(COLUMN_SHARES)),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(state="collapsed", timeline="time", play_state="paused"),
+        auto_layout=False,
+        auto_views=False,
+    )
 
 
-def arm_ticks(first: int, stop: int, dt: float) -> np.ndarray:
-    """The ticks in [first, stop) at which the arm is drawn (~50 Hz)."""
-    every = max(1, round(1.0 / (ARM_RATE_HZ * dt)))
-    start = -(-first // every) * every
-    return np.arange(start, stop, every)
+def _view(plot: Plot | None, arm_contents: list[str]) -> rrb.View:
+    if plot is None:
+        return rrb.Spatial3DView(
+            name="robot (q_d: grey ghost)",
+            origin="/",
+            contents=arm_contents,
+            eye_controls=rrb.EyeControls3D(
+                position=(0.42, -0.38, 0.12), look_target=(0.02, 0.0, -0.08), eye_up=(0, 0, 1)
+            ),
+        )
+    return rrb.TimeSeriesView(
+        name=plot.title,
+        contents=plot.contents,
+        plot_legend=rrb.PlotLegend(corner=plot.legend, visible=True),
+    )
+
+
+def send_layout(rec, resolved: ResolvedScenario, live: bool) -> Arm:
+    """The blueprint, every series' name and colour, the arm's static parts; returns the Arm.
+
+    ``live``: a split run, whose side nodes also count late and rejected packets.
+    """
+    from robot_side.robots import joint_names as names_of
+    from robot_side.robots import load_model, urdf_path
+
+    spec = resolved.scenario.robot.urdf
+    joint_names = names_of(load_model(spec))
+    feedback = resolved.scenario.architecture == "position_feedback"
+    plan = layout(joint_names, feedback, live)
+    arm = Arm(urdf_path(spec), joint_names)
+    rec.send_blueprint(blueprint(plan, arm.contents))
+    for plot in plan.plots():
+        for series in plot.series:
+            style = rr.SeriesLines(names=series.name, colors=[series.color])
+            rec.log(series.path, style, static=True)
+    arm.log_static(rec, np.asarray(resolved.qd))
+    return arm
