@@ -91,9 +91,14 @@ def layout(joint_names: tuple[str, ...], feedback: bool, live: bool) -> Layout:
             ),
             tuple(per_joint),
             (
-                (_waves("waves at the robot v1, z1", "robot", ("v1", "z1"), names), 1.0),
-                (_waves("waves at the controller v2, z2", "controller", ("v2", "z2"), names), 1.0),
-                (_waves("controller uc, yc", "controller", ("uc", "yc"), names), 1.0),
+                (_waves("waves at the robot v1, z1 (√W)", "robot", ("v1", "z1"), names), 1.0),
+                (
+                    _waves(
+                        "waves at the controller v2, z2 (√W)", "controller", ("v2", "z2"), names
+                    ),
+                    1.0,
+                ),
+                (_waves("controller uc (rad/s), yc (N·m)", "controller", ("uc", "yc"), names), 1.0),
                 (_power_plot(), 1.0),
             ),
             (
@@ -223,7 +228,7 @@ def _view(plot: Plot | None, arm_contents: list[str]) -> rrb.View:
             origin="/",
             contents=arm_contents,
             eye_controls=rrb.EyeControls3D(
-                position=(0.42, -0.38, 0.12), look_target=(0.02, 0.0, -0.08), eye_up=(0, 0, 1)
+                position=(0.36, -0.33, 0.08), look_target=(0.04, 0.0, -0.08), eye_up=(0, 0, 1)
             ),
         )
     return rrb.TimeSeriesView(
