@@ -10,6 +10,7 @@ import socket
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,6 +20,7 @@ from wavebed.cli import commands as cli
 from wavebed.core.run import run_id_from_name
 from wavebed.recording import parse_sink, recording_id
 from wavebed.recording.columns import arm_ticks
+from wavebed.recording.sinks import viewer_path
 from wavebed.transport.base import free_port
 
 T_END = 2.0
@@ -34,10 +36,13 @@ def _sim(tmp_path, scenario, *extra):
 
 
 @pytest.fixture(scope="module")
-def saved(tmp_path_factory, scenarios_dir):
-    out, sig = _sim(
-        tmp_path_factory.mktemp("sim"), scenarios_dir / "paper_fig8.toml", "--rerun=save"
-    )
+def saved_out(tmp_path_factory, scenarios_dir):
+    return _sim(tmp_path_factory.mktemp("sim"), scenarios_dir / "paper_fig8.toml", "--rerun=save")
+
+
+@pytest.fixture(scope="module")
+def saved(saved_out):
+    out, sig = saved_out
     return read_rrd(out / "run.rrd"), sig
 
 
@@ -81,7 +86,25 @@ def test_sim_save_draws_the_arm_at_50_hz(saved):
     rec, _ = saved
     expected = len(arm_ticks(0, TICKS, 0.001))
     assert expected == TICKS // 20
-    assert rec.rows["/robot/arm/links"] == rec.rows["/robot/arm/joints"] == expected
+    for joint in ("yaw", "shoulder", "elbow"):  # the Omni URDF's joint names
+        assert rec.rows[f"/robot/arm/joints/{joint}"] == expected, joint
+
+
+def test_sim_save_moves_the_urdf_joints_by_q(saved_out):
+    """The yaw joint (axis +z, origin 0) turns by q0: quaternion (0, 0, sin q0/2, cos q0/2)."""
+    from rerun.chunk import RrdReader
+
+    out, sig = saved_out
+    for chunk in RrdReader(out / "run.rrd").stream():
+        if chunk.entity_path == "/robot/arm/joints/yaw" and not chunk.is_static:
+            batch = chunk.to_record_batch()
+            ticks = batch.column("tick").to_numpy()
+            quats = np.array(batch.column("Transform3D:quaternion").to_pylist()).reshape(-1, 4)
+            half = sig["q"][ticks, 0] / 2
+            np.testing.assert_allclose(quats[:, 2], np.sin(half), atol=1e-6)
+            np.testing.assert_allclose(quats[:, 3], np.cos(half), atol=1e-6)
+            return
+    raise AssertionError("no yaw transforms")
 
 
 def test_sim_save_path_and_off_by_default(tmp_path, scenarios_dir):
@@ -92,11 +115,42 @@ def test_sim_save_path_and_off_by_default(tmp_path, scenarios_dir):
     assert not list(out.glob("*.rrd"))
 
 
-@pytest.mark.parametrize(
-    "good", ["off", "spawn", "connect", "connect=rerun+http://h:1/proxy", "save", "save=a/b.rrd"]
-)
-def test_parse_sink_accepts_the_four_sinks(good):
-    assert parse_sink(good) == good
+@pytest.mark.parametrize("good", ["off", "spawn", "save", "save=a/b.rrd"])
+def test_parse_sink_accepts_the_sinks_that_need_no_listener(good):
+    assert parse_sink(good) == good  # spawn: the venv's rerun is next to sys.executable
+
+
+def test_connect_is_accepted_when_something_listens_at_the_url():
+    with socket.create_server(("127.0.0.1", 0)) as server:
+        port = server.getsockname()[1]
+        url = f"connect=rerun+http://127.0.0.1:{port}/proxy"
+        assert parse_sink(url) == url
+
+
+def test_connect_to_no_viewer_is_refused_before_the_run_within_2_s(tmp_path, scenarios_dir, capsys):
+    """Defect: it ran, hung ~17 s at the end, printed Rust ERROR lines and exited 0."""
+    url = f"rerun+http://127.0.0.1:{free_port()}/proxy"  # nothing listens there
+    start = time.monotonic()
+    args = ["sim", str(scenarios_dir / "paper_fig6.toml"), "--out", str(tmp_path / "out")]
+    assert cli.main([*args, f"--rerun=connect={url}"]) == 2
+    assert time.monotonic() - start < 3.0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no Rerun viewer answers" in err[0]
+    assert not (tmp_path / "out" / "signals.npz").exists()  # refused before running
+
+
+def test_spawn_finds_the_viewer_next_to_the_interpreter_without_path(monkeypatch):
+    """Defect: "Failed to find Rerun Viewer executable in PATH" with the venv not activated."""
+    monkeypatch.setenv("PATH", "/nonexistent")
+    assert viewer_path() == str(Path(sys.executable).with_name("rerun"))
+    assert parse_sink("spawn") == "spawn"
+
+
+def test_spawn_without_any_viewer_says_so_and_saves(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("PATH", str(tmp_path))
+    monkeypatch.setattr(sys, "executable", str(tmp_path / "python"))  # no rerun beside it
+    assert parse_sink("spawn") == "save"
+    assert "saving the recording instead" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("bad", ["", "on", "save=", "spawn=x", "off=1", "safe"])
@@ -136,16 +190,6 @@ def test_sim_connect_streams_to_a_listening_viewer(tmp_path, scenarios_dir):
     ticks, values = rec.series("/robot/joint/2/q")
     assert np.array_equal(ticks, np.arange(TICKS))
     assert np.array_equal(values, sig["q"][:, 2])
-
-
-def test_sim_connect_to_no_viewer_warns_and_still_ends(tmp_path, scenarios_dir, capfd):
-    """A viewer that is not there must not hang the run at its end (bounded flush)."""
-    start = time.monotonic()
-    url = f"rerun+http://127.0.0.1:{free_port()}/proxy"  # nothing listens there
-    _, sig = _sim(tmp_path, scenarios_dir / "paper_fig6.toml", f"--rerun=connect={url}")
-    assert time.monotonic() - start < 20
-    assert "recording is incomplete" in capfd.readouterr().err
-    assert len(sig["q"]) == TICKS  # the results are written all the same
 
 
 def test_view_says_what_is_missing_when_a_directory_has_no_recording(tmp_path, capsys):

@@ -25,9 +25,9 @@ def child_sinks(sink: str, out: Path) -> dict[str, str]:
             (out / f"{part}.rrd").unlink(missing_ok=True)
         return {role: f"save={out / f'{role}.rrd'}" for role in PARTS[:3]}
     if kind == "spawn":  # one viewer for the three
-        import rerun as rr
+        from wavebed.recording.sinks import spawn
 
-        rr.spawn(connect=False)
+        spawn()
         return dict.fromkeys(PARTS[:3], "connect")
     return dict.fromkeys(PARTS[:3], sink)
 
@@ -51,7 +51,11 @@ def open_viewer(path: Path) -> int:
     if not files:
         print(f"wavebed view: no .rrd in {path} (run with --rerun save)", file=sys.stderr)
         return 2  # bad input (README "Exit codes")
-    return subprocess.call([sys.executable, "-m", "rerun", *map(str, files)])
+    from wavebed.recording.sinks import viewer_path
+
+    viewer = viewer_path()
+    cmd = [viewer] if viewer else [sys.executable, "-m", "rerun"]
+    return subprocess.call([*cmd, *map(str, files)])
 
 
 def merge_rrds(parts: list[Path], out: Path) -> Path:

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from wavebed.recording.sinks import viewer_path
 from wavebed.recording.view import COLUMN_SHARES, Layout, Plot
 
 WINDOW = (1920, 1080)  # logical pixels
@@ -54,8 +55,8 @@ class Rect:
 
 def viewer() -> list[str]:
     """The Rerun viewer of this interpreter (the ``rerun`` next to ``sys.executable``)."""
-    script = Path(sys.executable).with_name("rerun")
-    return [str(script)] if script.exists() else [sys.executable, "-m", "rerun"]
+    path = viewer_path()
+    return [path] if path else [sys.executable, "-m", "rerun"]
 
 
 def render(rrd: Path, png: Path, display: str, timeout_s: float = 120.0) -> Path:

@@ -2,7 +2,11 @@
 
 Sinks (``--rerun``): ``off``, ``spawn`` (start a viewer, or use the one
 running), ``connect[=URL]`` (a viewer's gRPC proxy), ``save[=PATH]`` (an
-.rrd per process; ``wavebed run`` merges them into ``DIR/run.rrd``). Every
+.rrd per process; ``wavebed run`` merges them into ``DIR/run.rrd``).
+Checked before the run (``parse_sink``): ``spawn`` uses the viewer of this
+interpreter (the ``rerun`` next to ``sys.executable``, else the one in
+PATH) and, with none, says so and saves instead; ``connect`` to an address
+where nothing listens is refused within ``PROBE_S`` (one line, exit 2). Every
 process uses application id ``wavebed`` and the recording id
 ``run_hex(run_id_from_name(run))``, so the viewer shows one recording.
 
@@ -16,7 +20,10 @@ Scalars go out as one Arrow record batch per call (one chunk per entity):
 from __future__ import annotations
 
 import argparse
+import shutil
+import socket
 import sys
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -29,6 +36,8 @@ if TYPE_CHECKING:
 
 APP_ID = "wavebed"
 KINDS = ("off", "spawn", "connect", "save")
+DEFAULT_URL = "rerun+http://127.0.0.1:9876/proxy"  # the viewer's default gRPC proxy
+PROBE_S = 2.0  # connect: how long to wait for a viewer to answer
 _META = {
     b"rerun:kind": b"data",
     b"rerun:component": b"Scalars:scalars",
@@ -42,7 +51,53 @@ def parse_sink(text: str) -> str:
     kind, eq, arg = text.partition("=")
     if kind not in KINDS or (eq and not arg) or (eq and kind in ("off", "spawn")):
         raise argparse.ArgumentTypeError(f"{text!r}: use off, spawn, connect[=URL] or save[=PATH]")
+    if kind == "spawn" and viewer_path() is None:
+        print(
+            f"wavebed: --rerun spawn: no Rerun viewer next to {sys.executable} nor in PATH; "
+            "saving the recording instead (open it later with `wavebed view DIR`)",
+            file=sys.stderr,
+        )
+        return "save"
+    if kind == "connect":
+        url = arg or DEFAULT_URL
+        if not listening(url, PROBE_S):
+            raise argparse.ArgumentTypeError(
+                f"connect: no Rerun viewer answers at {url} (start one with `rerun`, "
+                "or use --rerun spawn or --rerun save)"
+            )
     return text
+
+
+def viewer_path() -> str | None:
+    """The Rerun viewer of this interpreter: the ``rerun`` next to ``sys.executable``
+    (a venv's, activated or not), else the one in PATH; None if there is none."""
+    beside = Path(sys.executable).with_name("rerun")
+    if beside.is_file():
+        return str(beside)
+    return shutil.which("rerun")
+
+
+def address(url: str) -> tuple[str, int]:
+    """(host, port) of a ``rerun+http://HOST:PORT/proxy`` URL."""
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(url.removeprefix("rerun+"))
+    return parts.hostname or "127.0.0.1", parts.port or 9876
+
+
+def listening(url: str, within_s: float) -> bool:
+    """Whether something accepts a TCP connection at the URL's address within ``within_s``."""
+    host, port = address(url)
+    deadline = time.monotonic() + within_s
+    while True:
+        left = deadline - time.monotonic()
+        try:
+            with socket.create_connection((host, port), timeout=max(left, 0.05)):
+                return True
+        except OSError:
+            if left <= 0.1:
+                return False
+            time.sleep(0.1)  # a viewer just spawned may need a moment
 
 
 def recording_id(run: str) -> str:
@@ -64,9 +119,16 @@ def open_stream(sink: str, run: str, default_path: Path) -> rr.RecordingStream |
     elif kind == "connect":
         rec.connect_grpc(arg or None)
     else:
-        rec.spawn()
+        spawn(rec)
     rec.send_recording_name(run)
     return rec
+
+
+def spawn(rec: rr.RecordingStream | None = None) -> None:
+    """Start this interpreter's viewer (or use the one running); ``rec``: stream to it."""
+    import rerun as rr
+
+    rr.spawn(connect=rec is not None, recording=rec, executable_path=viewer_path())
 
 
 def send_scalars(rec, ticks: np.ndarray, dt: float, columns: dict[str, np.ndarray]) -> None:

@@ -91,14 +91,12 @@ def layout(joint_names: tuple[str, ...], feedback: bool, live: bool) -> Layout:
             ),
             tuple(per_joint),
             (
-                (_waves("waves at the robot v1, z1 (√W)", "robot", ("v1", "z1"), names), 1.0),
+                (_waves("waves at the robot v1, z1 (√W)", "robot", "v1", "z1", names), 1.0),
                 (
-                    _waves(
-                        "waves at the controller v2, z2 (√W)", "controller", ("v2", "z2"), names
-                    ),
+                    _waves("waves at the controller v2, z2 (√W)", "controller", "v2", "z2", names),
                     1.0,
                 ),
-                (_waves("controller uc (rad/s), yc (N·m)", "controller", ("uc", "yc"), names), 1.0),
+                (_waves("controller uc (rad/s), yc (N·m)", "controller", "uc", "yc", names), 1.0),
                 (_power_plot(), 1.0),
             ),
             (
@@ -137,13 +135,13 @@ def _per_joint(title: str, role: str, signal: str, label: str, names: tuple[str,
     )
 
 
-def _waves(title: str, role: str, pair: tuple[str, str], names: tuple[str, ...]) -> Plot:
+def _waves(title: str, role: str, first: str, second: str, names: tuple[str, ...]) -> Plot:
     return Plot(
         title,
         tuple(
             Series(f"/{role}/joint/{j}/{signal}", f"{signal} {name}", _color(2 * j + k))
             for j, name in enumerate(names)
-            for k, signal in enumerate(pair)
+            for k, signal in enumerate((first, second))
         ),
     )
 
