@@ -65,4 +65,4 @@ def test_split_run_merges_robot_controller_and_proxy_into_one_recording(tmp_path
     assert len(release) > 0.8 * ticks
     assert np.all(applied >= requested - 1e-12)  # released at the first tick after t − T(t)
     assert np.all(applied - requested < 2e-3)  # ... so within two ticks of T(r)
-    assert rec.rows["/robot/arm/links"] == ticks // 20
+    assert rec.rows["/robot/arm/joints/elbow"] == ticks // 20  # the URDF arm, 50 Hz
