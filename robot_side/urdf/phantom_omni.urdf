@@ -54,6 +54,12 @@
       <geometry><box size="0.203 0.168 0.02"/></geometry>
       <material name="base_grey"/>
     </visual>
+    <visual>
+      <!-- pedestal from the plate up to the turret (illustrative) -->
+      <origin xyz="0 0 -0.095" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.02" length="0.14"/></geometry>
+      <material name="base_grey"/>
+    </visual>
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.5"/>

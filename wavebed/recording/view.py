@@ -87,7 +87,7 @@ def layout(joint_names: tuple[str, ...], feedback: bool, live: bool) -> Layout:
             (
                 (None, 2.0),
                 (_per_joint("torque to the robot τ (N·m)", "robot", "tau_motor", "τ", names), 1.0),
-                (_per_joint("τs = yc(t − T2) (N·m)", "robot", "tau_s", "τs", names), 1.0),
+                (_per_joint("τs at the robot, eq. (4) (N·m)", "robot", "tau_s", "τs", names), 1.0),
             ),
             tuple(per_joint),
             (
