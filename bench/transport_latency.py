@@ -146,14 +146,16 @@ def frames(count: int, width: int) -> list[bytes]:
     """``count`` encoded frames of ``width`` floats, seq 0..count-1."""
     payload = np.linspace(-1.0, 1.0, width)
     return [
-        encode(Frame(channel=Channel.ROBOT_OUT, run=RUN, seq=i, send_tick=i, payload=payload))
+        encode(Frame(channel=Channel.ROBOT_OUT, session=RUN, seq=i, send_tick=i, payload=payload))
         for i in range(count)
     ]
 
 
 def handshake(transport: Transport, subscription: Any) -> None:
-    """Ping HELLO frames until one comes back, then drain the extra echoes."""
-    hello = encode(Frame(channel=Channel.CONTROL, flags=Flag.HELLO, run=RUN, seq=0, send_tick=0))
+    """Ping frames (a HEARTBEAT) until one comes back, then drain the extra echoes."""
+    hello = encode(
+        Frame(channel=Channel.CONTROL, flags=Flag.HEARTBEAT, session=RUN, seq=0, send_tick=0)
+    )
     deadline = time.monotonic() + HANDSHAKE_S
     while subscription.recv(0.05) != hello:
         if time.monotonic() > deadline:

@@ -7,6 +7,10 @@ Runs are read-only: never modify the arrays of a cached run.
 
 from __future__ import annotations
 
+import atexit
+import os
+import shutil
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,6 +24,10 @@ from wavebed.core.scenario import Scenario, joint_vector, load_scenario
 from wavebed.inprocess import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
+# The nodes the tests start make and share a run key of their own, never the
+# user's ~/.config/wavebed/key (wavebed.split.keyfile); subprocesses inherit it.
+os.environ["XDG_CONFIG_HOME"] = tempfile.mkdtemp(prefix="wavebed-tests-config-")
+atexit.register(shutil.rmtree, os.environ["XDG_CONFIG_HOME"], True)
 SCENARIOS = ROOT / "scenarios"
 OMNI_URDF = ROOT / "robot_side" / "urdf" / "phantom_omni.urdf"
 

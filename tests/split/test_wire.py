@@ -1,4 +1,4 @@
-"""The wire format: round trips, and every rejection counted with its reason."""
+"""The wire format (version 2): round trips, and every rejection counted with its reason."""
 
 import math
 import struct
@@ -19,13 +19,10 @@ from wavebed.split.wire import (
     decode,
     decode_batch,
     encode,
-    encode_batch,
-    encode_batches,
-    try_decode,
 )
 
-RUN = run_id_from_name("test-run")
-OTHER_RUN = run_id_from_name("another-run")
+RUN = 0x0123456789ABCDEF  # a session id (random in a real session)
+OTHER_RUN = 0xFEDCBA9876543210
 
 
 def make_frame(
@@ -35,13 +32,13 @@ def make_frame(
     send_tick=42,
     release_tick=UNSTAMPED,
     flags=Flag.NONE,
-    run=RUN,
+    session=RUN,
 ):
     payload = np.linspace(-1.5, 2.5, width)
     return Frame(
         channel=channel,
         flags=flags,
-        run=run,
+        session=session,
         seq=seq,
         send_tick=send_tick,
         release_tick=release_tick,
@@ -49,9 +46,9 @@ def make_frame(
     )
 
 
-def rejection(data, expected_channel=None, run=RUN):
+def rejection(data, expected_channel=None, session=RUN):
     with pytest.raises(FrameRejected) as info:
-        decode(data, run, expected_channel)
+        decode(data, session, expected_channel)
     return info.value.reason
 
 
@@ -70,11 +67,11 @@ def test_every_channel_and_width_round_trips(channel, width):
         Flag.NONE,
         Flag.END_OF_RUN,
         Flag.END_OF_RUN | Flag.DIVERGED,
+        Flag.END_OF_RUN | Flag.STOP,
         Flag.HORIZON,
-        Flag.HELLO,
-        Flag.READY,
-        Flag.START,
-        Flag.STOP,
+        Flag.HEARTBEAT,
+        Flag.ABORTED | Flag.STOP,
+        Flag.ABORTED | Flag.PEER_LOST,
     ],
 )
 def test_flags_round_trip(flags):
@@ -100,7 +97,7 @@ def test_decoded_payload_is_a_read_only_float64_copy():
 
 def test_frame_copies_its_payload_so_the_caller_cannot_change_it():
     source = np.array([1.0, 2.0, 3.0])
-    frame = Frame(channel=Channel.ROBOT_IN, run=RUN, seq=0, send_tick=0, payload=source)
+    frame = Frame(channel=Channel.ROBOT_IN, session=RUN, seq=0, send_tick=0, payload=source)
     source[0] = 99.0
     assert frame.payload[0] == 1.0
 
@@ -116,7 +113,7 @@ def test_stamped_sets_release_tick_and_channel():
 def test_wire_layout_is_little_endian_with_the_documented_offsets():
     data = encode(make_frame(channel=Channel.CONTROLLER_OUT, seq=5, send_tick=-3, width=1))
     assert data[:2] == b"WB"
-    assert data[2] == 1 and data[3] == Channel.CONTROLLER_OUT
+    assert data[2] == 2 and data[3] == Channel.CONTROLLER_OUT  # wire version 2
     assert struct.unpack_from("<I", data, 8) == (1,)
     assert struct.unpack_from("<QQqq", data, 16) == (RUN, 5, -3, UNSTAMPED)
     assert struct.unpack_from("<d", data, 48) == (-1.5,)
@@ -124,11 +121,11 @@ def test_wire_layout_is_little_endian_with_the_documented_offsets():
 
 def test_run_id_is_a_stable_u64():
     # blake2b(b"test-run", digest_size=8), little-endian: fixed forever, since
-    # key expressions and Rerun recording ids of saved runs derive from it.
+    # Rerun recording ids of saved runs derive from it.
     assert run_id_from_name("test-run") == run_id_from_name("test-run")
-    assert 0 <= RUN < 2**64
-    assert RUN != OTHER_RUN
-    assert len(run_hex(RUN)) == 16
+    assert 0 <= run_id_from_name("test-run") < 2**64
+    assert run_id_from_name("test-run") != run_id_from_name("another-run")
+    assert len(run_hex(run_id_from_name("test-run"))) == 16
     # int.from_bytes(hashlib.blake2b(b"", digest_size=8).digest(), "little"), pinned
     assert run_hex(run_id_from_name("")) == "b4b2797457a0a6e4"
 
@@ -148,7 +145,8 @@ GOOD = encode(make_frame(width=3))
         (b"", Reason.SHORT),
         (GOOD[: HEADER_SIZE - 1], Reason.SHORT),
         (b"XY" + GOOD[2:], Reason.MAGIC),
-        (corrupt(GOOD, "<B", 2, 2), Reason.VERSION),
+        (corrupt(GOOD, "<B", 2, 1), Reason.VERSION),  # a version 1 frame
+        (corrupt(GOOD, "<B", 2, 3), Reason.VERSION),
         (corrupt(GOOD, "<B", 3, 0), Reason.CHANNEL),
         (corrupt(GOOD, "<B", 3, 200), Reason.CHANNEL),
         (GOOD[:-1], Reason.LENGTH),
@@ -157,17 +155,16 @@ GOOD = encode(make_frame(width=3))
         (GOOD + GOOD, Reason.LENGTH),
         (corrupt(GOOD, "<I", 8, 4), Reason.LENGTH),
         (corrupt(GOOD, "<I", 8, 2), Reason.LENGTH),
-        (encode(make_frame(run=OTHER_RUN)), Reason.RUN),
+        (encode(make_frame(session=OTHER_RUN)), Reason.SESSION),
         (corrupt(GOOD, "<d", 48, math.nan), Reason.NON_FINITE),
         (corrupt(GOOD, "<d", 56, math.inf), Reason.NON_FINITE),
         (corrupt(GOOD, "<d", 64, -math.inf), Reason.NON_FINITE),
     ],
     ids=lambda v: v.value if isinstance(v, Reason) else None,
 )
-def test_bad_frame_is_rejected_with_its_reason_and_counted(data, reason):
-    assert rejection(data) == reason
+def test_bad_frame_is_rejected_with_its_reason(data, reason):
     rejects = RejectCounter()
-    assert try_decode(data, RUN, None, rejects) is None
+    rejects.add(rejection(data))
     assert rejects[reason] == 1 and rejects.total == 1
 
 
@@ -176,37 +173,36 @@ def test_wrong_expected_channel_is_rejected():
 
 
 def test_rejection_reasons_are_the_fixed_set():
+    # wavebed/split/rejects.py: decoding, the seal, receiver sanity
     assert {r.value for r in Reason} == {
-        "short",
-        "magic",
-        "version",
-        "run",
-        "channel",
-        "length",
-        "non_finite",
+        *("short", "magic", "version", "channel", "length", "non_finite"),
+        *("mac", "replay", "session", "handshake"),
+        *("tick", "release", "horizon", "flags"),
     }
 
 
 def test_reject_counter_is_a_mapping_of_every_reason():
     rejects = RejectCounter()
-    rejects.add(Reason.RUN)
+    rejects.add(Reason.MAC)
     rejects.add("non_finite", 2)
     counts = dict(rejects)
     assert set(counts) == {r.value for r in Reason}
-    assert counts["run"] == 1 and counts["non_finite"] == 2 and rejects.total == 3
+    assert counts["mac"] == 1 and counts["non_finite"] == 2 and rejects.total == 3
     assert counts["short"] == 0
 
 
 def test_encode_refuses_a_non_finite_payload():
     with pytest.raises(ValueError, match="finite"):
-        encode(Frame(channel=Channel.ROBOT_OUT, run=RUN, seq=0, send_tick=0, payload=[math.nan]))
+        encode(
+            Frame(channel=Channel.ROBOT_OUT, session=RUN, seq=0, send_tick=0, payload=[math.nan])
+        )
 
 
 @pytest.mark.parametrize(
-    "field_value", [{"seq": -1}, {"run": 2**64}, {"release_tick": 2**63}, {"flags": 1 << 16}]
+    "field_value", [{"seq": -1}, {"session": 2**64}, {"release_tick": 2**63}, {"flags": 1 << 16}]
 )
 def test_encode_refuses_out_of_range_header_fields(field_value):
-    fields = {"channel": Channel.ROBOT_OUT, "run": RUN, "seq": 0, "send_tick": 0}
+    fields = {"channel": Channel.ROBOT_OUT, "session": RUN, "seq": 0, "send_tick": 0}
     fields.update(field_value)
     with pytest.raises(ValueError, match="out of range"):
         encode(Frame(**fields))
@@ -214,6 +210,10 @@ def test_encode_refuses_out_of_range_header_fields(field_value):
 
 def batch_frames(n=5):
     return [make_frame(seq=i, send_tick=10 + i, width=i % 4) for i in range(n)]
+
+
+def encode_batch(frames):
+    return b"".join(encode(f) for f in frames)
 
 
 def test_batch_round_trips_in_order():
@@ -231,9 +231,7 @@ def test_a_batch_is_not_a_single_frame():
     assert rejection(encode_batch(batch_frames(2))) == Reason.LENGTH
 
 
-def test_empty_batch_cannot_be_encoded_and_decodes_as_short():
-    with pytest.raises(ValueError):
-        encode_batch([])
+def test_empty_batch_decodes_as_short():
     rejects = RejectCounter()
     assert decode_batch(b"", RUN, rejects=rejects) == []
     assert rejects["short"] == 1
@@ -251,11 +249,11 @@ def test_batch_keeps_good_frames_around_one_with_a_bad_payload():
 @pytest.mark.parametrize(
     ("bad", "reason"),
     [
-        (encode(make_frame(run=OTHER_RUN, width=2)), Reason.RUN),
+        (encode(make_frame(session=OTHER_RUN, width=2)), Reason.SESSION),
         (encode(make_frame(channel=Channel.CONTROL)), Reason.CHANNEL),
     ],
 )
-def test_batch_skips_a_frame_of_another_run_or_channel(bad, reason):
+def test_batch_skips_a_frame_of_another_session_or_channel(bad, reason):
     frames = batch_frames(2)
     data = encode(frames[0]) + bad + encode(frames[1])
     rejects = RejectCounter()
@@ -280,13 +278,3 @@ def test_batch_with_a_broken_header_keeps_the_frames_before_it(tail, reason):
     rejects = RejectCounter()
     assert decode_batch(encode_batch(frames) + tail, RUN, rejects=rejects) == frames
     assert rejects[reason] == 1 and rejects.total == 1
-
-
-def test_encode_batches_splits_in_order_within_the_limit():
-    frames = [make_frame(seq=i, width=6) for i in range(10)]  # 96 bytes each
-    messages = list(encode_batches(frames, 300))
-    assert [len(m) for m in messages] == [288, 288, 288, 96]
-    assert [f for m in messages for f in decode_batch(m, RUN)] == frames
-    assert list(encode_batches([], 300)) == []
-    with pytest.raises(ValueError, match="does not fit"):
-        list(encode_batches(frames, 95))

@@ -11,14 +11,14 @@ from wavebed.core.run import run_id_from_name
 from wavebed.split import wire, wire_block
 from wavebed.split.wire import Channel, Frame
 
-RUN = run_id_from_name("fuzz")
+RUN = run_id_from_name("fuzz")  # any u64 serves as the session id
 
 
 def _valid(rng: np.random.Generator) -> bytes:
     width = int(rng.integers(0, 7))
     frame = Frame(
         channel=Channel(int(rng.integers(1, 6))),
-        run=RUN,
+        session=RUN,
         seq=int(rng.integers(0, 1 << 40)),
         send_tick=int(rng.integers(-5, 1 << 40)),
         release_tick=int(rng.integers(-1, 1 << 40)),
@@ -55,7 +55,7 @@ def _reserved_zeroed(data: bytes) -> bytes:
 def _check_one(data: bytes) -> tuple[list[Frame], wire.RejectCounter]:
     rejects = wire.RejectCounter()
     frames = wire.decode_batch(data, RUN, None, rejects)
-    assert all(np.isfinite(f.payload).all() and f.run == RUN for f in frames)
+    assert all(np.isfinite(f.payload).all() and f.session == RUN for f in frames)
     # nothing vanishes: the message yields frames, or at least one counted rejection
     assert len(frames) + rejects.total >= 1
     try:

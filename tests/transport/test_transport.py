@@ -20,8 +20,6 @@ from wavebed.split.wire import (
     decode,
     decode_batch,
     encode,
-    encode_batch,
-    encode_batches,
 )
 from wavebed.transport.base import TransportClosed, free_port
 from wavebed.transport.udp_transport import MAX_DATAGRAM, UdpTransport
@@ -37,13 +35,24 @@ def frames(n, width=6):
         Frame(
             channel=Channel.ROBOT_OUT,
             flags=Flag.END_OF_RUN if i == n - 1 else Flag.NONE,
-            run=RUN,
+            session=RUN,
             seq=i,
             send_tick=i,
             payload=np.arange(width) + 0.5 * i,
         )
         for i in range(n)
     ]
+
+
+def pack(frames: list[Frame], max_bytes: int) -> list[bytes]:
+    """The frames' bytes, in order, greedily joined into messages of at most ``max_bytes``."""
+    messages: list[bytes] = []
+    for data in map(encode, frames):
+        if messages and len(messages[-1]) + len(data) <= max_bytes:
+            messages[-1] += data
+        else:
+            messages.append(data)
+    return messages
 
 
 def receive(subscription, n):
@@ -136,7 +145,7 @@ def test_zenoh_works_both_ways_and_carries_batches_split_to_fit(zenoh_pair):
     subscription = connector.subscribe(down)
     assert listener.wait_matched(down, WAIT_S)
     batch = frames(2000)  # 192 kB: several messages of ≤ 32 KiB
-    messages = list(encode_batches(batch, listener.max_message))
+    messages = pack(batch, listener.max_message)
     assert len(messages) == 6
     for message in messages:
         listener.publish(down, message)
@@ -166,7 +175,7 @@ def test_zenoh_without_low_latency_carries_a_large_message():
         subscription = listener.subscribe(TOPIC)
         assert connector.wait_matched(TOPIC, WAIT_S)
         batch = frames(5000)  # 480 kB in one message
-        connector.publish(TOPIC, encode_batch(batch))
+        connector.publish(TOPIC, b"".join(map(encode, batch)))
         (data,) = receive(subscription, 1)
         assert decode_batch(data, RUN) == batch
 

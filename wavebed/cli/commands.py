@@ -127,6 +127,12 @@ def _node_args(parser: argparse.ArgumentParser, endpoints: bool) -> None:
         "--zenoh-config", help="a Zenoh json5 config file applied first (TLS, auth, ACL)"
     )
     parser.add_argument(
+        "--key-file",
+        type=Path,
+        help="the run key shared by the three processes (default $XDG_CONFIG_HOME/wavebed/key, "
+        "made on first use, mode 0600; copy it to another host)",
+    )
+    parser.add_argument(
         "--peer-timeout", type=float, default=30.0, help="s to wait for the peers (default 30)"
     )
     parser.add_argument(
@@ -168,6 +174,7 @@ def _node_options(args: argparse.Namespace, scenario, default_run: str):
         listen=listen,
         connect=connect,
         zenoh_config=args.zenoh_config,
+        key_file=args.key_file,
         out=args.out or Path("results") / scenario.name,
         peer_timeout=args.peer_timeout,
         margin=args.margin,

@@ -18,10 +18,12 @@ import sys
 import time
 from pathlib import Path
 
+from wavebed.core.run import EndedBy
 from wavebed.core.scenario import Scenario, load_scenario
 from wavebed.core.schema import ScenarioError
 from wavebed.recording import record as recording
 from wavebed.split.clock import raise_priority
+from wavebed.split.keyfile import resolve_key_file
 from wavebed.split.merge import merge_if_complete
 from wavebed.split.session import NodeOptions, PeerTimeout, Stop, install_stop_handlers, say
 from wavebed.transport.base import free_port
@@ -29,44 +31,77 @@ from wavebed.transport.base import free_port
 STOP_GRACE_S = 3.0
 
 
-def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
-    """Run one node to its end; 0 on success, 1 on a peer timeout, 130 if interrupted."""
-    from wavebed.split.session import inbox, join, open_transport
+EXIT_CODE = {  # how a node's run ended → its exit code (README "Exit codes")
+    EndedBy.FINISHED: 0,
+    EndedBy.DIVERGED: 0,
+    EndedBy.PEER_LOST: 1,
+    EndedBy.ERROR: 1,
+    EndedBy.INTERRUPTED: 130,
+}
 
+
+def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
+    """Run one node to its end. Exit code: 0 a complete run (finished or diverged),
+    1 a peer lost or timed out, an error, or refused as a second robot/controller,
+    2 refused for a scenario that differs from the proxy's, 130 interrupted.
+    A bad key file raises KeyFileError (bad input, exit 2)."""
+    from robot_side.robots import load_model
+    from wavebed.split.keyfile import load_key
+    from wavebed.split.seal import MacKey
+    from wavebed.split.session import open_transport
+
+    key = MacKey(load_key(options.key_file))
     install_stop_handlers()
     if options.mode == "realtime":
         raise_priority()  # before Zenoh starts its threads, so they inherit it
+    n_joints = load_model(scenario.robot.urdf).nv
     with open_transport(options) as transport:
         if role == "netem":
-            return _run_proxy(scenario, options, transport)
+            return _run_proxy(scenario, options, transport, key, n_joints)
         from wavebed.split.side_runtime import SideNode
 
-        builder = _builder(role)
-        from robot_side.robots import load_model
-
-        block, width, status = builder(scenario, load_model(scenario.robot.urdf).nv)
-        node = SideNode(role, block, scenario, options, width, status)
+        block, width, status = _builder(role)(scenario, n_joints)
+        node = SideNode(role, block, scenario, options, width, status, key=key)
         node.recorder = recording.side_recorder(role, scenario, options)
-        subscription = transport.subscribe(inbox(options.run, role))
-        try:
-            start = join(transport, subscription, role, options, log=say)
-        except PeerTimeout as err:
-            say(f"{role}: error: {err}")
-            return 1
-        except (KeyboardInterrupt, Stop):  # Ctrl-C, or SIGTERM (docker stop)
-            return 130
-        node.run(transport, subscription, start)
-        report = node.save()
-        if node.recorder is not None:
-            node.recorder.close(node)
-        say(f"{role}: {report['ended_by']} after {report['ticks']} ticks")
+        refused = _join_and_run(role, node, scenario, options, transport)
+        if refused is not None:
+            return refused
     if options.merge and (summary := merge_if_complete(options.out, scenario)) is not None:
         from wavebed.analysis.results import human_summary
 
         print(human_summary(summary))
         print(f"  results in {options.out}/")
         recording.log_analysis(options.rerun, options.run, scenario, options.out)
-    return {"interrupted": 130, "peer lost": 1, "error": 1}.get(node.ended_by, 0)
+    return EXIT_CODE[node.ended_by]
+
+
+def _join_and_run(role: str, node, scenario: Scenario, options: NodeOptions, transport):
+    """Join a session and run the side; an exit code if it never ran, else None."""
+    from wavebed.split.handshake import canonical_scenario, hex_id
+    from wavebed.split.seal import SENDER_OF_ROLE
+    from wavebed.split.session import Postman, Refused, inbox, new_instance_id
+    from wavebed.split.side_join import join
+
+    subscription = transport.subscribe(inbox(options.run, role))
+    postman = Postman.of(transport, node.inbox.key, SENDER_OF_ROLE[role], new_instance_id())
+    canonical = canonical_scenario(scenario, options.mode)
+    try:
+        start = join(role, canonical, postman, subscription, node.inbox, options, say)
+    except Refused as err:
+        say(str(err))
+        return err.code
+    except PeerTimeout as err:
+        say(f"{role}: error: {err}")
+        return 1
+    except (KeyboardInterrupt, Stop):  # Ctrl-C, or SIGTERM (docker stop)
+        return 130
+    node.run(postman, subscription, start)
+    report = node.save()
+    if node.recorder is not None:
+        node.recorder.close(node)
+    session = hex_id(start.session)
+    say(f"{role}: {report['ended_by']} after {report['ticks']} ticks (session {session})")
+    return None
 
 
 def _builder(role: str):
@@ -77,14 +112,15 @@ def _builder(role: str):
     return build
 
 
-def _run_proxy(scenario: Scenario, options: NodeOptions, transport) -> int:
+def _run_proxy(scenario: Scenario, options: NodeOptions, transport, key, n_joints: int) -> int:
     from wavebed.split.proxy import DELAY_OF, Proxy
 
-    proxy = Proxy(scenario, options)
+    proxy = Proxy(scenario, options, key, n_joints)
     recorder = recording.proxy_recorder(proxy, scenario, options, DELAY_OF)
     code = 0
     try:
         proxy.serve(transport)
+        code = EXIT_CODE[proxy.ended_by]
     except PeerTimeout as err:
         say(f"netem: error: {err}")
         code = 1
@@ -109,6 +145,7 @@ def run_split(scenario_path: Path, overrides: list[str], options: NodeOptions) -
     common += ["--peer-timeout", str(options.peer_timeout), "--margin", str(options.margin)]
     if options.zenoh_config:
         common += ["--zenoh-config", options.zenoh_config]
+    common += ["--key-file", str(resolve_key_file(options.key_file))]  # made once, shared
     roles = {
         "netem": ["--listen", endpoint],
         "robot": ["--connect", endpoint],

@@ -17,14 +17,12 @@ SPIN_S = 300e-6  # spin (do not sleep) for the last 300 µs before a deadline
 
 
 class TickClock:
-    """Ports: ``wait(k)`` blocks until tick k is due; returns its lateness (s)."""
+    """Ports: ``wait(k)`` blocks until tick k is due, returns its lateness (s);
+    ``now_tick()`` the current (fractional) tick, for the receivers' sanity checks."""
 
     def __init__(self, epoch_wall: float, dt: float):
         self.dt = dt
         self.epoch = time.perf_counter() + (epoch_wall - time.time())
-
-    def deadline(self, tick: int) -> float:
-        return self.epoch + tick * self.dt
 
     def wait(self, tick: int) -> float:
         due = self.epoch + tick * self.dt

@@ -1,19 +1,18 @@
-"""The netem proxy node: the only path between robot and controller.
+"""The netem proxy node: the only path between robot and controller (DESIGN §4, §5).
 
-It stamps every sample with its release tick from the direction's delay
-model (``ReleaseSchedule``, DESIGN §3) and forwards it to the other side's
-inbox: T1 for robot → controller, T2 for controller → robot.
-
-- Virtual time: a batch in gives a batch out, closed by a HORIZON frame
-  h = release(s_last + 1) − 1: no later frame of this direction can be
-  released at or before h (release ticks are non-decreasing).
-- Real time: each sample is held until ``margin`` s before its release
-  tick, then forwarded alone; the receiver's buffer releases it at the tick.
+One job per class: :class:`Direction` stamps one direction's samples with
+their release ticks (``ReleaseSchedule``, DESIGN §3); the admission
+(:mod:`wavebed.split.proxy_join`) decides who is in the session; the inbox
+(:mod:`wavebed.split.proxy_inbox`) opens and checks what the sides send; the
+forwarding loops (:mod:`wavebed.split.proxy_relay`) relay in virtual or real
+time; :class:`Proxy` holds them together, tells the members when the session
+ends early (ABORTED: stopped by Ctrl-C/SIGTERM, or a peer lost) and writes
+``netem.json``.
 """
 
 from __future__ import annotations
 
-import heapq
+import contextlib
 import json
 import time
 from dataclasses import dataclass, field
@@ -23,26 +22,32 @@ import numpy as np
 
 from netem.link import Link, link_report
 from wavebed.core.files import atomic_write
+from wavebed.core.messages import downlink_width, uplink_width
+from wavebed.core.run import EndedBy
 from wavebed.core.scenario import Scenario
 from wavebed.split import wire, wire_block
 from wavebed.split.clock import no_gc_pauses
+from wavebed.split.handshake import canonical_scenario, decode_message, hex_id
+from wavebed.split.proxy_inbox import Incoming, ProxyInbox
+from wavebed.split.proxy_join import Admission
+from wavebed.split.proxy_relay import OTHER, RealtimeForwarder, forward_virtual
+from wavebed.split.rejects import FrameRejected, Reason
+from wavebed.split.seal import Kind, MacKey, Opened, Sender
 from wavebed.split.session import (
-    ROLE_CODE,
     ROLES,
     NodeOptions,
     PeerTimeout,
+    Postman,
+    Stop,
     all_outboxes,
-    control,
     inbox,
+    new_instance_id,
     say,
+    transport_id,
 )
 from wavebed.split.wire import Channel, Flag, Frame
 
-SOURCE = {Channel.ROBOT_OUT: "robot", Channel.CONTROLLER_OUT: "controller"}
-OTHER = {"robot": "controller", "controller": "robot"}
-FORWARD_CHANNEL = {"robot": Channel.CONTROLLER_IN, "controller": Channel.ROBOT_IN}
 DELAY_OF = {"robot": "T1", "controller": "T2"}  # the delay a side's output suffers
-IDLE_WAIT_S = 0.05  # real time: longest wait for a packet when nothing is due
 
 
 @dataclass
@@ -75,204 +80,149 @@ class Direction:
 
 @dataclass
 class Proxy:
-    """Ports: frames from ``*/out`` in; release-stamped frames to the inboxes out."""
+    """Ports: sealed frames from ``*/out`` in; release-stamped frames to the inboxes out.
+
+    ``n_joints``: the robot model's joint count (the sample widths follow).
+    """
 
     scenario: Scenario
     options: NodeOptions
+    key: MacKey
+    n_joints: int
     directions: dict[str, Direction] = field(init=False)
-    joined: set[str] = field(default_factory=set)
-    ended: set[str] = field(default_factory=set)
-    rejected: wire.RejectCounter = field(default_factory=wire.RejectCounter)
     epoch: float = 0.0
+    ended_by: EndedBy = EndedBy.FINISHED
 
     def __post_init__(self) -> None:
+        scenario, run = self.scenario, self.options.run
         self.directions = {
-            role: Direction(Link.for_channel(self.scenario, ch)) for role, ch in DELAY_OF.items()
+            role: Direction(Link.for_channel(scenario, ch)) for role, ch in DELAY_OF.items()
         }
+        self.session = new_instance_id()
+        canonical = canonical_scenario(scenario, self.options.mode)
+        self.admission = Admission(run, canonical, self.session, say)
+        widths = {
+            "robot": uplink_width(scenario.architecture, self.n_joints),
+            "controller": downlink_width(scenario.architecture, self.n_joints),
+        }
+        self.inbox = ProxyInbox(self.key, run, widths, scenario.steps)
+        self.inbox.members, self.inbox.session = self.admission.members, self.session
+        self.first_horizon: dict[str, int] = {}
+        self.postman: Postman | None = None
+
+    @property
+    def rejected(self):
+        return self.inbox.rejected
 
     def serve(self, transport) -> None:
-        """Join both sides, then forward until both have ended."""
+        """Join both sides, then forward until both have ended (or the session is over)."""
+        self.postman = Postman.of(transport, self.key, Sender.NETEM, self.session)
         subscription = transport.subscribe(all_outboxes(self.options.run), timed_waits=True)
-        self.wait_for_sides(transport, subscription)
-        if self.options.mode == "realtime":
-            with no_gc_pauses():
-                self.forward_realtime(transport, subscription)
-        else:
-            self.forward_virtual(transport, subscription)
+        try:
+            self.wait_for_sides(subscription)
+            if self.options.mode == "realtime":
+                with no_gc_pauses():
+                    RealtimeForwarder(self).run(subscription)
+            else:
+                forward_virtual(self, subscription)
+        except PeerTimeout:
+            self.ended_by = EndedBy.PEER_LOST
+            self.tell_members(Flag.ABORTED | Flag.PEER_LOST)
+            raise
+        except (KeyboardInterrupt, Stop):
+            self.ended_by = EndedBy.INTERRUPTED
+            self.tell_members(Flag.ABORTED | Flag.STOP)
+            raise
 
     # -- joining -------------------------------------------------------------
-    def wait_for_sides(self, transport, subscription) -> None:
+    def wait_for_sides(self, subscription) -> None:
         deadline = time.monotonic() + self.options.peer_timeout
-        while self.joined != set(ROLES):
+        while not self.admission.complete:
             if time.monotonic() > deadline:
-                missing = ", ".join(sorted(set(ROLES) - self.joined))
-                raise PeerTimeout(
-                    f"netem: {missing} did not join within {self.options.peer_timeout:g} s"
-                )
+                missing = ", ".join(r for r in ROLES if r not in self.admission.members)
+                raise PeerTimeout(f"{missing} did not join within {self.options.peer_timeout:g} s")
             data = subscription.recv(timeout=0.1)
             if data is not None:
-                self.note_hellos(transport, data)
+                self.take(data)
         self.epoch = time.time() + self.options.start_delay
+        steps = self.scenario.steps
+        for role in ROLES:  # what a side receives comes from the other side's direction
+            horizon = self.directions[OTHER[role]].link.horizon(-1)
+            self.first_horizon[role] = min(horizon, steps - 1)
+        self.admission.started = True
         for role in ROLES:
-            self.send_start(transport, role)
+            self.send_start(role)
         say(
-            f"netem: robot and controller joined run '{self.options.run}', {self.options.mode} time"
+            f"netem: robot and controller joined run '{self.options.run}' "
+            f"(session {hex_id(self.session)}), {self.options.mode} time"
         )
 
-    def note_hellos(self, transport, data: bytes) -> None:
-        for frame in wire.decode_batch(data, self.options.run_id, Channel.CONTROL, self.rejected):
-            if not frame.flags & Flag.HELLO or frame.payload.size != 1:
-                continue
-            role = {code: r for r, code in ROLE_CODE.items()}.get(float(frame.payload[0]))
-            if role is None:
-                continue
-            self.joined.add(role)
-            present = [1.0 if r in self.joined else 0.0 for r in ROLES]
-            transport.publish(
-                inbox(self.options.run, role),
-                control(self.options.run_id, Flag.READY, payload=present),
-            )
-
-    def send_start(self, transport, role: str) -> None:
-        """START for ``role``: the epoch, and the horizon of what it will receive."""
-        first_release = self.directions[OTHER[role]].link.horizon(-1) + 1
-        message = control(
-            self.options.run_id, Flag.START, release=first_release - 1, payload=[self.epoch]
+    def send_start(self, role: str) -> None:
+        """START for the member of ``role``: the epoch and its first horizon."""
+        assert self.postman is not None
+        target, body = self.admission.start_message(
+            role,
+            self.epoch,
+            self.first_horizon[role],
+            self.options.margin,
+            transport_id(self.postman.transport),
         )
-        transport.publish(inbox(self.options.run, role), message)
+        self._send(inbox(self.options.run, target), body, Kind.HANDSHAKE)
 
-    # -- forwarding ----------------------------------------------------------
-    def incoming_frames(self, transport, frames: list[Frame]) -> list[tuple[str, Frame]]:
-        """Answer late HELLOs; return the (source role, frame) pairs to relay."""
-        pairs = []
-        for frame in frames:
-            if frame.channel == Channel.CONTROL:
-                if frame.flags & Flag.HELLO and frame.payload.size == 1:
-                    role = {c: r for r, c in ROLE_CODE.items()}.get(float(frame.payload[0]))
-                    if role:
-                        self.send_start(transport, role)
-                continue
-            source = SOURCE.get(frame.channel)
-            if source is None:
-                self.rejected.add(wire.Reason.CHANNEL)
-                continue
-            pairs.append((source, frame))
-        return pairs
+    # -- receiving -----------------------------------------------------------
+    def take(self, data: bytes) -> Incoming | None:
+        """One message from a side: a handshake answered, or checked samples returned."""
+        opened = self.inbox.open(data)
+        if opened is None:
+            return None
+        if opened.kind == Kind.HANDSHAKE:
+            self._on_handshake(opened)
+            return None
+        return self.inbox.frames(opened) if self.admission.started else None
 
-    def forward_virtual(self, transport, subscription) -> None:
-        while self.ended != set(ROLES):
-            data = subscription.recv(timeout=self.options.peer_timeout)
-            if data is None:
-                raise PeerTimeout(f"netem: no message for {self.options.peer_timeout:g} s")
-            for target, message in self.relay_message(transport, data):
-                transport.publish(target, message)
+    def _on_handshake(self, opened: Opened) -> None:
+        try:
+            hello = decode_message(opened.body)
+            if hello["type"] != "hello":
+                raise FrameRejected(Reason.HANDSHAKE, f"a {hello['type']} from a side")
+            replies = self.admission.on_hello(opened, hello)
+        except FrameRejected as err:
+            self.inbox.rejected.add(err.reason)
+            return
+        for role, body in replies:
+            self._send(inbox(self.options.run, role), body, Kind.HANDSHAKE)
+        role = hello["role"]
+        if self.admission.started and self.admission.members.get(role) == opened.instance:
+            self.send_start(role)  # its START was missed: say it again
 
-    def relay_message(self, transport, data: bytes) -> list[tuple[str, bytes]]:
-        """(inbox key, message) pairs for one incoming message, horizons included."""
-        parts = wire_block.split_message(data, self.options.run_id)
-        if parts is None or (parts[1].size and not _one_source(parts[1])):
-            return self.relay_frames(transport, data)
-        controls, block = parts
-        out: list[tuple[str, bytes]] = []
-        for source, frame in self.incoming_frames(transport, controls):
-            target = inbox(self.options.run, OTHER[source])
-            out += [(target, wire.encode(f)) for f in self.relay(source, frame)]
-        if block.size:
-            origin = SOURCE.get(Channel(int(block["channel"][0])))
-            if origin is None:
-                self.rejected.add(wire.Reason.CHANNEL, block.size)
-                return out
-            source = origin
-            samples = self.directions[source].stamp_block(block, FORWARD_CHANNEL[source])
-            horizon = self.horizon_frame(
-                source, self.next_horizon(source, int(block["send_tick"][-1]))
-            )
-            message = wire.encode(horizon) + samples
-            out.append((inbox(self.options.run, OTHER[source]), message))
-        return out
-
-    def relay_frames(self, transport, data: bytes) -> list[tuple[str, bytes]]:
-        """The general path, frame by frame (mixed or damaged messages)."""
-        frames = wire.decode_batch(data, self.options.run_id, None, self.rejected)
-        batches: dict[str, list[Frame]] = {}
-        last_sent: dict[str, int] = {}
-        for source, frame in self.incoming_frames(transport, frames):
-            batches.setdefault(source, []).extend(self.relay(source, frame))
-            last_sent[source] = max(last_sent.get(source, -1), frame.send_tick)
-        out = []
-        for source, relayed in batches.items():
-            last = last_sent[source]
-            relayed.append(self.horizon_frame(source, self.next_horizon(source, last)))
-            target = inbox(self.options.run, OTHER[source])
-            out += [(target, m) for m in wire.encode_batches(relayed, transport.max_message)]
-        return out
-
-    def next_horizon(self, source: str, last_send: int) -> int:
-        """No later frame from ``source`` is released at or before this tick."""
-        return self.directions[source].link.horizon(last_send)
-
-    def relay(self, source: str, frame: Frame) -> list[Frame]:
-        """The frames for the other side: the delivered copies, or an END passed on."""
-        channel = FORWARD_CHANNEL[source]
-        if frame.flags & Flag.END_OF_RUN:
-            self.ended.add(source)
-            return [frame.stamped(frame.release_tick, channel)]
-        return self.directions[source].stamp(frame, channel)
-
-    def horizon_frame(self, source: str, horizon: int) -> Frame:
-        return Frame(
-            channel=FORWARD_CHANNEL[source],
-            flags=Flag.HORIZON,
-            run=self.options.run_id,
-            seq=0,
-            send_tick=-1,
-            release_tick=horizon,
+    # -- sending -------------------------------------------------------------
+    def tell_members(self, flags: Flag, skip: set[str] | frozenset[str] = frozenset()) -> None:
+        """A CONTROL frame (HEARTBEAT, ABORTED) to every member still running."""
+        if not self.admission.started:
+            return
+        frame = Frame(
+            channel=Channel.CONTROL, flags=flags, session=self.session, seq=0, send_tick=-1
         )
+        body = wire.encode(frame)
+        for role in ROLES:
+            if role not in self.inbox.ended and role not in skip:
+                with contextlib.suppress(Exception):  # the transport may be going away
+                    self._send(inbox(self.options.run, role), body)
 
-    def forward_realtime(self, transport, subscription) -> None:
-        """Hold each sample until margin s before its release tick, then forward it."""
-        dt, margin = self.scenario.dt, self.options.margin
-        due: list[tuple[float, int, str, bytes]] = []
-        order = 0
-        give_up = self.epoch + self.scenario.t_end + self.options.peer_timeout
-        while self.ended != set(ROLES) or due:
-            now = time.time()
-            while due and due[0][0] <= now:
-                _, _, target, message = heapq.heappop(due)
-                transport.publish(target, message)
-            # sleep until the next packet is due or one arrives: the sides need the cores
-            wait = max(due[0][0] - time.time(), 1e-6) if due else IDLE_WAIT_S
-            data = subscription.recv(timeout=wait)
-            if data is None:
-                if time.time() > give_up:
-                    raise PeerTimeout("netem: the run did not end in time")
-                continue
-            for target, message, release in self.relay_held(transport, data):
-                at = time.time() if release is None else self.epoch + release * dt - margin
-                order += 1
-                heapq.heappush(due, (at, order, target, message))
-
-    def relay_held(self, transport, data: bytes) -> list[tuple[str, bytes, int | None]]:
-        """Real time: (inbox, message, release tick or None to send now) per sample."""
-        frames = wire.decode_batch(data, self.options.run_id, None, self.rejected)
-        out: list[tuple[str, bytes, int | None]] = []
-        for source, frame in self.incoming_frames(transport, frames):
-            end = bool(frame.flags & Flag.END_OF_RUN)
-            target = inbox(self.options.run, OTHER[source])
-            for relayed in self.relay(source, frame):
-                due = self.epoch + relayed.release_tick * self.scenario.dt - self.options.margin
-                if not end and due < time.time():
-                    self.directions[source].late_forward += 1
-                out.append((target, wire.encode(relayed), None if end else relayed.release_tick))
-        return out
+    def _send(self, route: str, body: bytes, kind: Kind = Kind.FRAMES) -> None:
+        assert self.postman is not None
+        self.postman.send(route, body, kind)
 
     # -- reporting -----------------------------------------------------------
     def report(self) -> dict[str, Any]:
         return {
             "role": "netem",
             "run": self.options.run,
+            "session": hex_id(self.session),
             "mode": self.options.mode,
-            "packets_rejected": dict(self.rejected),
+            "ended_by": str(self.ended_by),
+            "packets_rejected": dict(self.inbox.rejected),
+            "refused": list(self.admission.refused),
             "directions": {
                 f"{role}->{OTHER[role]}": {
                     "delay": DELAY_OF[role],
@@ -288,7 +238,3 @@ class Proxy:
         report = self.report()
         atomic_write(self.options.out / "netem.json", json.dumps(report, indent=2).encode())
         return report
-
-
-def _one_source(block: np.ndarray) -> bool:
-    return bool(np.all(block["channel"] == block["channel"][0]))

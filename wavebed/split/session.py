@@ -1,4 +1,4 @@
-"""What every node shares: options, keys, the join handshake, shutdown.
+"""What every node shares: options, keys, sealed sending, shutdown (DESIGN §5).
 
 Topology (DESIGN §4): the robot and the controller each talk to the netem
 proxy only. Each process has one inbox key and one outbox key:
@@ -7,38 +7,43 @@ proxy only. Each process has one inbox key and one outbox key:
     controller publishes wavebed/<run>/controller/out, reads wavebed/<run>/controller/in
     netem      reads wavebed/<run>/*/out, publishes both inboxes
 
-Join: a side sends HELLO on its outbox every 0.25 s until the proxy answers
-START (carrying the real-time epoch, and in virtual time the side's first
-horizon). The proxy answers every HELLO with READY saying who has joined,
-so a waiting side can say whom it waits for.
+Every message is sealed under the run key (:mod:`wavebed.split.seal`). A
+session (:mod:`wavebed.split.side_join`, :mod:`wavebed.split.proxy_join`)
+is one proxy, one robot and one controller with the same scenario; the
+proxy's random session id is in every frame after START.
 """
 
 from __future__ import annotations
 
+import secrets
 import signal
 import sys
-import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
-import numpy as np
-
-from wavebed.core.run import run_hex, run_id_from_name
-from wavebed.split import wire
-from wavebed.split.wire import Channel, Flag, Frame
+from wavebed.core.run import run_hex
+from wavebed.split.seal import TRAILER_SIZE, Kind, MacKey, Sealer, Sender
+from wavebed.split.wire import Channel
 
 ROLES = ("robot", "controller")
-ROLE_CODE = {"robot": 1.0, "controller": 2.0}
-DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
-HELLO_PERIOD_S = 0.25
-KEY_ROOT = "wavebed"
-_FORBIDDEN = set("/*$?#")
 IN_CHANNEL = {"robot": Channel.ROBOT_IN, "controller": Channel.CONTROLLER_IN}
 OUT_CHANNEL = {"robot": Channel.ROBOT_OUT, "controller": Channel.CONTROLLER_OUT}
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+KEY_ROOT = "wavebed"
+_FORBIDDEN = set("/*$?#")
 
 
 class PeerTimeout(RuntimeError):
     """A peer did not join, or stopped answering, within the timeout."""
+
+
+class Refused(RuntimeError):
+    """The proxy refused this side (``code``: the exit code to end with)."""
+
+    def __init__(self, message: str, code: int):
+        super().__init__(message)
+        self.code = code
 
 
 @dataclass(frozen=True)
@@ -46,8 +51,9 @@ class NodeOptions:
     """How a node runs; built once from the command line.
 
     mode: ``virtual`` (deterministic, as fast as possible) or ``realtime``.
-    run: the run name; keys, run id and recording id derive from it.
+    run: the run name; keys and the recording id derive from it.
     listen / connect: Zenoh endpoints. zenoh_config: a json5 file applied first.
+    key_file: the run key (None: the per-user default, wavebed.split.keyfile).
     peer_timeout: s to wait for the peers to join (and, virtual time, between
     messages). margin: real time, how long before its release tick the proxy
     forwards a packet (the playout margin, s). start_delay: real time, epoch
@@ -61,6 +67,7 @@ class NodeOptions:
     listen: tuple[str, ...] = ()
     connect: tuple[str, ...] = ()
     zenoh_config: str | None = None
+    key_file: Path | None = None
     out: Path = Path("results")
     peer_timeout: float = 30.0
     margin: float = 0.005
@@ -68,10 +75,6 @@ class NodeOptions:
     status: bool = True
     merge: bool = True  # a side merges both parts into the run's results when it ends last
     rerun: str = "off"  # Rerun sink: off | spawn | connect[=URL] | save[=PATH] (wavebed.recording)
-
-    @property
-    def run_id(self) -> int:
-        return run_id_from_name(self.run)
 
 
 def key(run: str | int, *parts: str) -> str:
@@ -106,69 +109,49 @@ def open_transport(options: NodeOptions):
     return ZenohTransport(options.listen, options.connect, options.zenoh_config)
 
 
-def control(run_id: int, flags: Flag, tick: int = 0, release: int = -1, payload=()) -> bytes:
-    """One encoded CONTROL frame."""
-    frame = Frame(
-        channel=Channel.CONTROL,
-        flags=flags,
-        run=run_id,
-        seq=0,
-        send_tick=tick,
-        release_tick=release,
-        payload=np.asarray(payload, dtype=float),
-    )
-    return wire.encode(frame)
+def new_instance_id() -> int:
+    """A random non-zero u64: a side process's id, or a proxy's session id."""
+    return secrets.randbits(64) or 1
 
 
 @dataclass
-class Start:
-    """What the proxy's START says: the wall-clock epoch and the first horizon."""
+class Postman:
+    """A node's sending half: every body sealed for its route, then published."""
 
-    epoch: float
-    horizon: int
+    transport: Any
+    sealer: Sealer
 
+    @classmethod
+    def of(cls, transport, key: MacKey, sender: Sender, instance: int) -> Postman:
+        return cls(transport, Sealer(key, sender, instance))
 
-@dataclass
-class JoinState:
-    waiting_for: set[str] = field(default_factory=set)
+    def send(self, route: str, body: bytes, kind: Kind = Kind.FRAMES) -> None:
+        self.transport.publish(route, self.sealer.seal(route, body, kind))
 
-
-def join(transport, subscription, role: str, options: NodeOptions, log=print) -> Start:
-    """Say HELLO until START arrives; PeerTimeout after ``peer_timeout`` s."""
-    deadline = time.monotonic() + options.peer_timeout
-    hello = control(options.run_id, Flag.HELLO, payload=[ROLE_CODE[role]])
-    state = JoinState()
-    said = ""
-    while time.monotonic() < deadline:
-        transport.publish(outbox(options.run, role), hello)
-        next_hello = time.monotonic() + HELLO_PERIOD_S
-        while (left := next_hello - time.monotonic()) > 0:
-            data = subscription.recv(timeout=left)
-            if data is None:
-                break
-            start = _read_join_reply(data, options.run_id, state)
-            if start is not None:
-                return start
-        waiting = ", ".join(sorted(state.waiting_for)) or "the netem proxy"
-        if waiting != said:
-            log(f"{role}: waiting for {waiting} to join run '{options.run}'")
-            said = waiting
-    who = ", ".join(sorted(state.waiting_for)) or f"the netem proxy (at {options.connect})"
-    raise PeerTimeout(
-        f"{role}: {who} did not join run '{options.run}' within {options.peer_timeout:g} s"
-    )
+    @property
+    def room(self) -> int:
+        """The largest body one message can carry, bytes."""
+        return int(self.transport.max_message) - TRAILER_SIZE
 
 
-def _read_join_reply(data: bytes, run_id: int, state: JoinState) -> Start | None:
-    for frame in wire.decode_batch(data, run_id):
-        if frame.channel != Channel.CONTROL:
-            continue
-        if frame.flags & Flag.START:
-            return Start(epoch=float(frame.payload[0]), horizon=frame.release_tick)
-        if frame.flags & Flag.READY:
-            present = dict(zip(ROLES, frame.payload, strict=False))
-            state.waiting_for = {r for r, here in present.items() if not here}
-    return None
+SILENCE_S = 0.45  # real time: a peer silent this long is lost if its process is gone...
+STALLED_S = 2.0  # ...and, still connected (stalled, or starved by a loaded machine), this long
+
+
+def transport_id(transport) -> str:
+    """The transport's own peer id ("" if it has none to give)."""
+    return str(getattr(transport, "peer_id", "") or "")
+
+
+def peer_lost(silent: float, transport, peer: str) -> bool:
+    """Real-time liveness (DESIGN §5): a peer that sent nothing for ``silent`` s is
+    lost after SILENCE_S when its transport session is gone (a killed process: its
+    socket closes at once), or after STALLED_S when it is still connected."""
+    if silent <= SILENCE_S:
+        return False
+    check = getattr(transport, "connected", None)
+    alive = bool(peer) and check is not None and check(peer)
+    return silent > STALLED_S or not alive
 
 
 class Stop(Exception):

@@ -1,25 +1,28 @@
-"""The wire format every wavebed process speaks (DESIGN §5).
+"""The frames every wavebed process speaks (DESIGN §5), wire version 2.
 
-A message holds one or more *frames*. A frame is a fixed 48-byte header and
-``count`` float64 values, all little-endian:
+A frame is a fixed 48-byte header and ``count`` float64 values, all
+little-endian:
 
-| offset | size | field        | type | meaning                                      |
-|-------:|-----:|--------------|------|----------------------------------------------|
-|      0 |    2 | magic        | 2s   | ``b"WB"``                                    |
+| offset | size | field        | type | meaning                                       |
+|-------:|-----:|--------------|------|-----------------------------------------------|
+|      0 |    2 | magic        | 2s   | ``b"WB"``                                     |
 |      2 |    1 | version      | u8   | :data:`VERSION` (bumped on any layout change) |
-|      3 |    1 | channel      | u8   | :class:`Channel`                             |
-|      4 |    2 | flags        | u16  | :class:`Flag` bits                           |
-|      6 |    2 | reserved     | u16  | zero on encode, ignored on decode            |
-|      8 |    4 | count        | u32  | number of float64 values that follow         |
-|     12 |    4 | reserved     | u32  | zero on encode, ignored on decode            |
-|     16 |    8 | run          | u64  | run id, :func:`run_id_from_name`             |
-|     24 |    8 | seq          | u64  | per-channel sequence number, from 0          |
-|     32 |    8 | send_tick    | i64  | tick k (time k·dt) the sample was sent at    |
-|     40 |    8 | release_tick | i64  | tick the proxy releases it at; −1 unstamped  |
-|     48 |  8·n | payload      | f64  | the sample (see :mod:`wavebed.messages`)     |
+|      3 |    1 | channel      | u8   | :class:`Channel`                              |
+|      4 |    2 | flags        | u16  | :class:`Flag` bits                            |
+|      6 |    2 | reserved     | u16  | zero on encode, ignored on decode             |
+|      8 |    4 | count        | u32  | number of float64 values that follow          |
+|     12 |    4 | reserved     | u32  | zero on encode, ignored on decode             |
+|     16 |    8 | session      | u64  | the session id of the proxy's START           |
+|     24 |    8 | seq          | u64  | per-channel sequence number, from 0           |
+|     32 |    8 | send_tick    | i64  | tick k (time k·dt) the sample was sent at     |
+|     40 |    8 | release_tick | i64  | tick the proxy releases it at; −1 unstamped   |
+|     48 |  8·n | payload      | f64  | the sample (see :mod:`wavebed.core.messages`) |
 
 The header is 48 bytes so the payload is 8-byte aligned; a 6-float sample
-(position feedback, 3 joints) is a 96-byte frame.
+(position feedback, 3 joints) is a 96-byte frame. Version 2 put the random
+session id at offset 16 where version 1 had the run id (a public hash of the
+run name), and seals every message (:mod:`wavebed.split.seal`: an
+authenticated trailer after the frames).
 
 Channels (who sends → who receives, DESIGN §4):
 
@@ -27,43 +30,41 @@ Channels (who sends → who receives, DESIGN §4):
 - ``CONTROLLER_IN``: proxy → controller (the same, release-stamped)
 - ``CONTROLLER_OUT``: controller → proxy (z2 or yc; downlink before T2)
 - ``ROBOT_IN``: proxy → robot (the same, release-stamped)
-- ``CONTROL``: hello/ready/start/stop handshakes between any processes; the
-  :class:`Flag` bits say which, the payload is free (e.g. a start epoch).
+- ``CONTROL``: the proxy's own frames to a side (HEARTBEAT, ABORTED).
 
-Decoding checks, in this order, and rejects with the first failing reason:
-``short`` (fewer bytes than a header), ``magic``, ``version``, ``channel``
-(unknown value, or not the one expected), ``length`` (bytes ≠ header +
-8·count), ``run`` (not the expected run id), ``non_finite`` (NaN/±inf in the
-payload). A rejected frame never becomes a :class:`Frame`.
+Decoding checks, in this order, and rejects with the first failing reason
+(:class:`wavebed.split.rejects.Reason`): ``short`` (fewer bytes than a
+header), ``magic``, ``version``, ``channel`` (unknown value, or not the one
+expected), ``length`` (bytes ≠ header + 8·count), ``session`` (not the
+expected session id), ``non_finite`` (NaN/±inf in the payload). A rejected
+frame never becomes a :class:`Frame`.
 
-Batches (virtual-time mode, DESIGN §4): a batch is the frames concatenated
-(each frame's ``count`` delimits it). :func:`decode_batch` keeps the good
-frames and counts the bad ones: a frame whose header is intact but whose run,
-channel or payload is bad is skipped alone; a broken header (short, magic,
-version, length) loses the frame boundaries, so the rest of the message is
-rejected once with that reason. :func:`encode_batches` splits a long run of
-frames into messages no larger than a transport's ``max_message``.
+Batches (several frames in one message, DESIGN §4): the frames concatenated,
+each frame's ``count`` delimiting it. :func:`decode_batch` keeps the good
+frames and counts the bad ones: a frame whose header is intact but whose
+session, channel or payload is bad is skipped alone; a broken header (short,
+magic, version, length) loses the frame boundaries, so the rest of the message
+is rejected once with that reason.
 """
 
 from __future__ import annotations
 
 import enum
 import struct
-from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from wavebed.core.run import run_hex
+from wavebed.split.rejects import FrameRejected, Reason, RejectCounter
 
 MAGIC = b"WB"
-VERSION = 1
+VERSION = 2
 HEADER = struct.Struct("<2sBBHHII QQqq")
 HEADER_SIZE = HEADER.size  # 48 bytes
 UNSTAMPED = -1  # release_tick before the proxy stamps it
 _U64 = 1 << 64
 _I64 = 1 << 63
-_COUNT_OFFSET = 8
 _F64 = np.dtype("<f8")
 
 
@@ -80,42 +81,24 @@ class Channel(enum.IntEnum):
 class Flag(enum.IntFlag):
     """The u16 flag bits at offset 4.
 
-    END_OF_RUN: the sender's last frame. DIVERGED: the sender stopped because
-    its state left the bounds (EvaluationConfig.divergence_limit).
-    HORIZON: a null message for conservative synchronisation: it carries no
-    sample and promises no further frame on the channel with release (or,
-    unstamped, send) tick ≤ its own. HELLO/READY/START/STOP: handshake kinds
-    on the CONTROL channel.
+    END_OF_RUN: the sender's last frame; with DIVERGED its state left the
+    bounds (EvaluationConfig.divergence_limit), with STOP it was stopped early
+    (interrupted, peer lost, error). HORIZON: a null message for conservative
+    synchronisation: it carries no sample and promises no further frame on the
+    channel with release tick ≤ its own. On the CONTROL channel, from the
+    proxy only: HEARTBEAT (real time, at least every 100 ms: the proxy is
+    alive) and ABORTED (the session ends now; with STOP the proxy was stopped,
+    with PEER_LOST the other side went silent).
     """
 
     NONE = 0
     END_OF_RUN = 1 << 0
     DIVERGED = 1 << 1
     HORIZON = 1 << 2
-    HELLO = 1 << 8
-    READY = 1 << 9
-    START = 1 << 10
-    STOP = 1 << 11
-
-
-class Reason(enum.StrEnum):
-    """Why a frame was rejected (the keys of :class:`RejectCounter`)."""
-
-    SHORT = "short"
-    MAGIC = "magic"
-    VERSION = "version"
-    RUN = "run"
-    CHANNEL = "channel"
-    LENGTH = "length"
-    NON_FINITE = "non_finite"
-
-
-class FrameRejected(ValueError):
-    """A received frame failed validation; ``reason`` says which check."""
-
-    def __init__(self, reason: Reason, detail: str = ""):
-        super().__init__(f"{reason.value}: {detail}" if detail else reason.value)
-        self.reason = reason
+    HEARTBEAT = 1 << 3
+    STOP = 1 << 4
+    ABORTED = 1 << 5
+    PEER_LOST = 1 << 6
 
 
 def _readonly_f64(values: object) -> np.ndarray:
@@ -126,7 +109,7 @@ def _readonly_f64(values: object) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False, kw_only=True)
 class Frame:
-    """One sample on one channel; construct with keywords.
+    """One sample (or control frame) on one channel; construct with keywords.
 
     ``payload`` is stored as a read-only 1-D float64 copy. Frames compare equal
     when every header field and every payload value match.
@@ -134,7 +117,7 @@ class Frame:
 
     channel: Channel
     flags: Flag = Flag.NONE
-    run: int
+    session: int
     seq: int
     send_tick: int
     release_tick: int = UNSTAMPED
@@ -159,7 +142,7 @@ class Frame:
     __hash__ = None  # type: ignore[assignment]
 
     def _header(self) -> tuple[int, ...]:
-        return (self.channel, self.flags, self.run, self.seq, self.send_tick, self.release_tick)
+        return (self.channel, self.flags, self.session, self.seq, self.send_tick, self.release_tick)
 
 
 def encode(frame: Frame) -> bytes:
@@ -177,7 +160,7 @@ def encode(frame: Frame) -> bytes:
         0,
         payload.size,
         0,
-        frame.run,
+        frame.session,
         frame.seq,
         frame.send_tick,
         frame.release_tick,
@@ -185,37 +168,9 @@ def encode(frame: Frame) -> bytes:
     return header + payload.astype(_F64, copy=False).tobytes()
 
 
-def encode_batch(frames: Iterable[Frame]) -> bytes:
-    """Several frames in one message (at least one)."""
-    parts = [encode(f) for f in frames]
-    if not parts:
-        raise ValueError("a batch holds at least one frame")
-    return b"".join(parts)
-
-
-def encode_batches(frames: Iterable[Frame], max_bytes: int) -> Iterator[bytes]:
-    """The frames, in order, packed greedily into messages of at most ``max_bytes``.
-
-    A frame larger than ``max_bytes`` on its own raises ValueError.
-    """
-    parts: list[bytes] = []
-    size = 0
-    for frame in frames:
-        data = encode(frame)
-        if len(data) > max_bytes:
-            raise ValueError(f"a {len(data)}-byte frame does not fit in {max_bytes} bytes")
-        if size + len(data) > max_bytes:
-            yield b"".join(parts)
-            parts, size = [], 0
-        parts.append(data)
-        size += len(data)
-    if parts:
-        yield b"".join(parts)
-
-
-def decode(data: bytes, expected_run: int, expected_channel: Channel | None = None) -> Frame:
+def decode(data: bytes, expected_session: int, expected_channel: Channel | None = None) -> Frame:
     """The one frame in ``data``, or FrameRejected (see the module doc for the checks)."""
-    frame, end = _decode_at(memoryview(data), 0, expected_run, expected_channel)
+    frame, end = _decode_at(memoryview(data), 0, expected_session, expected_channel)
     if end != len(data):
         raise FrameRejected(Reason.LENGTH, f"{len(data) - end} bytes after the frame")
     return frame
@@ -223,7 +178,7 @@ def decode(data: bytes, expected_run: int, expected_channel: Channel | None = No
 
 def decode_batch(
     data: bytes,
-    expected_run: int,
+    expected_session: int,
     expected_channel: Channel | None = None,
     rejects: RejectCounter | None = None,
 ) -> list[Frame]:
@@ -235,7 +190,7 @@ def decode_batch(
     offset = 0
     while offset < len(view):
         try:
-            frame, offset = _decode_at(view, offset, expected_run, expected_channel)
+            frame, offset = _decode_at(view, offset, expected_session, expected_channel)
             frames.append(frame)
         except _Skipped as skip:
             offset = skip.end
@@ -248,20 +203,6 @@ def decode_batch(
     return frames
 
 
-def try_decode(
-    data: bytes,
-    expected_run: int,
-    expected_channel: Channel | None,
-    rejects: RejectCounter,
-) -> Frame | None:
-    """:func:`decode`, but a rejection is counted and gives None."""
-    try:
-        return decode(data, expected_run, expected_channel)
-    except FrameRejected as err:
-        rejects.add(err.reason)
-        return None
-
-
 class _Skipped(FrameRejected):
     """A bad frame with an intact header: the batch continues at ``end``."""
 
@@ -271,11 +212,11 @@ class _Skipped(FrameRejected):
 
 
 def _decode_at(
-    view: memoryview, offset: int, expected_run: int, expected_channel: Channel | None
+    view: memoryview, offset: int, expected_session: int, expected_channel: Channel | None
 ) -> tuple[Frame, int]:
     if len(view) - offset < HEADER_SIZE:
         raise FrameRejected(Reason.SHORT, f"{len(view) - offset} < {HEADER_SIZE} bytes")
-    magic, version, channel, flags, _, count, _, run, seq, send, release = HEADER.unpack_from(
+    magic, version, channel, flags, _, count, _, session, seq, send, release = HEADER.unpack_from(
         view, offset
     )
     if magic != MAGIC:
@@ -287,15 +228,16 @@ def _decode_at(
     end = offset + HEADER_SIZE + 8 * count
     if end > len(view):
         raise FrameRejected(Reason.LENGTH, f"count {count} needs {end - len(view)} more bytes")
-    if run != expected_run:
-        raise _Skipped(Reason.RUN, f"{run_hex(run)} != {run_hex(expected_run)}", end)
+    if session != expected_session:
+        raise _Skipped(Reason.SESSION, f"{run_hex(session)} != {run_hex(expected_session)}", end)
     if expected_channel is not None and channel != expected_channel:
         raise _Skipped(Reason.CHANNEL, f"{Channel(channel).name} != {expected_channel.name}", end)
     payload = np.ndarray((count,), _F64, view, offset + HEADER_SIZE).copy()
     if not np.isfinite(payload).all():
         raise _Skipped(Reason.NON_FINITE, "NaN or inf in payload", end)
     payload.setflags(write=False)
-    return _trusted_frame(_CHANNELS[channel], _flag(flags), run, seq, send, release, payload), end
+    frame = _trusted_frame(_CHANNELS[channel], _flag(flags), session, seq, send, release, payload)
+    return frame, end
 
 
 _CHANNELS = {c.value: c for c in Channel}
@@ -312,7 +254,7 @@ def _flag(bits: int) -> Flag:
 def _trusted_frame(
     channel: Channel,
     flags: Flag,
-    run: int,
+    session: int,
     seq: int,
     send: int,
     release: int,
@@ -323,7 +265,7 @@ def _trusted_frame(
     for name, value in (
         ("channel", channel),
         ("flags", flags),
-        ("run", run),
+        ("session", session),
         ("seq", seq),
         ("send_tick", send),
         ("release_tick", release),
@@ -335,7 +277,7 @@ def _trusted_frame(
 
 def _check_ranges(frame: Frame) -> None:
     for name, value, low, high in (
-        ("run", frame.run, 0, _U64),
+        ("session", frame.session, 0, _U64),
         ("seq", frame.seq, 0, _U64),
         ("send_tick", frame.send_tick, -_I64, _I64),
         ("release_tick", frame.release_tick, -_I64, _I64),
@@ -345,33 +287,17 @@ def _check_ranges(frame: Frame) -> None:
             raise ValueError(f"{name} = {value} is out of range [{low}, {high})")
 
 
-class RejectCounter(Mapping[str, int]):
-    """Rejected frames per :class:`Reason` (every reason present, zero or not).
-
-    Read it like a dict (``counter["run"]``, ``dict(counter)`` for summary.json).
-    """
-
-    def __init__(self) -> None:
-        self._counts = {reason.value: 0 for reason in Reason}
-
-    def add(self, reason: Reason | str, n: int = 1) -> None:
-        """Count ``n`` rejections for ``reason``."""
-        self._counts[Reason(reason).value] += n
-
-    @property
-    def total(self) -> int:
-        """All rejections, whatever the reason."""
-        return sum(self._counts.values())
-
-    def __getitem__(self, reason: str) -> int:
-        return self._counts[Reason(reason).value]
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._counts)
-
-    def __len__(self) -> int:
-        return len(self._counts)
-
-    def __repr__(self) -> str:
-        nonzero = {k: v for k, v in self._counts.items() if v}
-        return f"RejectCounter({nonzero})"
+__all__ = [
+    "HEADER_SIZE",
+    "UNSTAMPED",
+    "VERSION",
+    "Channel",
+    "Flag",
+    "Frame",
+    "FrameRejected",
+    "Reason",
+    "RejectCounter",
+    "decode",
+    "decode_batch",
+    "encode",
+]

@@ -2,14 +2,14 @@
 
 Virtual-time batches (DESIGN §4) carry hundreds of samples of one width per
 message. A block is exactly those frames back to back in the layout of
-:mod:`wavebed.wire` (a numpy record per frame: the 48-byte header, then the
-payload), so any decoder reads it; here it is built and validated with a
+:mod:`wavebed.split.wire` (a numpy record per frame: the 48-byte header, then
+the payload), so any decoder reads it; here it is built and validated with a
 few array operations instead of one Python call per frame.
 
-A message is: zero or more payload-free control frames (HORIZON, END_OF_RUN)
-first, then at most one block. :func:`split_message` takes it apart; a
-message that is not of this form, or holds any bad frame, goes through
-:func:`wavebed.wire.decode_batch` instead, which counts every rejection.
+A message body is: zero or more payload-free control frames (HORIZON,
+END_OF_RUN) first, then at most one block. :func:`split_message` takes it
+apart; a body that is not of this form, or holds any bad frame, goes through
+:func:`wavebed.split.wire.decode_batch` instead, which counts every rejection.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from functools import lru_cache
 import numpy as np
 
 from wavebed.split import wire
-from wavebed.split.wire import HEADER_SIZE, MAGIC, VERSION, Channel, Flag, Frame
+from wavebed.split.wire import HEADER_SIZE, MAGIC, VERSION, Channel, Frame
 
 _VALID_CHANNELS = np.array([c.value for c in Channel], dtype=np.uint8)
 
@@ -36,7 +36,7 @@ def block_dtype(width: int) -> np.dtype:
             ("reserved0", "<u2"),
             ("count", "<u4"),
             ("reserved1", "<u4"),
-            ("run", "<u8"),
+            ("session", "<u8"),
             ("seq", "<u8"),
             ("send_tick", "<i8"),
             ("release_tick", "<i8"),
@@ -46,16 +46,16 @@ def block_dtype(width: int) -> np.dtype:
 
 
 def encode_block(
-    channel: Channel, run: int, first_tick: int, payloads: np.ndarray, max_bytes: int
+    channel: Channel, session: int, first_tick: int, payloads: np.ndarray, max_bytes: int
 ) -> list[bytes]:
     """Samples sent at ticks first_tick, first_tick + 1, ... (one row each),
-    seq = send tick, unstamped; split into messages of at most ``max_bytes``."""
+    seq = send tick, unstamped; split into bodies of at most ``max_bytes``."""
     rows, width = payloads.shape
     if not np.isfinite(payloads).all():
         raise ValueError("payload is not finite (NaN or inf)")
     block = np.zeros(rows, block_dtype(width))
     block["magic"], block["version"], block["channel"] = MAGIC, VERSION, channel
-    block["count"], block["run"] = width, run
+    block["count"], block["session"] = width, session
     ticks = np.arange(first_tick, first_tick + rows, dtype=np.int64)
     block["seq"], block["send_tick"], block["release_tick"] = ticks, ticks, wire.UNSTAMPED
     block["payload"] = payloads
@@ -63,15 +63,27 @@ def encode_block(
     return [block[i : i + per_message].tobytes() for i in range(0, rows, per_message)]
 
 
-def split_message(data: bytes, expected_run: int) -> tuple[list[Frame], np.ndarray] | None:
-    """(leading control frames, block of records) of a well-formed message, or
-    None when the message needs the general decoder (other form, or a bad frame)."""
+def block_of(frames: list[Frame], width: int) -> np.ndarray:
+    """The records of already-checked sample frames, all of ``width`` floats."""
+    block = np.zeros(len(frames), block_dtype(width))
+    if not frames:
+        return block
+    block["magic"], block["version"], block["count"] = MAGIC, VERSION, width
+    for name in ("channel", "flags", "session", "seq", "send_tick", "release_tick"):
+        block[name] = [int(getattr(f, name)) for f in frames]
+    block["payload"] = np.stack([f.payload for f in frames])
+    return block
+
+
+def split_message(data: bytes, expected_session: int) -> tuple[list[Frame], np.ndarray] | None:
+    """(leading control frames, block of records) of a well-formed body, or
+    None when the body needs the general decoder (other form, or a bad frame)."""
     view = memoryview(data)
     controls: list[Frame] = []
     offset = 0
     while len(view) - offset >= HEADER_SIZE and _count_at(view, offset) == 0:
         try:
-            frame = wire.decode(bytes(view[offset : offset + HEADER_SIZE]), expected_run)
+            frame = wire.decode(bytes(view[offset : offset + HEADER_SIZE]), expected_session)
         except wire.FrameRejected:
             return None
         controls.append(frame)
@@ -88,21 +100,26 @@ def split_message(data: bytes, expected_run: int) -> tuple[list[Frame], np.ndarr
     if len(rest) % dtype.itemsize:
         return None
     block = np.frombuffer(rest, dtype)
-    return (controls, block) if _all_good(block, expected_run) else None
+    return (controls, block) if _all_good(block, expected_session) else None
+
+
+def width_of(block: np.ndarray) -> int:
+    """Payload floats per record."""
+    shape = block.dtype["payload"].shape
+    return int(shape[0]) if shape else 0
 
 
 def _count_at(view: memoryview, offset: int) -> int:
     return int.from_bytes(view[offset + 8 : offset + 12], "little")
 
 
-def _all_good(block: np.ndarray, expected_run: int) -> bool:
-    width = block.dtype["payload"].shape[0] if block.dtype["payload"].shape else 0
+def _all_good(block: np.ndarray, expected_session: int) -> bool:
     return bool(
         np.all(block["magic"] == MAGIC)
         and np.all(block["version"] == VERSION)
         and np.all(np.isin(block["channel"], _VALID_CHANNELS))
-        and np.all(block["count"] == width)
-        and np.all(block["run"] == expected_run)
+        and np.all(block["count"] == width_of(block))
+        and np.all(block["session"] == expected_session)
         and np.isfinite(block["payload"]).all()
     )
 
@@ -115,9 +132,29 @@ def restamp(block: np.ndarray, releases: np.ndarray, channel: Channel) -> bytes:
     return out.tobytes()
 
 
-def control_bytes(frames: list[Frame]) -> bytes:
-    """Payload-free control frames, to put in front of a block."""
-    return b"".join(wire.encode(f) for f in frames)
+def send_tick_chunks(block: np.ndarray, max_rows: int) -> list[np.ndarray]:
+    """The block in pieces of at most ``max_rows`` records, cut only where the
+    send tick changes (copies of one sample stay together), in order."""
+    if block.size <= max_rows:
+        return [block] if block.size else []
+    sends = block["send_tick"]
+    starts = np.flatnonzero(np.diff(sends)) + 1  # where a new send tick begins
+    pieces, first = [], 0
+    while block.size - first > max_rows:
+        cuts = starts[(starts > first) & (starts <= first + max_rows)]
+        cut = int(cuts[-1]) if cuts.size else first + max_rows
+        pieces.append(block[first:cut])
+        first = cut
+    pieces.append(block[first:])
+    return pieces
 
 
-__all__ = ["Flag", "block_dtype", "control_bytes", "encode_block", "restamp", "split_message"]
+__all__ = [
+    "block_dtype",
+    "block_of",
+    "encode_block",
+    "restamp",
+    "send_tick_chunks",
+    "split_message",
+    "width_of",
+]

@@ -11,8 +11,8 @@ Low latency has a price: that transport does not fragment, and on this
 machine (zenoh 1.10.2, loopback) it silently lost messages of about 50 kB
 and more while smaller ones never went missing, BLOCK or not. So with
 ``low_latency`` a publish larger than :data:`LOW_LATENCY_MAX_MESSAGE` raises
-ValueError; split batches with :func:`wavebed.wire.encode_batches` and
-``transport.max_message``. Without it messages of any size arrive.
+ValueError; callers split their batches to ``transport.max_message``
+(:func:`wavebed.split.wire_block.encode_block`). Without it messages of any size arrive.
 
 Subscribers use a bounded FIFO channel that ``recv()`` reads, never a Python
 callback (a never-closed callback subscriber can hang the process at exit).
@@ -244,7 +244,7 @@ class ZenohTransport(Transport):
         if len(data) > self.max_message:
             raise ValueError(
                 f"{len(data)} bytes > max_message {self.max_message} (low-latency Zenoh "
-                "loses large messages; split with wire.encode_batches)"
+                "loses large messages; split the batch)"
             )
         self._publisher(key).put(data)
 
@@ -261,6 +261,17 @@ class ZenohTransport(Transport):
             subscription = ZenohSubscription(self._session, key, self._capacity, self._spin_s)
         self._subscriptions.append(subscription)
         return subscription
+
+    @property
+    def peer_id(self) -> str:
+        """This session's Zenoh id (32 hex digits)."""
+        return str(self._session.info.zid())
+
+    def connected(self, peer_id: str) -> bool:
+        """Whether the Zenoh session ``peer_id`` is connected to this one now (a killed
+        process drops out within milliseconds: its socket closes; a stalled one stays)."""
+        info = self._session.info
+        return peer_id in {str(z) for z in (*info.peers_zid(), *info.routers_zid())}
 
     def wait_matched(self, key: str, timeout: float) -> bool:
         """Wait up to ``timeout`` s until some subscriber matches ``key``; True if one does."""

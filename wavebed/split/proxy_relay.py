@@ -1,0 +1,169 @@
+"""The proxy's two forwarding loops: virtual time and real time (DESIGN §3, §4).
+
+Both take the checked samples of a member (:mod:`wavebed.split.proxy_inbox`),
+stamp them with their release ticks (the direction's link, T1 for robot →
+controller, T2 for controller → robot) and send them to the other side.
+
+- Virtual time: a batch in gives a batch out, each message led by a HORIZON
+  h = release(s + 1) − 1 for its last send tick s (no later frame of this
+  direction is released at or before h; release ticks are non-decreasing),
+  clamped to the run's last tick. A batch too large for one message (more
+  copies than samples: duplicates) is cut only between send ticks, each piece
+  with its own horizon. No message from a member for ``--peer-timeout`` s
+  ends the session (``peer lost``).
+- Real time: each sample is held until ``margin`` s before its release tick,
+  then forwarded alone; the receiver's buffer releases it at the tick. The
+  proxy sends each member a HEARTBEAT every HEARTBEAT_S (0.05 s, so a side
+  hears from it at least every 100 ms even when the link drops everything),
+  and a member silent since the epoch for longer than the liveness rule allows
+  (:func:`wavebed.split.session.peer_lost`: 0.45 s once its process is gone,
+  2 s if it is only stalled) is lost: the other side gets ABORTED + PEER_LOST
+  and ends at once.
+"""
+
+from __future__ import annotations
+
+import heapq
+import time
+
+import numpy as np
+
+from wavebed.core.run import EndedBy
+from wavebed.split import wire, wire_block
+from wavebed.split.proxy_inbox import Incoming
+from wavebed.split.session import ROLES, PeerTimeout, inbox, peer_lost, say
+from wavebed.split.wire import Channel, Flag, Frame
+
+OTHER = {"robot": "controller", "controller": "robot"}
+FORWARD_CHANNEL = {"robot": Channel.CONTROLLER_IN, "controller": Channel.ROBOT_IN}
+HEARTBEAT_S = 0.05  # real time: a HEARTBEAT to each member this often
+IDLE_WAIT_S = 0.05  # real time: longest wait for a packet when nothing is due
+
+
+def forward_virtual(proxy, subscription) -> None:
+    """Relay batches with their horizons until both sides have ended."""
+    timeout, heard = proxy.options.peer_timeout, proxy.inbox.last_heard
+    for role in heard:
+        heard[role] = time.time()
+    while proxy.inbox.ended != set(ROLES):
+        left = max(heard.values()) + timeout - time.time()
+        if left <= 0:
+            raise PeerTimeout(f"no message from the sides for {timeout:g} s")
+        data = subscription.recv(timeout=left)
+        incoming = None if data is None else proxy.take(data)
+        if incoming is not None:
+            for target, body in virtual_messages(proxy, incoming):
+                proxy.postman.send(target, body)
+
+
+def virtual_messages(proxy, incoming: Incoming) -> list[tuple[str, bytes]]:
+    """(inbox key, body) of the stamped samples, horizons in front, then an END."""
+    role, block = incoming.role, incoming.block
+    target = inbox(proxy.options.run, OTHER[role])
+    out: list[tuple[str, bytes]] = []
+    if block.size:
+        stamped = _stamped(proxy, role, block)
+        rows = max(1, (proxy.postman.room - wire.HEADER_SIZE) // block.dtype.itemsize)
+        pieces = wire_block.send_tick_chunks(stamped, rows)
+        last = int(block["send_tick"][-1])
+        for i, piece in enumerate(pieces):
+            upto = last if i == len(pieces) - 1 else int(piece["send_tick"][-1])
+            out.append((target, _horizon(proxy, role, upto) + piece.tobytes()))
+        if not pieces:  # every copy lost: the horizon still moves on
+            out.append((target, _horizon(proxy, role, last)))
+    if incoming.end is not None:
+        out.append((target, _passed_on(incoming.end, role)))
+    return out
+
+
+class RealtimeForwarder:
+    """Real time: hold each sample until margin s before its release, then forward it."""
+
+    def __init__(self, proxy):
+        self.proxy = proxy
+        self.due: list[tuple[float, int, str, bytes]] = []
+        self.order = 0
+        self.lost: set[str] = set()
+
+    def run(self, subscription) -> None:
+        proxy = self.proxy
+        give_up = proxy.epoch + proxy.scenario.t_end + proxy.options.peer_timeout
+        for role in ROLES:
+            proxy.inbox.last_heard[role] = proxy.epoch  # silence counts from tick 0
+        next_beat = time.time()
+        while (proxy.inbox.ended | self.lost) != set(ROLES) or self.due:
+            now = time.time()
+            while self.due and self.due[0][0] <= now:
+                _, _, target, body = heapq.heappop(self.due)
+                proxy.postman.send(target, body)
+            if now >= next_beat:
+                proxy.tell_members(Flag.HEARTBEAT, skip=self.lost)
+                next_beat = now + HEARTBEAT_S
+            self._check_members(now)
+            # sleep until a packet or a heartbeat is due, or one arrives: the sides need the cores
+            until = min(next_beat, self.due[0][0] if self.due else now + IDLE_WAIT_S)
+            data = subscription.recv(timeout=max(until - time.time(), 1e-6))
+            if data is None:
+                if time.time() > give_up:
+                    raise PeerTimeout("the run did not end in time")
+                continue
+            incoming = proxy.take(data)
+            if incoming is not None:
+                self._hold(incoming)
+
+    def _hold(self, incoming: Incoming) -> None:
+        proxy, role = self.proxy, incoming.role
+        target = inbox(proxy.options.run, OTHER[role])
+        dt, margin, now = proxy.scenario.dt, proxy.options.margin, time.time()
+        if incoming.block.size:
+            stamped = _stamped(proxy, role, incoming.block)
+            for release, row in zip(stamped["release_tick"].tolist(), stamped, strict=True):
+                at = proxy.epoch + release * dt - margin
+                if at < now:
+                    proxy.directions[role].late_forward += 1
+                self._push(at, target, row.tobytes())
+        if incoming.end is not None:
+            self._push(now, target, _passed_on(incoming.end, role))
+
+    def _push(self, at: float, target: str, body: bytes) -> None:
+        self.order += 1
+        heapq.heappush(self.due, (at, self.order, target, body))
+
+    def _check_members(self, now: float) -> None:
+        """A member that went silent is lost (session.peer_lost): the other one is told."""
+        proxy = self.proxy
+        for role in ROLES:
+            if role in proxy.inbox.ended or role in self.lost:
+                continue
+            silent = now - proxy.inbox.last_heard[role]
+            zid = proxy.admission.zids.get(role, "")
+            if peer_lost(silent, proxy.postman.transport, zid):
+                self.lost.add(role)
+                proxy.ended_by = EndedBy.PEER_LOST
+                say(f"netem: no message from the {role} for {silent:.2f} s: the session ends")
+                proxy.tell_members(Flag.ABORTED | Flag.PEER_LOST, skip=self.lost)
+
+
+def _stamped(proxy, role: str, block: np.ndarray) -> np.ndarray:
+    """The delivered copies of the block's samples, release-stamped, as records."""
+    data = proxy.directions[role].stamp_block(block, FORWARD_CHANNEL[role])
+    return np.frombuffer(data, block.dtype)
+
+
+def _horizon(proxy, role: str, last_send: int) -> bytes:
+    """A HORIZON for the receiver of ``role``'s samples, after send tick ``last_send``."""
+    horizon = min(proxy.directions[role].link.horizon(last_send), proxy.scenario.steps - 1)
+    frame = Frame(
+        channel=FORWARD_CHANNEL[role],
+        flags=Flag.HORIZON,
+        session=proxy.session,
+        seq=0,
+        send_tick=-1,
+        release_tick=horizon,
+    )
+    return wire.encode(frame)
+
+
+def _passed_on(end: Frame, role: str) -> bytes:
+    """A side's END, on its way to the other side."""
+    return wire.encode(end.stamped(end.release_tick, FORWARD_CHANNEL[role]))

@@ -1,0 +1,231 @@
+"""A side's inbox: sealed messages from the proxy in; checked samples out (DESIGN §5).
+
+Ports: ``absorb(data, tick, now_tick)`` takes one message off the side's
+inbox key. What passes every check goes to the side's PlayoutBuffer
+(samples) or to the inbox's state (``horizon``, the peer's END, an ABORTED
+from the proxy, ``last_heard``); everything else is counted in
+``stats.rejected`` by :class:`wavebed.split.rejects.Reason` and never reaches
+the block.
+
+Checks, in order:
+
+1. the seal (:func:`wavebed.split.seal.open_message`): ``short``,
+   ``version``, ``magic``, ``mac``;
+2. the sender: the netem proxy, and once bound, this session's proxy
+   (``session``); its counter grows (``replay``);
+3. each frame: decoded (``length``, ``session``, ``non_finite``...), control
+   frames first: a HORIZON never goes backwards nor past the last tick
+   (``horizon``), an END's send tick lies in [−1, steps) (``tick``), only
+   HEARTBEAT and ABORTED come on the CONTROL channel (``flags``);
+4. each sample: the side's input channel (``channel``) and width
+   (``length``), no flags (``flags``), a send tick in [0, limit] (``tick``)
+   and a release tick after it (``release``). The limit is, in virtual time,
+   the horizon (after this message's HORIZON: the proxy never sends a sample
+   sent after the horizon it promises); in real time, the side's wall-clock
+   tick plus the proxy's forwarding lead (its margin) and SKEW_S of clock
+   tolerance: a frame "from the future" is forged or from a broken peer.
+
+These receiver checks hold whatever the MAC says: the MAC keeps strangers
+out, the sanity keeps a broken (or compromised) peer from taking the plant.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from wavebed.core.playout import PlayoutBuffer
+from wavebed.core.run import EndedBy
+from wavebed.split import wire, wire_block
+from wavebed.split.rejects import FrameRejected, Reason, RejectCounter
+from wavebed.split.seal import Kind, MacKey, Opened, ReplayGuard, Sender, open_message
+from wavebed.split.wire import Channel, Flag, Frame
+
+SKEW_S = 0.05  # real time: s of clock difference between hosts tolerated on send ticks
+CONTROL_FLAGS = Flag.HORIZON | Flag.END_OF_RUN | Flag.HEARTBEAT | Flag.ABORTED
+
+
+@dataclass
+class SideStats:
+    """Counters a side reports in ``<role>.json``."""
+
+    received: int = 0
+    late: int = 0
+    rejected: RejectCounter = field(default_factory=RejectCounter)
+    first_late_tick: int | None = None  # the first tick that missed a late sample
+    peer_end: int | None = None
+    peer_diverged: bool = False
+
+
+class SideInbox:
+    """Ports: ``absorb(data, tick, now_tick)``; state read by the side's loops."""
+
+    def __init__(
+        self,
+        key: MacKey,
+        route: str,
+        in_channel: Channel,
+        buffer: PlayoutBuffer,
+        in_width: int,
+        steps: int,
+        dt: float,
+    ):
+        self.key, self.route, self.in_channel = key, route, in_channel
+        self.buffer, self.in_width, self.steps, self.dt = buffer, in_width, steps, dt
+        self.stats = SideStats()
+        self.guard = ReplayGuard()
+        self.session: int | None = None  # the proxy's session id, once bound
+        self.horizon = -1
+        self.lead_ticks = 0
+        self.stop_before = steps  # the peer's END + 1
+        self.peer_stopped = False
+        self.aborted: EndedBy | None = None
+        self.last_heard = self.last_sample = time.monotonic()
+
+    def bind(self, session: int, horizon: int, margin: float) -> None:
+        """From START on: only this session; the first horizon; the proxy's lead."""
+        self.session = session
+        self.horizon = min(horizon, self.steps - 1)
+        self.lead_ticks = math.ceil((max(margin, 0.0) + SKEW_S) / self.dt)
+        self.last_heard = self.last_sample = time.monotonic()
+
+    @property
+    def known_until(self) -> int:
+        """Every tick up to this one has all its input (virtual time)."""
+        return self.steps - 1 if self.stats.peer_end is not None else self.horizon
+
+    # -- the seal ----------------------------------------------------------------
+    def open(self, data: bytes) -> Opened | None:
+        """The authentic message of this session's proxy in ``data``, or None (counted)."""
+        try:
+            opened = open_message(self.key, data, self._route)
+        except FrameRejected as err:
+            self.stats.rejected.add(err.reason)
+            return None
+        if opened.sender != Sender.NETEM or self.session not in (None, opened.instance):
+            self.stats.rejected.add(Reason.SESSION)
+            return None
+        if not self.guard.fresh(opened.instance, opened.counter):
+            self.stats.rejected.add(Reason.REPLAY)
+            return None
+        self.last_heard = time.monotonic()
+        return opened
+
+    def _route(self, sender: Sender) -> str:
+        return self.route
+
+    # -- one message -------------------------------------------------------------
+    def absorb(self, data: bytes, tick: int, now_tick: float | None = None) -> None:
+        """Take one message apart (``now_tick``: real time, the wall-clock tick)."""
+        opened = self.open(data)
+        if opened is None or opened.kind != Kind.FRAMES:
+            return  # a handshake repeated after START needs nothing
+        if self.session is None:  # frames before this side joined a session
+            self.stats.rejected.add(Reason.SESSION)
+            return
+        parts = wire_block.split_message(opened.body, self.session)
+        if parts is None:  # not a clean block: the general decoder counts what is bad
+            frames = wire.decode_batch(opened.body, self.session, None, self.stats.rejected)
+            controls = [f for f in frames if f.flags & CONTROL_FLAGS]
+            samples = [f for f in frames if not f.flags & CONTROL_FLAGS]
+            block = None
+        else:
+            controls, block = parts
+            samples = []
+        for frame in controls:
+            self._take_control(frame)
+        limit = self.known_until if now_tick is None else int(now_tick) + self.lead_ticks
+        if samples:
+            self._take_block(_rows(samples, self.in_width, self.stats.rejected), tick, limit)
+        if block is not None and block.size:
+            self._take_block(block, tick, limit)
+
+    def _take_control(self, frame: Frame) -> None:
+        rejected, flags = self.stats.rejected, frame.flags
+        if frame.payload.size:
+            rejected.add(Reason.LENGTH)
+        elif frame.channel == Channel.CONTROL:
+            if flags & Flag.ABORTED:
+                self.aborted = EndedBy.PEER_LOST if flags & Flag.PEER_LOST else EndedBy.INTERRUPTED
+            elif not flags & Flag.HEARTBEAT:
+                rejected.add(Reason.FLAGS)
+        elif frame.channel != self.in_channel:
+            rejected.add(Reason.CHANNEL)
+        elif flags & Flag.HORIZON:
+            self._take_horizon(frame.release_tick)
+        elif flags & Flag.END_OF_RUN:
+            self._take_end(frame)
+        else:
+            rejected.add(Reason.FLAGS)
+
+    def _take_horizon(self, horizon: int) -> None:
+        if horizon < self.horizon or horizon >= self.steps:
+            self.stats.rejected.add(Reason.HORIZON)  # backwards, or past the last tick
+        else:
+            self.horizon = horizon
+
+    def _take_end(self, frame: Frame) -> None:
+        if not -1 <= frame.send_tick < self.steps:
+            self.stats.rejected.add(Reason.TICK)
+            return
+        stats = self.stats
+        stats.peer_end = frame.send_tick if stats.peer_end is None else stats.peer_end
+        stats.peer_diverged = bool(frame.flags & Flag.DIVERGED)
+        self.stop_before = min(self.stop_before, frame.send_tick + 1)
+        self.peer_stopped = bool(frame.flags & Flag.STOP)
+
+    def _take_block(self, block: np.ndarray, tick: int, limit: int) -> None:
+        """Samples of one width: the sane ones into the buffer, the others counted."""
+        rejected = self.stats.rejected
+        wrong = block["channel"] != self.in_channel
+        if wrong.any():
+            rejected.add(Reason.CHANNEL, int(wrong.sum()))
+            block = block[~wrong]
+        if not block.size:
+            return
+        if wire_block.width_of(block) != self.in_width:
+            rejected.add(Reason.LENGTH, block.size)
+            return
+        sends, releases = block["send_tick"], block["release_tick"]
+        flagged = block["flags"] != 0
+        future = ~flagged & ((sends < 0) | (sends > limit))
+        unreleased = ~flagged & ~future & (releases <= sends)
+        for reason, bad in ((Reason.FLAGS, flagged), (Reason.TICK, future)):
+            if bad.any():
+                rejected.add(reason, int(bad.sum()))
+        if unreleased.any():
+            rejected.add(Reason.RELEASE, int(unreleased.sum()))
+        good = ~(flagged | future | unreleased)
+        if not good.all():
+            block, releases, sends = block[good], releases[good], sends[good]
+        if block.size:
+            self._push(block, releases, sends, tick)
+
+    def _push(self, block: np.ndarray, releases, sends, tick: int) -> None:
+        self.last_sample = time.monotonic()
+        self.stats.received += block.size
+        late = releases < tick
+        if late.any():
+            self._note_late(int(late.sum()), int(releases[late].min()))
+        push = self.buffer.push
+        for release, send, payload in zip(
+            releases.tolist(), sends.tolist(), block["payload"], strict=True
+        ):
+            push(release, send, payload)
+
+    def _note_late(self, count: int, release_tick: int) -> None:
+        """Late samples: their release tick had passed; from it on, results may differ."""
+        self.stats.late += count
+        first = self.stats.first_late_tick
+        self.stats.first_late_tick = release_tick if first is None else min(first, release_tick)
+
+
+def _rows(samples: list[Frame], width: int, rejected: RejectCounter) -> np.ndarray:
+    """Decoded sample frames as records; those of another width counted (``length``)."""
+    fitting = [f for f in samples if f.payload.size == width]
+    if len(fitting) < len(samples):
+        rejected.add(Reason.LENGTH, len(samples) - len(fitting))
+    return wire_block.block_of(fitting, width)

@@ -1,0 +1,109 @@
+"""The two ways a side node steps its block: virtual time and real time (DESIGN §4).
+
+Virtual time (conservative synchronisation): the proxy sends a HORIZON h with
+every batch (no frame released at or before h will come later), so the side
+computes every tick k ≤ h at once and publishes the batch of its outputs. A
+proxy that sends nothing authentic for ``--peer-timeout`` s ends the side
+with ``peer lost`` (forged traffic does not keep it waiting).
+
+Real time: tick k starts at epoch + k·dt; the inbox is drained before each
+tick; a frame whose release tick has already passed is counted late. The
+proxy sends at least every 100 ms (samples or a HEARTBEAT); a side that hears
+nothing authentic from it ends with ``peer lost`` by the liveness rule
+(:func:`wavebed.split.session.peer_lost`, checked every 20 ms): 0.45 s of
+silence once the proxy's process is gone (a killed proxy is noticed within
+0.5 s, the robot in safe mode meanwhile: its watchdog sees no samples), 2 s
+while the proxy is still connected (stalled, or starved on a loaded machine).
+Once a second of ticks: a status line, and no sample for ``--peer-timeout`` s
+also ends it; every 5 s of ticks the results are saved (a killed process
+leaves those).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from wavebed.core.run import EndedBy
+from wavebed.split import side_report
+from wavebed.split.clock import TickClock
+from wavebed.split.session import peer_lost, say
+from wavebed.split.side_join import Start
+
+MAX_BATCH = 1000  # ticks per batch in virtual time
+CHECKPOINT_S = 5.0  # real time: results rewritten every 5 s of ticks
+LIVENESS_CHECK_S = 0.02  # real time: how often the silence is checked
+
+
+class SessionOver(Exception):
+    """The session ended under the side: the proxy stopped it, or went silent."""
+
+    def __init__(self, ended_by: EndedBy, why: str):
+        super().__init__(why)
+        self.ended_by = ended_by
+
+
+def run_virtual(node, subscription, start: Start) -> None:
+    """Compute every tick up to the horizon, publish the batch, wait for more."""
+    inbox, timeout = node.inbox, node.options.peer_timeout
+    k = 0
+    while k < node.stop_at:
+        while inbox.known_until < k and k < node.stop_at:
+            left = inbox.last_heard + timeout - time.monotonic()
+            data = subscription.recv(timeout=max(left, 1e-3))
+            if data is not None:
+                node.receive(data, k)
+            elif time.monotonic() - inbox.last_heard >= timeout:
+                raise SessionOver(
+                    EndedBy.PEER_LOST, f"no message from the netem proxy for {timeout:g} s"
+                )
+        first, outs = k, list[np.ndarray]()
+        while k <= min(inbox.known_until, node.stop_at - 1) and len(outs) < MAX_BATCH:
+            outs.append(node.tick(k))
+            k += 1
+        if outs:
+            node.publish(first, outs)
+            if node.recorder is not None:
+                node.recorder.poll(node)
+
+
+def run_realtime(node, subscription, start: Start) -> None:
+    """Tick k at epoch + k·dt: drain the inbox, step, publish at once."""
+    dt = node.scenario.dt
+    clock = TickClock(start.epoch, dt)
+    check_every = max(1, round(LIVENESS_CHECK_S / dt))
+    second = max(1, round(1.0 / dt))
+    k = 0
+    while k < node.stop_at:
+        node.lateness[k] = clock.wait(k)
+        now_tick = clock.now_tick()
+        while (data := subscription.try_recv()) is not None:
+            node.receive(data, k, now_tick)
+        if k >= node.stop_at:
+            break
+        if k % check_every == 0:
+            _check_proxy_alive(node, start)
+        node.publish(k, [node.tick(k)])
+        if node.recorder is not None:
+            node.recorder.poll(node)  # at most one small Rerun send per tick
+        if k % second == 0 and k:
+            _every_second(node, k, second)
+        k += 1
+
+
+def _check_proxy_alive(node, start: Start) -> None:
+    silent = time.monotonic() - node.inbox.last_heard
+    if peer_lost(silent, node.postman.transport, start.zid):
+        raise SessionOver(EndedBy.PEER_LOST, f"no message from the netem proxy for {silent:.2f} s")
+
+
+def _every_second(node, k: int, second: int) -> None:
+    """Real time, once a second of ticks: sample silence, status, checkpoint."""
+    silent = time.monotonic() - node.inbox.last_sample
+    if silent > node.options.peer_timeout:
+        raise SessionOver(EndedBy.PEER_LOST, f"no sample from the proxy for {silent:.1f} s")
+    if node.options.status:
+        say(side_report.status_line(node, k))
+    if k % (round(CHECKPOINT_S) * second) == 0:
+        node.save()  # a killed process leaves this last complete result

@@ -1,0 +1,85 @@
+"""What a side node writes: ``<role>.npz`` (signals), ``<role>.json`` (report), status lines.
+
+The report (read by the merge, :mod:`wavebed.split.merge`) holds how the side
+ended (``ended_by``, an :class:`wavebed.core.run.EndedBy` value), the
+``session`` id (16 hex digits; the merge joins only halves of one session),
+its packet counters (received, late, rejected by reason, stale) and, in real
+time, its tick timing.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+from typing import Any
+
+import numpy as np
+
+from wavebed.core.files import atomic_write
+from wavebed.split.handshake import hex_id
+
+LATE_TICK_S = 0.5e-3  # a tick more than 0.5 ms behind its deadline is "late"
+
+
+def save(node) -> dict[str, Any]:
+    """Write ``<role>.npz`` and ``<role>.json`` atomically; returns the report."""
+    out = node.options.out
+    out.mkdir(parents=True, exist_ok=True)
+    rows = min(node.log.rows, node.stop_at)
+    arrays = {name: values[:rows] for name, values in node.log.arrays().items()}
+    arrays["used_send_tick"] = node.used[:rows]
+    buffer = io.BytesIO()
+    np.savez(buffer, allow_pickle=False, **arrays)
+    atomic_write(out / f"{node.role}.npz", buffer.getvalue())
+    content = report(node, rows)
+    atomic_write(out / f"{node.role}.json", json.dumps(content, indent=2).encode())
+    return content
+
+
+def report(node, rows: int) -> dict[str, Any]:
+    """The side's ``<role>.json``."""
+    stats = node.stats
+    content: dict[str, Any] = {
+        "role": node.role,
+        "run": node.options.run,
+        "session": None if node.session is None else hex_id(node.session),
+        "mode": node.options.mode,
+        "ended_by": str(node.ended_by),
+        "ticks": rows,
+        "wall_time_s": node.wall_time_s,
+        "packets_received": stats.received,
+        "packets_late": stats.late,
+        "first_late_tick": stats.first_late_tick,
+        "packets_rejected": dict(stats.rejected),
+        "stale_dropped": node.buffer.stale_dropped,
+        "peer_end_tick": stats.peer_end,
+    }
+    if node.options.mode == "realtime":
+        content["timing"] = timing_report(node.lateness[:rows], node.scenario.dt)
+    return content
+
+
+def timing_report(lateness: np.ndarray, dt: float) -> dict[str, Any]:
+    """Tick lateness statistics (µs) and counts of late ticks and deadline misses."""
+    late = lateness[np.isfinite(lateness)]
+    if late.size == 0:
+        return {"ticks": 0}
+    us = late * 1e6
+    return {
+        "ticks": int(late.size),
+        "lateness_p50_us": float(np.percentile(us, 50)),
+        "lateness_p99_us": float(np.percentile(us, 99)),
+        "lateness_max_us": float(np.max(us)),
+        "within_0.5ms_fraction": float(np.mean(late <= LATE_TICK_S)),
+        "deadline_misses": int(np.sum(late > dt)),
+    }
+
+
+def status_line(node, k: int) -> str:
+    """One line a second in real time: time, the block's status, delay, packets."""
+    dt, send = node.scenario.dt, node.buffer.send_tick
+    delay = "n/a" if send < 0 else f"{(k - send) * dt * 1e3:.0f} ms"
+    return (
+        f"{node.role} t={k * dt:6.2f} s {node.status()} delay in use {delay} "
+        f"rx {node.stats.received} late {node.stats.late}"
+    )
