@@ -1,11 +1,10 @@
-"""Split nodes as separate processes: start order, timeouts, interrupts, bad frames."""
+"""Split nodes as separate processes: start order, timeouts, interrupts (forgery: test_forgery)."""
 
 from __future__ import annotations
 
 import json
 import os
 import signal
-import struct
 import subprocess
 import sys
 import time
@@ -14,10 +13,7 @@ import numpy as np
 import pytest
 
 from tests.split.helpers import ROOT, load_signals, sim
-from wavebed.core.run import run_id_from_name
-from wavebed.split import wire
 from wavebed.transport.base import free_port
-from wavebed.transport.zenoh_transport import ZenohTransport
 
 SCENARIO = ROOT / "scenarios" / "paper_fig8.toml"
 
@@ -102,81 +98,3 @@ def test_interrupting_wavebed_run_leaves_no_process_and_a_readable_partial_resul
     assert summary["ended_by"] == "interrupted"
     assert 0 < summary["steps"] < 60_000
     assert np.isfinite(load_signals(tmp_path)["q"]).all()
-
-
-def _bad_frames(run_id: int) -> dict[str, bytes]:
-    good = wire.Frame(
-        channel=wire.Channel.ROBOT_IN,
-        run=run_id,
-        seq=1,
-        send_tick=1,
-        release_tick=2,
-        payload=np.full(3, 0.05),
-    )
-    data = wire.encode(good)
-    nan = bytearray(data)
-    nan[wire.HEADER_SIZE : wire.HEADER_SIZE + 8] = struct.pack("<d", float("nan"))
-    version = bytearray(data)
-    version[2] = wire.VERSION + 1
-    length = bytearray(data)
-    length[8:12] = struct.pack("<I", 4)  # claims 4 floats, carries 3
-    other = wire.Frame(
-        channel=wire.Channel.ROBOT_IN,
-        run=run_id ^ 1,
-        seq=1,
-        send_tick=1,
-        release_tick=2,
-        payload=np.full(3, 0.05),
-    )
-    return {
-        "run": wire.encode(other),
-        "version": bytes(version),
-        "length": bytes(length),
-        "non_finite": bytes(nan),
-    }
-
-
-def test_bad_frames_are_rejected_counted_and_never_reach_the_plant(tmp_path):
-    # Virtual time, so the comparison with the in-process run is exact at every
-    # tick; 40 s of simulated time keep the robot busy while frames pour in.
-    proxy_port, robot_port = free_port(), free_port()
-    run = f"inject-{os.getpid()}"
-    overrides = ("--set", "t_end=40")
-    proxy_at = f"tcp/127.0.0.1:{proxy_port}"
-    procs = [
-        start("netem", tmp_path, run, "--listen", proxy_at, *overrides),
-        start(
-            "robot",
-            tmp_path,
-            run,
-            "--connect",
-            proxy_at,
-            "--listen",
-            f"tcp/127.0.0.1:{robot_port}",
-            *overrides,
-        ),
-    ]
-    frames = _bad_frames(run_id_from_name(run))
-    sent = 0
-    with ZenohTransport((), (f"tcp/127.0.0.1:{robot_port}",)) as attacker:
-        time.sleep(1.0)  # the robot is up and waiting for the controller
-        procs.append(start("controller", tmp_path, run, "--connect", proxy_at, *overrides))
-        while procs[1].poll() is None and sent < 20_000:
-            for data in frames.values():
-                attacker.publish(f"wavebed/{run}/robot/in", data)
-            sent += 1
-            time.sleep(0.001)
-        results = [finish(p) for p in procs]
-    assert [code for code, _ in results] == [0, 0, 0], results
-    report = json.loads((tmp_path / "robot.json").read_text())
-    rejected = report["packets_rejected"]
-    for reason in frames:
-        # every kind was sent `sent` times; those that reached the robot while it
-        # ran were all rejected for the right reason (measured: hundreds each)
-        assert 10 <= rejected[reason] <= sent, (reason, rejected, sent)
-    assert sum(rejected.values()) == sum(rejected[r] for r in frames)
-    # the plant saw only the proxy's samples: the same bits as in one process
-    expected = sim(SCENARIO, tmp_path / "sim", list(overrides))
-    got = load_signals(tmp_path)
-    for key in ("q", "z1", "tau_s"):
-        assert got[key].tobytes() == expected[key].tobytes(), key

@@ -25,7 +25,14 @@ from wavebed.recording import record as recording
 from wavebed.split.clock import raise_priority
 from wavebed.split.keyfile import resolve_key_file
 from wavebed.split.merge import merge_if_complete
-from wavebed.split.session import NodeOptions, PeerTimeout, Stop, install_stop_handlers, say
+from wavebed.split.session import (
+    NodeOptions,
+    PeerTimeout,
+    Stop,
+    ignore_stops,
+    install_stop_handlers,
+    say,
+)
 from wavebed.transport.base import free_port
 
 STOP_GRACE_S = 3.0
@@ -96,6 +103,7 @@ def _join_and_run(role: str, node, scenario: Scenario, options: NodeOptions, tra
     except (KeyboardInterrupt, Stop):  # Ctrl-C, or SIGTERM (docker stop)
         return 130
     node.run(postman, subscription, start)
+    ignore_stops()  # e.g. the SIGINT of `wavebed run` after the proxy's ABORTED ended the run
     report = node.save()
     if node.recorder is not None:
         node.recorder.close(node)
@@ -127,6 +135,7 @@ def _run_proxy(scenario: Scenario, options: NodeOptions, transport, key, n_joint
     except (KeyboardInterrupt, Stop):  # Ctrl-C, or SIGTERM (docker stop)
         code = 130
     finally:
+        ignore_stops()
         proxy.save()
         if recorder is not None:
             recorder.close()

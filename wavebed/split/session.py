@@ -167,6 +167,13 @@ def install_stop_handlers() -> None:
     signal.signal(signal.SIGTERM, _raise)
 
 
+def ignore_stops() -> None:
+    """From here on (the run is over: results being written) Ctrl-C and SIGTERM
+    wait: a signal that arrives after the session ended must not lose them."""
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, signal.SIG_IGN)
+
+
 def say(message: str) -> None:
     """A status line on stderr (flushed at once, for logs and terminals)."""
     print(message, file=sys.stderr, flush=True)
