@@ -1,50 +1,129 @@
-"""Real time, a peer dies: the robot goes safe, ends by its timeout, keeps its results."""
+"""Liveness: a lost peer or a stopped proxy ends the run at once, never as a success.
+
+Real time: the proxy sends at least every 100 ms; a side that hears nothing
+from a proxy whose process is gone ends within 0.5 s (wavebed.split.session
+.peer_lost), a controller that vanishes is noticed by the proxy as fast, and
+a proxy stopped by Ctrl-C tells both sides. Virtual time: a silent proxy
+ends the sides after --peer-timeout. Every such run exits non-zero and leaves
+readable results; the robot is in safe mode (its watchdog) once samples stop.
+"""
 
 from __future__ import annotations
 
 import json
-import os
+import re
 import signal
 import time
 
 import numpy as np
 
-from tests.split.helpers import ROOT
-from tests.split.test_split_processes import finish, start
-from wavebed.transport.base import free_port
+from tests.split.nodes import Session
 
-SCENARIO = ROOT / "scenarios" / "paper_fig8.toml"
+REALTIME = ("--mode", "realtime", "--set", "t_end=60", "--set", "robot.watchdog=0.1")
 
 
-def test_killing_the_controller_puts_the_robot_in_safe_mode_and_it_exits_cleanly(tmp_path):
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    run = f"kill-{os.getpid()}"
-    common = ("--mode", "realtime", "--set", "t_end=60", "--set", "robot.watchdog=0.1")
-    robot_args = ("--peer-timeout", "2", *common)
-    proxy = start("netem", tmp_path, run, "--listen", endpoint, "--peer-timeout", "5", *common)
-    robot = start("robot", tmp_path, run, "--connect", endpoint, *robot_args)
-    controller = start("controller", tmp_path, run, "--connect", endpoint, *common)
-    time.sleep(9.0)  # start-up, join, 0.5 s to the epoch, then > 6 s of ticks (a checkpoint)
-    os.kill(controller.pid, signal.SIGKILL)  # no goodbye: it just vanishes
-    killed_at = time.monotonic()
-    code, out = finish(robot, timeout=30)
-    waited = time.monotonic() - killed_at
-    assert code == 1 and "no sample from the proxy" in out, out
-    assert waited < 2.0 + 1.5 + 2.0  # peer timeout + one status second + slack
-    report = json.loads((tmp_path / "robot.json").read_text())
-    assert report["ended_by"] == "peer lost"
-    with np.load(tmp_path / "robot.npz") as robot_part:
-        rows = robot_part["q"].shape[0]
-        safe = robot_part["safe_mode"]
-        assert rows == report["ticks"] and rows > 6000
-        assert np.isfinite(robot_part["q"]).all()
-        # safe mode since the watchdog saw the stream stop, to the end
-        assert safe[-1] == 1.0 and safe[: rows - 2500].min() == 0.0
-        entered = int(np.argmax(safe > 0.5))
-        assert rows - entered >= 2000  # at least the 2 s of peer timeout in safe mode
+def _robot_part(out):
+    report = json.loads((out / "robot.json").read_text())
+    with np.load(out / "robot.npz") as part:
+        q, safe = part["q"], part["safe_mode"]
+    assert q.shape[0] == report["ticks"] and np.isfinite(q).all()
+    return report, safe
+
+
+def _start_realtime(tmp_path, name: str, *extra: str) -> Session:
+    session = Session(tmp_path, name, *REALTIME)
+    proxy = session.proxy(*extra)
+    session.side("robot", "--peer-timeout", "20")
+    session.side("controller", "--peer-timeout", "20")
+    proxy.wait_for("robot and controller joined")
+    return session
+
+
+def test_a_killed_proxy_ends_both_sides_within_a_second_of_noticing_it(tmp_path):
+    session = _start_realtime(tmp_path, "kill-proxy")
+    proxy, robot, controller = session.nodes
+    try:
+        time.sleep(3.0)  # 0.5 s to the epoch, then > 2 s of ticks
+        proxy.proc.kill()  # SIGKILL: no goodbye
+        killed = time.monotonic()
+        results = {node.role: node.finish(timeout=30) for node in (robot, controller)}
+        took = time.monotonic() - killed
+    finally:
+        session.kill_all()
+    for role, (code, text) in results.items():
+        assert code == 1, (role, text)
+        silent = float(re.search(r"no message from the netem proxy for ([0-9.]+) s", text)[1])
+        assert silent <= 0.5, (role, text)  # noticed within 0.5 s
+        assert json.loads((tmp_path / f"{role}.json").read_text())["ended_by"] == "peer lost"
+    assert took < 0.5 + 1.0 + 0.5, took  # + 0.5 s for two processes to exit on a busy VM
+    report, safe = _robot_part(tmp_path)
+    assert report["ticks"] > 2000 and safe[-1] == 1.0 and safe[:1000].max() == 0.0
+
+
+def test_a_killed_controller_is_noticed_by_the_proxy_and_the_robot_ends_safe(tmp_path):
+    session = _start_realtime(tmp_path, "kill-controller")
+    proxy, robot, controller = session.nodes
+    try:
+        time.sleep(7.0)  # start-up, join, then > 6 s of ticks (a 5 s checkpoint)
+        controller.proc.kill()
+        killed = time.monotonic()
+        code, text = robot.finish(timeout=30)
+        took = time.monotonic() - killed
+        proxy_code, proxy_text = proxy.finish(timeout=30)
+    finally:
+        session.kill_all()
+    assert code == 1 and "the netem proxy lost the controller" in text, text
+    assert proxy_code == 1 and "no message from the controller" in proxy_text, proxy_text
+    assert took < 2.0, took
+    report, safe = _robot_part(tmp_path)
+    assert report["ended_by"] == "peer lost" and report["ticks"] > 6000
+    entered = int(np.argmax(safe > 0.5))
+    # safe from the watchdog (0.1 s after the last sample) until the end (~0.5 s after it)
+    assert safe[-1] == 1.0 and entered > 5000 and report["ticks"] - entered >= 200
     # the killed controller left its last 5 s checkpoint, complete and readable
     with np.load(tmp_path / "controller.npz") as part:
         assert part["uc"].shape[0] >= 5000 and np.isfinite(part["uc"]).all()
-    assert json.loads((tmp_path / "controller.json").read_text())["ticks"] >= 5000
-    proxy.send_signal(signal.SIGINT)
-    finish(proxy, timeout=10)
+    assert json.loads((tmp_path / "netem.json").read_text())["ended_by"] == "peer lost"
+
+
+def test_ctrl_c_of_the_proxy_tells_both_sides_and_nothing_exits_0(tmp_path):
+    session = _start_realtime(tmp_path, "stop-proxy")
+    proxy = session.nodes[0]
+    try:
+        time.sleep(2.5)
+        proxy.proc.send_signal(signal.SIGINT)
+        stopped = time.monotonic()
+        results = {node.role: node.finish(timeout=30) for node in session.nodes}
+        took = time.monotonic() - stopped
+    finally:
+        session.kill_all()
+    assert results["netem"][0] == 130, results["netem"]
+    for role in ("robot", "controller"):
+        code, text = results[role]
+        assert code == 130 and "the netem proxy was stopped" in text, (role, text)
+        assert json.loads((tmp_path / f"{role}.json").read_text())["ended_by"] == "interrupted"
+    assert took < 3.0, took
+    assert json.loads((tmp_path / "netem.json").read_text())["ended_by"] == "interrupted"
+    report, _ = _robot_part(tmp_path)
+    assert 0 < report["ticks"] < 60_000
+
+
+def test_a_silent_proxy_ends_a_virtual_time_side_after_the_peer_timeout(tmp_path):
+    session = Session(tmp_path, "virtual-silence", "--set", "t_end=120", "--peer-timeout", "3")
+    try:
+        proxy = session.proxy()
+        session.side("robot")
+        session.side("controller")
+        proxy.wait_for("robot and controller joined")
+        time.sleep(0.5)
+        proxy.proc.kill()
+        killed = time.monotonic()
+        results = [node.finish(timeout=60) for node in session.nodes[1:]]
+        took = time.monotonic() - killed
+    finally:
+        session.kill_all()
+    for code, text in results:
+        assert code == 1 and "no message from the netem proxy for 3 s" in text, text
+    assert took < 3.0 + 3.0, took
+    report, _ = _robot_part(tmp_path)
+    assert report["ended_by"] == "peer lost" and 0 < report["ticks"] < 120_000

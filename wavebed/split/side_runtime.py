@@ -35,6 +35,11 @@ from wavebed.split.side_join import Start
 from wavebed.split.wire import Flag, Frame
 
 END_FLAGS = {EndedBy.FINISHED: Flag.NONE, EndedBy.DIVERGED: Flag.DIVERGED}  # else STOP
+PEER = {"robot": "controller", "controller": "robot"}
+ABORT_TEXT = {
+    EndedBy.PEER_LOST: "the netem proxy lost the {peer} and ended the session",
+    EndedBy.INTERRUPTED: "the netem proxy was stopped and ended the session",
+}
 
 
 class SideNode:
@@ -99,7 +104,8 @@ class SideNode:
         if inbox_.peer_stopped and self.ended_by == EndedBy.FINISHED:
             self.ended_by = EndedBy.INTERRUPTED  # the peer was stopped, so this run was too
         if inbox_.aborted is not None:
-            raise side_loops.SessionOver(inbox_.aborted, "the netem proxy ended the session")
+            why = ABORT_TEXT[inbox_.aborted].format(peer=PEER[self.role])
+            raise side_loops.SessionOver(inbox_.aborted, why)
 
     def publish(self, first_tick: int, outs: list[np.ndarray]) -> None:
         """Send the samples of ticks first_tick, first_tick + 1, ... as blocks."""
