@@ -50,7 +50,7 @@ services:
     <<: *node
     command: >-
       netem scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results/${SCENARIO:-paper_fig9}
-      --mode ${MODE:-realtime} --listen tls/0.0.0.0:7447 --zenoh-config /secrets/zenoh.json5
+      --mode ${MODE:-realtime} --listen tls/0.0.0.0:7447 --zenoh-config /secrets/zenoh.json5 --key-file /secrets/run.key
       --rerun ${RERUN:-connect=rerun+http://rerun:9876/proxy} ${WAVEBED_ARGS:-}
     volumes:
       - ${RESULTS_DIR:-../results}:/results
@@ -62,7 +62,7 @@ services:
     <<: *node
     command: >-
       robot scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results/${SCENARIO:-paper_fig9}
-      --mode ${MODE:-realtime} --connect tls/netem:7447 --zenoh-config /secrets/zenoh.json5
+      --mode ${MODE:-realtime} --connect tls/netem:7447 --zenoh-config /secrets/zenoh.json5 --key-file /secrets/run.key
       --rerun ${RERUN:-connect=rerun+http://rerun:9876/proxy} ${WAVEBED_ARGS:-}
     volumes:
       - ${RESULTS_DIR:-../results}:/results
@@ -74,7 +74,7 @@ services:
     <<: *node
     command: >-
       controller scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results/${SCENARIO:-paper_fig9}
-      --mode ${MODE:-realtime} --connect tls/netem:7447 --zenoh-config /secrets/zenoh.json5
+      --mode ${MODE:-realtime} --connect tls/netem:7447 --zenoh-config /secrets/zenoh.json5 --key-file /secrets/run.key
       --rerun ${RERUN:-connect=rerun+http://rerun:9876/proxy} ${WAVEBED_ARGS:-}
     volumes:
       - ${RESULTS_DIR:-../results}:/results

@@ -7,10 +7,14 @@
 # authentication, access control). Each node's folder is mounted read-only
 # at /secrets in its container, and holds only what that node needs:
 #
-#   secrets/netem/       ca.pem key.pem cert.pem users.txt zenoh.json5
-#   secrets/robot/       ca.pem key.pem cert.pem zenoh.json5
-#   secrets/controller/  ca.pem key.pem cert.pem zenoh.json5
+#   secrets/netem/       ca.pem key.pem cert.pem users.txt zenoh.json5 run.key
+#   secrets/robot/       ca.pem key.pem cert.pem zenoh.json5 run.key
+#   secrets/controller/  ca.pem key.pem cert.pem zenoh.json5 run.key
 #   secrets/public/      ca.pem (what anyone may know; the tests' intruders get it)
+#
+# run.key is the run key every wavebed message is authenticated with (the
+# nodes' --key-file; wavebed/split/keyfile.py): the same random 32 bytes for
+# the three nodes. Secrets kept from before it existed get one added.
 #
 # It also writes docker/.env (your user and group id, if there is none yet) so
 # that a plain `docker-compose -f docker/compose.yaml up` runs the nodes as you.
@@ -32,7 +36,18 @@ if [[ -z "${SECRETS_DIR:-}" && ! -f "$HERE/.env" ]]; then
     chmod 644 "$HERE/.env"
     log "wrote $HERE/.env (your user and group id, for plain docker-compose)"
 fi
+run_key() {  # the same new run key (64 hex digits, mode 600) in each node's folder
+    local key
+    key="$(openssl rand -hex 32)"
+    for role in netem robot controller; do
+        (umask 077 && printf '%s\n' "$key" >"$OUT/$role/run.key")
+    done
+}
 if [[ -f "$OUT/netem/zenoh.json5" && "${1:-}" != "--force" ]]; then
+    if [[ ! -f "$OUT/netem/run.key" ]]; then
+        run_key
+        log "added a run key to $OUT"
+    fi
     log "$OUT exists, kept (--force makes new secrets)"
     exit 0
 fi
@@ -76,6 +91,7 @@ printf 'robot:%s\ncontroller:%s\n' "$ROBOT_PASSWORD" "$CONTROLLER_PASSWORD" >"$O
 render() {  # render TEMPLATE ROLE PASSWORD > file
     sed -e "s/@ROLE@/$2/g" -e "s/@PASSWORD@/$3/g" "$HERE/zenoh/$1"
 }
+run_key
 render netem.json5 netem "" >"$OUT/netem/zenoh.json5"
 render side.json5 robot "$ROBOT_PASSWORD" >"$OUT/robot/zenoh.json5"
 render side.json5 controller "$CONTROLLER_PASSWORD" >"$OUT/controller/zenoh.json5"

@@ -6,18 +6,20 @@ to the ``--connect`` endpoints it is given, in client mode by default (a peer
 routes its clients' publications to its other peers: the way in, if the
 proxy let it), then until the file ``--until`` exists (the run's summary;
 at most ``--seconds``) publishes, every few ms, on ``wavebed/<run>/robot/in`` and
-``wavebed/<run>/controller/in``: frames a receiver would reject (bad run id,
-version, length, NaN) and well-formed ones it would *use* (the right run id,
-channel and width, the newest send tick, already released) that would move
-the robot off its trajectory. It prints one JSON line: the Zenoh ids of the
-peers and routers it reached, how many messages it published, and how many
-times it tried to open a session.
+``wavebed/<run>/controller/in``: frames a receiver would reject (unsealed,
+another wire version, a wrong length, NaN) and well-formed ones that would
+move the robot off its trajectory (the right channel and width, the newest
+send tick, already released) sealed under a key of its own, since it has not
+the run's (wire version 2: every message carries a MAC). It prints one JSON
+line: the Zenoh ids of the peers and routers it reached, how many messages it
+published, and how many times it tried to open a session.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import secrets
 import struct
 import sys
 import time
@@ -26,37 +28,37 @@ from pathlib import Path
 import numpy as np
 import zenoh
 
-from wavebed.core.run import run_id_from_name
 from wavebed.split import wire
+from wavebed.split.seal import MacKey, Sealer, Sender
 
 ROBOT_IN_WIDTH = 3  # z1 of the 3-joint Omni
 CONTROLLER_IN_WIDTH = 6  # v1 and q, position feedback
 
 
 def frames(run: str, channel: wire.Channel, width: int) -> list[bytes]:
-    """Frames for one inbox: four malformed, then one a receiver would use."""
-    run_id = run_id_from_name(run)
+    """Messages for one inbox: four malformed, then one a receiver would use if it
+    were sealed with the run key (this one is sealed with the intruder's)."""
 
-    def frame(run_id: int, value: float) -> bytes:
-        return wire.encode(
-            wire.Frame(
-                channel=channel,
-                run=run_id,
-                seq=1 << 40,
-                send_tick=1 << 40,  # newer than anything the proxy sends: it would win
-                release_tick=0,  # released from the first tick on
-                payload=np.full(width, value),
-            )
+    def frame(value: float) -> wire.Frame:
+        return wire.Frame(
+            channel=channel,
+            session=1,  # a guess: the session id is random
+            seq=1 << 40,
+            send_tick=1 << 40,  # newer than anything the proxy sends: it would win
+            release_tick=0,  # released from the first tick on
+            payload=np.full(width, value),
         )
 
-    good = frame(run_id, 0.5)
+    good = wire.encode(frame(0.5))
     version = bytearray(good)
-    version[2] = wire.VERSION + 1
+    version[2] = 1  # what a version 1 node sent
     length = bytearray(good)
     length[8:12] = struct.pack("<I", width + 1)
     nan = bytearray(good)
     nan[wire.HEADER_SIZE : wire.HEADER_SIZE + 8] = struct.pack("<d", float("nan"))
-    return [frame(run_id ^ 1, 0.5), bytes(version), bytes(length), bytes(nan), good]
+    route = f"wavebed/{run}/{'robot' if channel == wire.Channel.ROBOT_IN else 'controller'}/in"
+    sealer = Sealer(MacKey(secrets.token_bytes(32)), Sender.NETEM, 1)
+    return [good, bytes(version), bytes(length), bytes(nan), sealer.seal(route, good)]
 
 
 def main() -> None:

@@ -28,17 +28,35 @@ def made(tmp_path_factory):
 
 def test_every_node_gets_only_its_own_secrets_readable_by_its_owner_only(made):
     assert sorted(p.name for p in (made / "netem").iterdir()) == [
-        "ca.pem", "cert.pem", "key.pem", "users.txt", "zenoh.json5",
+        "ca.pem", "cert.pem", "key.pem", "run.key", "users.txt", "zenoh.json5",
     ]  # fmt: skip
     for role in ("robot", "controller"):
         assert sorted(p.name for p in (made / role).iterdir()) == [
-            "ca.pem", "cert.pem", "key.pem", "zenoh.json5",
+            "ca.pem", "cert.pem", "key.pem", "run.key", "zenoh.json5",
         ]  # fmt: skip
     for role in ROLES:
         for path in (made / role).iterdir():
             assert stat.S_IMODE(path.stat().st_mode) == 0o600, path
     assert not any((made / "public").glob("*.key"))
     assert not list(made.rglob("ca.key")), "the CA key is thrown away once it has signed"
+
+
+def test_the_three_nodes_share_one_random_run_key_that_wavebed_accepts(made):
+    from wavebed.split.keyfile import load_key
+
+    keys = {role: load_key(made / role / "run.key") for role in ROLES}
+    assert len(set(keys.values())) == 1 and len(keys["netem"]) == 32
+    again = made.parent / "again-key"
+    env = {**os.environ, "SECRETS_DIR": str(again)}
+    subprocess.run([str(DOCKER / "make-secrets.sh")], env=env, check=True, capture_output=True)
+    assert load_key(again / "netem" / "run.key") != keys["netem"]
+    # secrets made before the run key existed get one, and keep the rest
+    for role in ROLES:
+        (again / role / "run.key").unlink()
+    users = (again / "netem" / "users.txt").read_text()
+    subprocess.run([str(DOCKER / "make-secrets.sh")], env=env, check=True, capture_output=True)
+    assert (again / "netem" / "users.txt").read_text() == users
+    assert len({load_key(again / role / "run.key") for role in ROLES}) == 1
 
 
 def test_passwords_are_random_and_the_proxy_knows_both(made):
