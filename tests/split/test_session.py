@@ -13,7 +13,8 @@ import json
 import pytest
 
 from tests.split.helpers import load_signals, sim
-from tests.split.nodes import FIG8, Session
+from tests.split.nodes import FIG8, Node, Session
+from wavebed.transport.base import free_port
 
 OTHER = {"robot": "controller", "controller": "robot"}
 PANDA = ("--set", "robot.urdf='panda'", "--set", "robot.q0=[0]", "--set", "controller.qd=[0.1]")
@@ -100,4 +101,40 @@ def test_a_second_controller_during_the_run_is_refused_and_cannot_disturb_it(tmp
     assert [code for code, _ in results] == [0, 0, 0], results
     robot = json.loads((tmp_path / "robot.json").read_text())
     assert set(robot["packets_rejected"].values()) == {0}  # nothing of it came through
+    _the_same_as_sim(tmp_path, overrides)
+
+
+def test_a_second_proxy_of_the_same_run_cannot_capture_the_running_sides(tmp_path):
+    # Same user (same key), same run name, another port, on the same Zenoh network:
+    # the run name alone does not make a session; the sides stay with their proxy.
+    overrides = ("--set", "t_end=60")  # long enough for the second proxy to hear the run
+    session = Session(tmp_path, "two-proxies", *overrides)
+    try:
+        proxy = session.proxy()
+        session.side("robot")
+        session.side("controller")
+        proxy.wait_for("robot and controller joined")
+        other = Node(
+            "netem",
+            tmp_path / "other",
+            session.run,
+            "--listen",
+            f"tcp/127.0.0.1:{free_port()}",
+            "--connect",
+            session.endpoint,
+            "--peer-timeout",
+            "4",
+            *overrides,
+        )
+        results = [node.finish() for node in session.nodes]
+        other_code, other_text = other.finish()
+    finally:
+        session.kill_all()
+        other.kill()
+    assert [code for code, _ in results] == [0, 0, 0], results
+    assert other_code == 1 and "did not join" in other_text, other_text
+    assert "joined session" not in other_text  # no side ever became its member
+    # it did hear the sides (a Zenoh peer of the run), and took none of their frames
+    heard = json.loads((tmp_path / "other" / "netem.json").read_text())["packets_rejected"]
+    assert heard["session"] > 0, heard  # measured: hundreds
     _the_same_as_sim(tmp_path, overrides)
