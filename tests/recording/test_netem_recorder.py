@@ -34,7 +34,7 @@ def test_recorder_logs_every_stamped_packet_from_the_link_log(tmp_path, realtime
     assert not {"stamp", "stamp_block"} & set(vars(directions["robot"]))  # nothing patched
     for tick in range(PACKETS):
         for role, channel in (("robot", Channel.ROBOT_OUT), ("controller", Channel.CONTROLLER_OUT)):
-            frame = Frame(channel=channel, run=1, seq=tick, send_tick=tick, payload=[0.0])
+            frame = Frame(channel=channel, session=1, seq=tick, send_tick=tick, payload=[0.0])
             directions[role].stamp(frame, Channel.CONTROLLER_IN)
     recorder.close()
     got = read_rrd(path)

@@ -139,6 +139,7 @@ def test_an_unprivileged_node_says_so_in_one_line_and_runs_on(tmp_path):
         capture_output=True,
         text=True,
         timeout=60,
+        env={**os.environ, "XDG_CONFIG_HOME": str(out)},  # nobody's own run key
     )
     lines = (done.stdout + done.stderr).splitlines()
     scheduling = [line for line in lines if "real-time scheduling" in line]

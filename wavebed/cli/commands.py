@@ -164,6 +164,12 @@ def _node_args(parser: argparse.ArgumentParser, endpoints: bool) -> None:
         help="a Zenoh json5 config file applied first (TLS, auth, ACL)",
     )
     parser.add_argument(
+        "--key-file",
+        type=Path,
+        help="the run key shared by the three processes (default $XDG_CONFIG_HOME/wavebed/key, "
+        "made on first use, mode 0600; copy it to another host)",
+    )
+    parser.add_argument(
         "--peer-timeout",
         type=checks.positive_seconds,
         default=30.0,
@@ -216,6 +222,7 @@ def _node_options(args: argparse.Namespace, scenario: Scenario, out: Path, defau
         listen=listen,
         connect=connect,
         zenoh_config=args.zenoh_config,
+        key_file=args.key_file,
         out=out,
         peer_timeout=args.peer_timeout,
         margin=default_margin(scenario) if args.margin is None else args.margin,

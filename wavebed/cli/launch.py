@@ -26,57 +26,100 @@ from pathlib import Path
 from typing import IO
 
 from wavebed import recording
+from wavebed.core.run import EndedBy
 from wavebed.core.scenario import Scenario
 from wavebed.core.scenario_load import load_scenario
 from wavebed.core.schema import ScenarioError
 from wavebed.split.halves import claim_out, read_json, report_name
+from wavebed.split.keyfile import resolve_key_file
 from wavebed.split.merge import MergeError, merge_launched, merge_when_complete, proxy_wait_s
 from wavebed.split.realtime import apply_scheduling
-from wavebed.split.session import NodeOptions, PeerTimeout, Stop, install_stop_handlers, say
+from wavebed.split.session import (
+    NodeOptions,
+    PeerTimeout,
+    Stop,
+    ignore_stops,
+    install_stop_handlers,
+    say,
+)
 from wavebed.transport.base import free_port
 
 STOP_GRACE_S = 3.0
 POLL_S = 0.05  # how often wavebed run looks at its children
 LAST_LINES = 8  # of a failed child's log, printed to stderr
-EXIT_OF = {"interrupted": 130, "peer lost": 1, "error": 1}  # else 0: a complete run
+
+
+EXIT_CODE = {  # how a node's run ended → its exit code (README "Exit codes")
+    EndedBy.FINISHED: 0,
+    EndedBy.DIVERGED: 0,
+    EndedBy.PEER_LOST: 1,
+    EndedBy.ERROR: 1,
+    EndedBy.INTERRUPTED: 130,
+}
 
 
 def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
-    """Run one node to its end; 0 on success, 1 on a peer timeout, 130 if interrupted."""
-    from wavebed.split.session import inbox, join, open_transport
+    """Run one node to its end. Exit code: 0 a complete run (finished or diverged),
+    1 a peer lost or timed out, an error, or refused as a second robot/controller,
+    2 refused for a scenario that differs from the proxy's, 130 interrupted.
+    A bad key file raises KeyFileError (bad input, exit 2)."""
+    from robot_side.robots import load_resolved
+    from wavebed.split.keyfile import load_key
+    from wavebed.split.seal import MacKey
+    from wavebed.split.session import open_transport
 
+    key = MacKey(load_key(options.key_file))
     install_stop_handlers()
     scheduling = None
     if options.mode == "realtime":  # before Zenoh starts its threads, so they inherit it
         scheduling = apply_scheduling(options.realtime, role, log=say)
+    model, resolved = load_resolved(scenario)  # the controller gets only ``resolved``
     if role == "netem":
         with open_transport(options) as transport:
-            code = _run_proxy(scenario, options, transport, scheduling)
+            code = _run_proxy(scenario, options, transport, key, model.nv, scheduling)
         return merge_after_node(role, scenario, options, code) if options.merge else code
     with open_transport(options) as transport:
-        from robot_side.robots import load_resolved
         from wavebed.split.side_runtime import SideNode
 
-        _, resolved = load_resolved(scenario)  # the controller gets only ``resolved``
         block, status = _builder(role)(resolved)
-        node = SideNode(role, block, scenario, options, status)
+        node = SideNode(role, block, scenario, options, status, key=key)
         node.scheduling = scheduling
         node.recorder = recording.side_recorder(role, resolved, options)
-        subscription = transport.subscribe(inbox(options.run, role))
-        try:
-            start = join(transport, subscription, role, options, log=say)
-        except PeerTimeout as err:
-            say(f"{role}: error: {err}")
-            return 1
-        except (KeyboardInterrupt, Stop):  # Ctrl-C, or SIGTERM (docker stop)
-            return 130
-        node.run(transport, subscription, start)
-        report = node.save()
-        if node.recorder is not None:
-            node.recorder.close(node)
-        say(f"{role}: {report['ended_by']} after {report['ticks']} ticks")
-    code = EXIT_OF.get(node.ended_by, 0)
+        refused = _join_and_run(role, node, scenario, options, transport)
+        if refused is not None:
+            return refused
+    code = EXIT_CODE[node.ended_by]
     return merge_after_node(role, scenario, options, code) if options.merge else code
+
+
+def _join_and_run(role: str, node, scenario: Scenario, options: NodeOptions, transport):
+    """Join a session and run the side; an exit code if it never ran, else None."""
+    from wavebed.split.handshake import canonical_scenario, hex_id
+    from wavebed.split.seal import SENDER_OF_ROLE
+    from wavebed.split.session import Postman, Refused, inbox, new_instance_id
+    from wavebed.split.side_join import join
+
+    subscription = transport.subscribe(inbox(options.run, role))
+    postman = Postman.of(transport, node.inbox.key, SENDER_OF_ROLE[role], new_instance_id())
+    canonical = canonical_scenario(scenario, options.mode)
+    try:
+        start = join(role, canonical, postman, subscription, node.inbox, options, say)
+    except Refused as err:
+        say(str(err))
+        return err.code
+    except PeerTimeout as err:
+        say(f"{role}: error: {err}")
+        return 1
+    except (KeyboardInterrupt, Stop):  # Ctrl-C, or SIGTERM (docker stop)
+        return 130
+    node.run(postman, subscription, start)
+    ignore_stops()  # e.g. the SIGINT of `wavebed run` after the proxy's ABORTED ended the run
+    report = node.save()
+    if node.recorder is not None:
+        node.recorder.close(node)
+    session = hex_id(start.session)
+    say(f"{role}: {report['ended_by']} after {report['ticks']} ticks (session {session})")
+    return None
 
 
 def merge_after_node(role: str, scenario: Scenario, options: NodeOptions, code: int) -> int:
@@ -114,20 +157,24 @@ def _builder(role: str):
     return build
 
 
-def _run_proxy(scenario: Scenario, options: NodeOptions, transport, scheduling=None) -> int:
+def _run_proxy(
+    scenario: Scenario, options: NodeOptions, transport, key, n_joints: int, scheduling=None
+) -> int:
     from wavebed.split.proxy import DELAY_OF, Proxy
 
-    proxy = Proxy(scenario, options, scheduling=scheduling)
+    proxy = Proxy(scenario, options, key, n_joints, scheduling=scheduling)
     recorder = recording.proxy_recorder(proxy, scenario, options, DELAY_OF)
     code = 0
     try:
         proxy.serve(transport)
+        code = EXIT_CODE[proxy.ended_by]
     except PeerTimeout as err:
         say(f"netem: error: {err}")
         code = 1
     except (KeyboardInterrupt, Stop):  # Ctrl-C, or SIGTERM (docker stop)
         code = 130
     finally:
+        ignore_stops()
         proxy.save()
         if recorder is not None:
             recorder.close()
@@ -193,6 +240,7 @@ def _child_commands(
     common += ["--rt", rt.policy, "--rt-priority", str(rt.priority), "--spin", str(rt.spin)]
     if options.zenoh_config:
         common += ["--zenoh-config", options.zenoh_config]
+    common += ["--key-file", str(resolve_key_file(options.key_file))]  # made once, shared
     roles = {
         "netem": ["--listen", endpoint],
         "robot": ["--connect", endpoint],
@@ -291,7 +339,7 @@ def _exit_code(
         return code if code in (1, 2, 130) else 1
     if summary is None:
         return 1
-    return EXIT_OF.get(str(summary["ended_by"]), 0)
+    return EXIT_CODE[EndedBy(str(summary["ended_by"]))]
 
 
 def _codes_text(codes: dict[str, int | None]) -> str:

@@ -20,7 +20,8 @@ SPIN_S = 300e-6  # default: spin (do not sleep) for the last 300 µs before a de
 
 
 class TickClock:
-    """Ports: ``wait(k)`` blocks until tick k is due; returns its lateness (s).
+    """Ports: ``wait(k)`` blocks until tick k is due, returns its lateness (s);
+    ``now_tick()`` the current (fractional) tick, for the receivers' sanity checks.
 
     epoch_wall: wall time (s, ``time.time()``) of tick 0; dt: tick period (s);
     spin: s before each deadline to stop sleeping and spin (0: sleep only).
@@ -30,9 +31,6 @@ class TickClock:
         self.dt = dt
         self.spin = spin
         self.epoch = time.perf_counter() + (epoch_wall - time.time())
-
-    def deadline(self, tick: int) -> float:
-        return self.epoch + tick * self.dt
 
     def wait(self, tick: int) -> float:
         due = self.epoch + tick * self.dt
