@@ -61,7 +61,7 @@ _FIELDS: dict[str, dict[str, type | tuple[type, ...]]] = {
 
 def canonical_scenario(scenario: Scenario, mode: str) -> dict[str, Any]:
     """The scenario as flat ``{dotted key: JSON value}`` (module doc)."""
-    flat = _flatten(scenario.to_dict())
+    flat = flatten(scenario.to_dict())
     for key in PATH_KEYS:
         value = flat.get(key)
         if not isinstance(value, str) or not value:
@@ -125,11 +125,12 @@ def hex_id(value: int) -> str:
     return run_hex(value)
 
 
-def _flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+def flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested tables as dotted keys: ``{"robot": {"q0": ...}}`` → ``{"robot.q0": ...}``."""
     flat: dict[str, Any] = {}
     for key, value in data.items():
         if isinstance(value, dict):
-            flat.update(_flatten(value, f"{prefix}{key}."))
+            flat.update(flatten(value, f"{prefix}{key}."))
         else:
             flat[f"{prefix}{key}"] = value
     return flat

@@ -50,6 +50,7 @@ from wavebed.split.halves import (
     read_part,
     take_lock,
 )
+from wavebed.split.handshake import flatten
 
 NETEM_WAIT_S = 2.0  # how long the merger waits for the proxy's report
 POLL_S = 0.05
@@ -170,7 +171,7 @@ def session_scenario(session: Session) -> Scenario:
     robot_config, controller_config = configs
     if not isinstance(robot_config, dict) or not isinstance(controller_config, dict):
         raise MergeError(f"session {session.id}: a side's report has no scenario")
-    robot, controller = _flat(robot_config), _flat(controller_config)
+    robot, controller = flatten(robot_config), flatten(controller_config)
     keys = robot.keys() | controller.keys()
     differ = sorted(k for k in keys if robot.get(k) != controller.get(k))
     if differ:
@@ -276,16 +277,6 @@ def _ended_by(report: dict[str, Any]) -> EndedBy:
 def _without_scenario(report: dict[str, Any]) -> dict[str, Any]:
     """A report for the summary (which has the scenario once, as ``config``)."""
     return {k: v for k, v in report.items() if k != "scenario"}
-
-
-def _flat(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    flat: dict[str, Any] = {}
-    for key, value in data.items():
-        if isinstance(value, dict):
-            flat.update(_flat(value, f"{prefix}{key}."))
-        else:
-            flat[f"{prefix}{key}"] = value
-    return flat
 
 
 def proxy_wait_s(scenario: Scenario) -> float:
