@@ -23,7 +23,7 @@ from wavebed.core.scenario import Scenario, load_scenario
 from wavebed.core.schema import ScenarioError
 from wavebed.recording import record as recording
 from wavebed.split.clock import raise_priority
-from wavebed.split.keyfile import resolve_key_file
+from wavebed.split.keyfile import load_key, resolve_key_file
 from wavebed.split.merge import merge_if_complete
 from wavebed.split.session import (
     NodeOptions,
@@ -53,7 +53,6 @@ def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
     2 refused for a scenario that differs from the proxy's, 130 interrupted.
     A bad key file raises KeyFileError (bad input, exit 2)."""
     from robot_side.robots import load_model
-    from wavebed.split.keyfile import load_key
     from wavebed.split.seal import MacKey
     from wavebed.split.session import open_transport
 
@@ -154,7 +153,9 @@ def run_split(scenario_path: Path, overrides: list[str], options: NodeOptions) -
     common += ["--peer-timeout", str(options.peer_timeout), "--margin", str(options.margin)]
     if options.zenoh_config:
         common += ["--zenoh-config", options.zenoh_config]
-    common += ["--key-file", str(resolve_key_file(options.key_file))]  # made once, shared
+    key_file = resolve_key_file(options.key_file)  # made once, shared by the three
+    load_key(key_file)  # a bad key file: one line, exit 2, before any child starts
+    common += ["--key-file", str(key_file)]
     roles = {
         "netem": ["--listen", endpoint],
         "robot": ["--connect", endpoint],

@@ -287,17 +287,5 @@ def _check_ranges(frame: Frame) -> None:
             raise ValueError(f"{name} = {value} is out of range [{low}, {high})")
 
 
-__all__ = [
-    "HEADER_SIZE",
-    "UNSTAMPED",
-    "VERSION",
-    "Channel",
-    "Flag",
-    "Frame",
-    "FrameRejected",
-    "Reason",
-    "RejectCounter",
-    "decode",
-    "decode_batch",
-    "encode",
-]
+__all__ = ["HEADER_SIZE", "UNSTAMPED", "VERSION", "Channel", "Flag", "Frame", "FrameRejected"]
+__all__ += ["Reason", "RejectCounter", "decode", "decode_batch", "encode"]
