@@ -21,10 +21,11 @@ or inbox), the body and the first 24 bytes of the trailer. The key is the run
 key (:mod:`wavebed.split.keyfile`), shared by the three processes of a run.
 
 One MAC per message, not per frame: a real-time message holds one frame, a
-virtual-time message up to ~340 (32 kB); measured on the 2-core VM (keyed
-BLAKE2b, the prototype copied per message): ~0.6 µs for a 96-byte frame's
-message, ~36 µs for a 32 kB batch (~0.1 µs per frame), where a MAC per frame
-would cost ~0.6 µs per frame.
+virtual-time message up to 340 (32 KiB). Measured on the 2-core VM
+(bench/seal_cost.py: keyed BLAKE2b, the keyed prototype copied per message):
+seal + open ~3 µs for a one-frame message (the tag itself ~0.6 µs), ~80 µs
+for a 340-frame batch, i.e. ~0.25 µs per frame, where a MAC per frame would
+cost at least the ~0.6 µs of a tag per frame, plus the framing.
 
 What it protects: integrity and authenticity (only a holder of the key can
 make a message the receivers accept; a changed byte, a message of another run
