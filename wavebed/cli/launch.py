@@ -31,7 +31,7 @@ from wavebed.core.scenario import Scenario
 from wavebed.core.scenario_load import load_scenario
 from wavebed.core.schema import ScenarioError
 from wavebed.split.halves import claim_out, read_json, report_name
-from wavebed.split.keyfile import resolve_key_file
+from wavebed.split.keyfile import load_key, resolve_key_file
 from wavebed.split.merge import MergeError, merge_launched, merge_when_complete, proxy_wait_s
 from wavebed.split.realtime import apply_scheduling
 from wavebed.split.session import (
@@ -64,7 +64,6 @@ def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
     2 refused for a scenario that differs from the proxy's, 130 interrupted.
     A bad key file raises KeyFileError (bad input, exit 2)."""
     from robot_side.robots import load_resolved
-    from wavebed.split.keyfile import load_key
     from wavebed.split.seal import MacKey
     from wavebed.split.session import open_transport
 
@@ -240,7 +239,9 @@ def _child_commands(
     common += ["--rt", rt.policy, "--rt-priority", str(rt.priority), "--spin", str(rt.spin)]
     if options.zenoh_config:
         common += ["--zenoh-config", options.zenoh_config]
-    common += ["--key-file", str(resolve_key_file(options.key_file))]  # made once, shared
+    key_file = resolve_key_file(options.key_file)  # made once, shared by the three
+    load_key(key_file)  # a bad key file: one line, exit 2, before any child starts
+    common += ["--key-file", str(key_file)]
     roles = {
         "netem": ["--listen", endpoint],
         "robot": ["--connect", endpoint],
