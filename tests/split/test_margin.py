@@ -10,7 +10,7 @@ import pytest
 from netem.delay import scenario_delay
 from netem.release import ReleaseSchedule
 from tests.split.helpers import ROOT
-from wavebed.cli.commands import _node_options, build_parser
+from wavebed.cli.parser import build_parser, node_options
 from wavebed.core.scenario_load import load_scenario
 from wavebed.split.margin import MARGIN_CAP_S, default_margin, margin_rule
 
@@ -60,7 +60,7 @@ def test_the_proxy_never_has_to_forward_a_sample_before_the_tick_after_it_was_se
 def _options(*argv: str):
     args = build_parser().parse_args(["robot", str(SCENARIOS / "paper_fig9.toml"), *argv])
     assert isinstance(args, argparse.Namespace)
-    return _node_options(args, load_scenario(args.scenario), Path("results"), "r")
+    return node_options(args, load_scenario(args.scenario), Path("results"), "r")
 
 
 def test_the_command_line_uses_the_rule_unless_margin_is_given():

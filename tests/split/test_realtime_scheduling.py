@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from tests.split.helpers import ROOT, load_signals, run_cli, sim
-from wavebed.cli.commands import build_parser
+from wavebed.cli.parser import build_parser
 from wavebed.core.scenario_load import load_scenario
 from wavebed.split.margin import default_margin
 

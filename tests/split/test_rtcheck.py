@@ -131,7 +131,7 @@ def test_rtcheck_without_cyclictest_and_scheduling(tmp_path):
 
 @pytest.mark.parametrize("bad", [["--dt", "0"], ["--seconds", "0"], ["--seconds", "-1"]])
 def test_rtcheck_refuses_a_period_or_duration_that_is_not_positive(bad, capsys):
-    from wavebed.cli.commands import build_parser
+    from wavebed.cli.parser import build_parser
 
     with pytest.raises(SystemExit) as stop:
         build_parser().parse_args(["rtcheck", *bad])

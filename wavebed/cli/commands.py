@@ -15,223 +15,12 @@ from pathlib import Path
 
 from wavebed.cli import checks, exits
 from wavebed.cli import realtime as realtime_cli
-from wavebed.cli.checks import BadOption, OneLineParser
+from wavebed.cli.checks import BadOption
+from wavebed.cli.parser import NODE_HELP, build_parser, node_options
 from wavebed.core.scenario import Scenario
 from wavebed.core.schema import ScenarioError
 from wavebed.split.halves import OutInUse
-from wavebed.split.session import DEFAULT_ENDPOINT
 from wavebed.transport.base import TransportSetupError
-
-EPILOG = """\
-examples:
-  wavebed sim scenarios/paper_fig6.toml
-  wavebed sim scenarios/paper_fig9.toml --out results/fig9 --set t_end=5
-  wavebed sim scenarios/paper_fig6.toml --set robot.urdf=panda --set robot.q0=[0]
-      --set controller.K2=0.4 --set controller.qd=[0.1]   (one value: every joint)
-  wavebed run scenarios/paper_fig9.toml --mode realtime
-  wavebed check scenarios/paper_fig8.toml
-  wavebed merge robot_host/ controller_host/ --out results/fig9   (halves of one session)
-  wavebed rtcheck scenarios/paper_fig9.toml --seconds 10
-"""
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = OneLineParser(
-        prog="wavebed",
-        description="Robot control over delayed networks with scattering (wave) variables.",
-        epilog=EPILOG + exits.HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    sim = sub.add_parser(
-        "sim",
-        help="run a scenario in one process (virtual time, deterministic)",
-        description="Run a scenario in one process and write summary.json, signals.npz "
-        "and figure.png to the output directory.",
-    )
-    _scenario_args(sim)
-    sim.add_argument(
-        "--out", type=checks.output_dir, help="result directory (default: results/<scenario name>)"
-    )
-    sim.add_argument("--no-figure", action="store_true", help="skip figure.png")
-    sim.add_argument("--quiet", action="store_true", help="print nothing but errors")
-    _rerun_arg(sim, "OUT/run.rrd")
-    run = sub.add_parser(
-        "run",
-        help="run a scenario as three processes (robot, controller, netem) over Zenoh",
-        description="Start the netem proxy, the robot and the controller as separate "
-        "processes talking only through Zenoh, wait for them, and write the same result "
-        "files as `sim` plus each process's log.",
-    )
-    _scenario_args(run)
-    _node_args(run, endpoints=False)
-    for role, text in NODE_HELP.items():
-        node = sub.add_parser(role, help=text, description=text)
-        _scenario_args(node)
-        _node_args(node, endpoints=True)
-    check = sub.add_parser(
-        "check",
-        help="evaluate the theorems' conditions for a scenario",
-        description="Say which of the paper's guarantees apply to a scenario, with the numbers.",
-    )
-    _scenario_args(check)
-    _merge_parser(sub)
-    view = sub.add_parser(
-        "view",
-        help="open a finished run's Rerun recording (DIR/run.rrd, or every DIR/*.rrd)",
-        description="Open a run saved with --rerun save in the Rerun viewer.",
-    )
-    view.add_argument("path", type=checks.existing_path, help="a result directory or an .rrd file")
-    from wavebed.cli import research as research_cli
-
-    research_cli.add_commands(sub, _scenario_args)
-    realtime_cli.add_rtcheck(sub)
-    return parser
-
-
-def _scenario_args(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("scenario", type=Path, help="scenario TOML file (see scenarios/)")
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario key with a TOML value, e.g. robot.damping=0.1 "
-        "or robot.q0=[0,0.1,0]; repeatable",
-    )
-
-
-def _merge_parser(sub) -> None:
-    merge = sub.add_parser(
-        "merge",
-        help="merge the parts of one split session, written in one or several folders",
-        description="Merge the robot's and the controller's parts of one session (and the "
-        "proxy's netem.json, if found) into summary.json, signals.npz and figure.png; the "
-        "halves may be in different folders (runs on several hosts).",
-    )
-    merge.add_argument("folders", nargs="+", type=Path, metavar="DIR", help="folders with parts")
-    merge.add_argument("--out", type=Path, help="result directory (default: the first DIR)")
-    merge.add_argument(
-        "--force",
-        action="store_true",
-        help="delete another session's results in --out first; merge again an already merged one",
-    )
-    merge.add_argument("--no-figure", action="store_true", help="skip figure.png")
-    merge.add_argument("--quiet", action="store_true", help="print nothing but errors")
-
-
-NODE_HELP = {
-    "robot": "run the robot side alone (connects to the netem proxy)",
-    "controller": "run the controller side alone (connects to the netem proxy)",
-    "netem": "run the netem proxy alone (robot and controller connect to it)",
-}
-
-
-def _rerun_arg(parser: argparse.ArgumentParser, saved: str) -> None:
-    from wavebed.recording import parse_sink
-
-    parser.add_argument(
-        "--rerun",
-        type=parse_sink,
-        default="off",
-        metavar="{off,spawn,connect[=URL],save[=PATH]}",
-        help="log to Rerun: off (default); spawn a viewer; connect to one "
-        f"(default rerun+http://127.0.0.1:9876/proxy); save an .rrd (default {saved})",
-    )
-
-
-def _node_args(parser: argparse.ArgumentParser, endpoints: bool) -> None:
-    _rerun_arg(parser, "OUT/run.rrd; a node alone: OUT/<role>.rrd")
-    parser.add_argument(
-        "--mode",
-        choices=("virtual", "realtime"),
-        default="virtual",
-        help="virtual: deterministic, as fast as possible (default); realtime: 1 tick per dt "
-        "of wall clock",
-    )
-    parser.add_argument(
-        "--run",
-        type=checks.run_name,
-        help="run name shared by the three processes (default: the scenario name)",
-    )
-    parser.add_argument(
-        "--out", type=checks.output_dir, help="result directory (default: results/<scenario name>)"
-    )
-    parser.add_argument(
-        "--zenoh-config",
-        type=checks.existing_file,
-        help="a Zenoh json5 config file applied first (TLS, auth, ACL)",
-    )
-    parser.add_argument(
-        "--key-file",
-        type=Path,
-        help="the run key shared by the three processes (default $XDG_CONFIG_HOME/wavebed/key, "
-        "made on first use, mode 0600; copy it to another host)",
-    )
-    parser.add_argument(
-        "--peer-timeout",
-        type=checks.positive_seconds,
-        default=30.0,
-        help="s to wait for the peers (default 30)",
-    )
-    parser.add_argument("--margin", type=checks.nonnegative_seconds, help=realtime_cli.MARGIN_HELP)
-    realtime_cli.add_realtime_args(parser, "--cpu" if endpoints else "--cpus")
-    parser.add_argument("--quiet", action="store_true", help="no status lines")
-    parser.add_argument(
-        "--force",
-        action="store_true",
-        help="delete the results of another session in --out first (else: refused, exit 2)",
-    )
-    parser.add_argument("--no-figure", action="store_true", help="the merge skips figure.png")
-    if endpoints:
-        parser.add_argument(
-            "--no-merge",
-            action="store_true",
-            help="do not write the merged results when both sides are done (wavebed run merges)",
-        )
-        parser.add_argument(
-            "--listen",
-            action="append",
-            default=[],
-            type=checks.endpoint,
-            help=f"Zenoh endpoint to listen on (netem default {DEFAULT_ENDPOINT})",
-        )
-        parser.add_argument(
-            "--connect",
-            action="append",
-            default=[],
-            type=checks.endpoint,
-            help=f"Zenoh endpoint to connect to (robot/controller default {DEFAULT_ENDPOINT})",
-        )
-
-
-def _node_options(args: argparse.Namespace, scenario: Scenario, out: Path, default_run: str):
-    from wavebed.split.margin import default_margin
-    from wavebed.split.session import NodeOptions
-
-    listen = tuple(getattr(args, "listen", ()) or ())
-    connect = tuple(getattr(args, "connect", ()) or ())
-    if args.command == "netem" and not listen:
-        listen = (DEFAULT_ENDPOINT,)
-    if args.command in ("robot", "controller") and not connect:
-        connect = (DEFAULT_ENDPOINT,)
-    return NodeOptions(
-        mode=args.mode,
-        run=args.run or default_run,
-        listen=listen,
-        connect=connect,
-        zenoh_config=args.zenoh_config,
-        key_file=args.key_file,
-        out=out,
-        peer_timeout=args.peer_timeout,
-        margin=default_margin(scenario) if args.margin is None else args.margin,
-        status=not args.quiet,
-        merge=not getattr(args, "no_merge", False),
-        figure=not args.no_figure,
-        rerun=args.rerun,
-        realtime=realtime_cli.realtime_options(args),
-    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -308,16 +97,16 @@ def _run(args: argparse.Namespace) -> int:
     from wavebed.cli.launch import default_run_name, run_split
 
     scenario, out = _load_run(args)
-    options = _node_options(args, scenario, out, default_run_name(scenario))
+    options = node_options(args, scenario, out, default_run_name(scenario))
     return run_split(args.scenario, args.overrides, options, force=args.force, cpus=args.cpus)
 
 
 def _node(args: argparse.Namespace) -> int:
-    from wavebed.cli.launch import run_node
+    from wavebed.cli.single_node import run_node
     from wavebed.split.halves import claim_out
 
     scenario, out = _load_run(args)
-    options = _node_options(args, scenario, out, scenario.name)
+    options = node_options(args, scenario, out, scenario.name)
     claim_out(options.out, args.force)  # before it joins: no part of its session exists yet
     return run_node(args.command, scenario, options)
 

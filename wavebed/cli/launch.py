@@ -1,8 +1,6 @@
-"""Starting nodes, and ``wavebed run``: three processes, one result directory.
+"""``wavebed run``: three processes, one result directory.
 
-``run_node`` is what ``wavebed robot|controller|netem`` call; at its end
-the process that completes its session's parts merges them
-(split/merge.py). ``run_split`` starts the three as child processes on a
+``run_split`` starts the three as child processes on a
 free loopback port, watches every child, and merges their parts into the
 same files as ``wavebed sim`` (``summary.json``, ``signals.npz``,
 ``figure.png``), plus each process's ``<role>.log``. The first child to
@@ -26,19 +24,17 @@ from pathlib import Path
 from typing import IO
 
 from wavebed import recording
+from wavebed.cli.single_node import EXIT_CODE
 from wavebed.core.run import EndedBy
 from wavebed.core.scenario import Scenario
 from wavebed.core.scenario_load import load_scenario
 from wavebed.core.schema import ScenarioError
-from wavebed.split.halves import claim_out, read_json, report_name
+from wavebed.split.halves import claim_out
 from wavebed.split.keyfile import load_key, resolve_key_file
-from wavebed.split.merge import MergeError, merge_launched, merge_when_complete, proxy_wait_s
-from wavebed.split.realtime import apply_scheduling
+from wavebed.split.merge import MergeError, merge_launched
 from wavebed.split.session import (
     NodeOptions,
-    PeerTimeout,
     Stop,
-    ignore_stops,
     install_stop_handlers,
     say,
 )
@@ -47,137 +43,6 @@ from wavebed.transport.base import free_port
 STOP_GRACE_S = 3.0
 POLL_S = 0.05  # how often wavebed run looks at its children
 LAST_LINES = 8  # of a failed child's log, printed to stderr
-
-
-EXIT_CODE = {  # how a node's run ended → its exit code (README "Exit codes")
-    EndedBy.FINISHED: 0,
-    EndedBy.DIVERGED: 0,
-    EndedBy.PEER_LOST: 1,
-    EndedBy.ERROR: 1,
-    EndedBy.INTERRUPTED: 130,
-}
-
-
-def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
-    """Run one node to its end. Exit code: 0 a complete run (finished or diverged),
-    1 a peer lost or timed out, an error, or refused as a second robot/controller,
-    2 refused for a scenario that differs from the proxy's, 130 interrupted.
-    A bad key file raises KeyFileError (bad input, exit 2)."""
-    from robot_side.robots import load_resolved
-    from wavebed.split.seal import MacKey
-    from wavebed.split.session import open_transport
-
-    key = MacKey(load_key(options.key_file))
-    install_stop_handlers()
-    scheduling = None
-    if options.mode == "realtime":  # before Zenoh starts its threads, so they inherit it
-        scheduling = apply_scheduling(options.realtime, role, log=say)
-    model, resolved = load_resolved(scenario)  # the controller gets only ``resolved``
-    if role == "netem":
-        with open_transport(options) as transport:
-            code = _run_proxy(scenario, options, transport, key, model.nv, scheduling)
-        return merge_after_node(role, scenario, options, code) if options.merge else code
-    with open_transport(options) as transport:
-        from wavebed.split.side_runtime import SideNode
-
-        block, status = _builder(role)(resolved)
-        node = SideNode(role, block, scenario, options, status, key=key)
-        node.scheduling = scheduling
-        node.recorder = recording.side_recorder(role, resolved, options)
-        refused = _join_and_run(role, node, scenario, options, transport)
-        if refused is not None:
-            return refused
-    code = EXIT_CODE[node.ended_by]
-    return merge_after_node(role, scenario, options, code) if options.merge else code
-
-
-def _join_and_run(role: str, node, scenario: Scenario, options: NodeOptions, transport):
-    """Join a session and run the side; an exit code if it never ran, else None."""
-    from wavebed.split.handshake import canonical_scenario, hex_id
-    from wavebed.split.seal import SENDER_OF_ROLE
-    from wavebed.split.session import Postman, Refused, inbox, new_instance_id
-    from wavebed.split.side_join import join
-
-    subscription = transport.subscribe(inbox(options.run, role))
-    postman = Postman.of(transport, node.inbox.key, SENDER_OF_ROLE[role], new_instance_id())
-    canonical = canonical_scenario(scenario, options.mode)
-    try:
-        start = join(role, canonical, postman, subscription, node.inbox, options, say)
-    except Refused as err:
-        say(str(err))
-        return err.code
-    except PeerTimeout as err:
-        say(f"{role}: error: {err}")
-        return 1
-    except (KeyboardInterrupt, Stop):  # Ctrl-C, or SIGTERM (docker stop)
-        return 130
-    node.run(postman, subscription, start)
-    ignore_stops()  # e.g. the SIGINT of `wavebed run` after the proxy's ABORTED ended the run
-    report = node.save()
-    if node.recorder is not None:
-        node.recorder.close(node)
-    session = hex_id(start.session)
-    say(f"{role}: {report['ended_by']} after {report['ticks']} ticks (session {session})")
-    return None
-
-
-def merge_after_node(role: str, scenario: Scenario, options: NodeOptions, code: int) -> int:
-    """A node's end: merge if this process completes its session's parts; the exit code."""
-    session = read_json(options.out / report_name(role)).get("session")
-    if session is None:
-        return code  # it never started a session: nothing to merge
-    try:
-        # the proxy saves after forwarding what is in flight; a lost peer's proxy may be gone
-        wait = 0.0 if role == "netem" or code == 1 else proxy_wait_s(scenario)
-        summary = merge_when_complete(options.out, session, wait, figure=options.figure)
-    except (KeyboardInterrupt, Stop):
-        say(f"{role}: merge interrupted; `wavebed merge {options.out} --force` completes it")
-        return 130
-    except (MergeError, OSError, ValueError, KeyError) as err:
-        say(f"{role}: error: the merge failed: {err}")
-        return code or 1
-    if summary is None:
-        if options.status:
-            say(f"{role}: part written to {options.out}/; the session's last process merges")
-        return code
-    from wavebed.analysis.results import human_summary
-
-    print(human_summary(summary))
-    print(f"  results in {options.out}/")
-    recording.log_analysis(options.rerun, options.run, scenario, options.out)
-    return code
-
-
-def _builder(role: str):
-    if role == "robot":
-        from robot_side.node import build
-    else:
-        from controller_side.node import build
-    return build
-
-
-def _run_proxy(
-    scenario: Scenario, options: NodeOptions, transport, key, n_joints: int, scheduling=None
-) -> int:
-    from wavebed.split.proxy import DELAY_OF, Proxy
-
-    proxy = Proxy(scenario, options, key, n_joints, scheduling=scheduling)
-    recorder = recording.proxy_recorder(proxy, scenario, options, DELAY_OF)
-    code = 0
-    try:
-        proxy.serve(transport)
-        code = EXIT_CODE[proxy.ended_by]
-    except PeerTimeout as err:
-        say(f"netem: error: {err}")
-        code = 1
-    except (KeyboardInterrupt, Stop):  # Ctrl-C, or SIGTERM (docker stop)
-        code = 130
-    finally:
-        ignore_stops()
-        proxy.save()
-        if recorder is not None:
-            recorder.close()
-    return code
 
 
 def run_split(
@@ -352,4 +217,4 @@ def default_run_name(scenario: Scenario) -> str:
     return f"{scenario.name}-{os.getpid()}-{int(time.time() * 1000) % 10**8}"
 
 
-__all__ = ["ScenarioError", "run_node", "run_split"]
+__all__ = ["ScenarioError", "run_split"]
