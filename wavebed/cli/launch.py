@@ -31,7 +31,7 @@ from wavebed.core.scenario_load import load_scenario
 from wavebed.core.schema import ScenarioError
 from wavebed.split.halves import claim_out
 from wavebed.split.keyfile import load_key, resolve_key_file
-from wavebed.split.merge import MergeError, merge_launched
+from wavebed.split.merge import MergeError, merge_launched, proxy_wait_s
 from wavebed.split.session import (
     NodeOptions,
     Stop,
@@ -68,7 +68,8 @@ def run_split(
         for role, cmd in _child_commands(scenario_path, overrides, options, cpus).items():
             log = open(out / f"{role}.log", "w")  # noqa: SIM115 (closed with the child)
             children[role] = Child(subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), log)
-        failed = watch_children(children)
+        scenario = load_scenario(scenario_path, overrides)
+        failed = watch_children(children, proxy_wait_s(scenario) + STOP_GRACE_S)
     except (KeyboardInterrupt, Stop):
         interrupted = True
         _stop_all(children)
@@ -125,8 +126,13 @@ def _child_commands(
     return commands
 
 
-def watch_children(children: dict[str, Child]) -> str | None:
-    """Wait for every child; the first to fail stops the others at once. Its role, or None."""
+def watch_children(children: dict[str, Child], proxy_grace_s: float = 60.0) -> str | None:
+    """Wait for every child; the first to fail stops the others at once. Its role, or None.
+
+    A proxy still running ``proxy_grace_s`` after both sides ended (it has
+    forwarded all it could by then) is stopped too and counts as failed.
+    """
+    sides_done_at: float | None = None
     while True:
         codes = {role: child.proc.poll() for role, child in children.items()}  # every child
         failed = next((role for role, code in codes.items() if code not in (None, 0)), None)
@@ -137,6 +143,12 @@ def watch_children(children: dict[str, Child]) -> str | None:
             return failed
         if all(code is not None for code in codes.values()):
             return None
+        if all(codes[role] is not None for role in ("robot", "controller") if role in codes):
+            sides_done_at = sides_done_at or time.monotonic()
+            if time.monotonic() - sides_done_at > proxy_grace_s:
+                say(f"wavebed run: netem still runs {proxy_grace_s:.1f} s after both sides ended")
+                _stop_all(children)
+                return "netem"
         time.sleep(POLL_S)
 
 
