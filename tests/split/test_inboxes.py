@@ -119,6 +119,15 @@ def test_only_the_sessions_proxy_can_abort_and_heartbeats_are_just_heard():
     assert give(inbox, sealer, abort) and inbox.aborted == EndedBy.PEER_LOST
 
 
+def test_a_virtual_time_batch_gets_the_same_checks_as_one_numpy_block():
+    inbox, sealer = side_inbox()
+    batch = [sample(s, s + 3) for s in range(20)]  # 20 · 72 bytes: the block path
+    batch[7] = sample(25, 40)  # sent after the horizon this message brings (20)
+    batch[9] = sample(9, 9)
+    assert give(inbox, sealer, ctrl(Flag.HORIZON, release=20), *batch) == {"tick": 1, "release": 1}
+    assert inbox.stats.received == 18 and inbox.buffer.pending == 18
+
+
 def test_a_message_sent_again_is_a_replay():
     inbox, sealer = side_inbox()
     data = sealer.seal(ROUTE, encode(sample(5, 8)))
@@ -163,14 +172,20 @@ def robot_says(proxy, *frames: Frame):
     return proxy.take(proxy.robot.seal("wavebed/run/robot/out", body))
 
 
+def sends(incoming) -> list[int]:
+    """The send ticks of what the proxy took (records of a batch, or frames)."""
+    if incoming.block is not None:
+        return incoming.block["send_tick"].tolist()
+    return [f.send_tick for f in incoming.frames]
+
+
 def out(send: int, width: int = 6, **fields) -> Frame:
     values = {"channel": Channel.ROBOT_OUT, "session": OURS, "seq": max(send, 0), **fields}
     return Frame(send_tick=send, payload=np.full(width, 0.2), **values)
 
 
 def test_the_proxy_takes_a_members_samples_in_send_order_only(proxy):
-    got = robot_says(proxy, out(0), out(1), out(2))
-    assert got.block["send_tick"].tolist() == [0, 1, 2]
+    assert sends(robot_says(proxy, out(0), out(1), out(2))) == [0, 1, 2]
     bad = [
         out(2),  # sent before: not after the last send tick
         out(2**62),  # the issue's OverflowError frame
@@ -191,7 +206,16 @@ def test_the_proxy_takes_a_members_samples_in_send_order_only(proxy):
         "flags": 1,
         "session": 1,
     }
-    assert robot_says(proxy, out(3)).block["send_tick"].tolist() == [3]
+    assert sends(robot_says(proxy, out(3))) == [3]
+
+
+def test_the_proxy_checks_a_virtual_time_batch_as_one_block(proxy):
+    batch = [out(s) for s in range(15)]  # 15 · 96 bytes: the block path
+    batch[4] = out(2**62)
+    batch[6] = out(5)  # not after the send tick before it
+    got = robot_says(proxy, *batch)
+    assert got.block is not None and sends(got) == [0, 1, 2, 3, 5, 7, 8, 9, 10, 11, 12, 13, 14]
+    assert {k: v for k, v in proxy.rejected.items() if v} == {"tick": 2}
 
 
 def test_the_proxy_refuses_frames_of_a_side_that_is_not_a_member_and_replays(proxy):
@@ -223,14 +247,13 @@ frames = st.builds(
 
 
 @settings(max_examples=400, deadline=None)
-@given(st.lists(frames, min_size=1, max_size=6))
+@given(st.lists(frames, min_size=1, max_size=24))  # over 1 KiB: the batch path too
 def test_the_proxy_survives_any_authentic_frames_and_relays_only_sane_ones(fuzzed_proxy, batch):
     proxy = fuzzed_proxy
     incoming = robot_says(proxy, *batch)
     if incoming is None:
         return
-    sends = incoming.block["send_tick"]
-    assert np.all((sends >= 0) & (sends < proxy.scenario.steps))
+    assert all(0 <= s < proxy.scenario.steps for s in sends(incoming))
     for _, body in virtual_messages(proxy, incoming):
         for frame in decode_batch(body, proxy.session):
             if frame.flags & Flag.HORIZON:

@@ -6,22 +6,23 @@ this session (or None). Whatever fails a check is counted in ``rejected``
 and never reaches a link: the proxy survives any message (a forged send tick
 of 2**62 no longer reaches the delay model).
 
-Checks, in order: the seal (``short``, ``version``, ``magic``, ``mac``, the
-claimed sender's outbox being the route); the sender a member of this session
-(``session``) with a growing counter (``replay``); each frame decoded with
-this session's id (``length``, ``session``, ``non_finite``, ...); then for a
-sample: the sender's channel (``channel``) and width (``length``), no flags
-(``flags``), unstamped (``release``), a send tick in [0, steps) after every
-one this side sent before (``tick``: a side sends each tick once, in order);
-for an END: no payload (``length``), a send tick in [last sent, steps)
-(``tick``); nothing after a side's END (``tick``); no other control frame
-from a side (``flags``).
+Checks (one frame at a time for the short messages of real time, as one
+numpy block for a virtual-time batch: the same rules), in order: the seal
+(``short``, ``version``, ``magic``, ``mac``, the claimed sender's outbox being
+the route); the sender a member of this session (``session``) with a growing
+counter (``replay``); each frame decoded with this session's id (``length``,
+``session``, ``non_finite``, ...); then for a sample: the sender's channel
+(``channel``) and width (``length``), no flags (``flags``), unstamped
+(``release``), a send tick in [0, steps) after every one this side sent before
+(``tick``: a side sends each tick once, in order); for an END: no payload
+(``length``), a send tick in [last sent, steps) (``tick``); nothing after a
+side's END (``tick``); no other control frame from a side (``flags``).
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -32,16 +33,26 @@ from wavebed.split.session import OUT_CHANNEL, outbox
 from wavebed.split.wire import UNSTAMPED, Flag, Frame
 
 ROLE_OF = {Sender.ROBOT: "robot", Sender.CONTROLLER: "controller"}
+BLOCK_BYTES = 1024  # a body this long is a virtual-time batch: checked as one numpy block
 END_FLAGS = Flag.END_OF_RUN | Flag.DIVERGED | Flag.STOP
 
 
 @dataclass
 class Incoming:
-    """What a member sent in one message, checked: samples (records) and its END."""
+    """What a member sent in one message, checked: its samples, as records (``block``,
+    a virtual-time batch) or as frames (a few, real time), and its END."""
 
     role: str
-    block: np.ndarray
+    block: np.ndarray | None = None
+    frames: list[Frame] = field(default_factory=list)
     end: Frame | None = None
+
+    @property
+    def last_send(self) -> int:
+        """The send tick of the last sample (−1 if none)."""
+        if self.block is not None and self.block.size:
+            return int(self.block["send_tick"][-1])
+        return self.frames[-1].send_tick if self.frames else -1
 
 
 class ProxyInbox:
@@ -56,6 +67,7 @@ class ProxyInbox:
         self.last_send = dict.fromkeys(widths, -1)
         self.ended: set[str] = set()
         self.last_heard = dict.fromkeys(widths, time.time())
+        self._routes = {sender: outbox(run, ROLE_OF.get(sender, "netem")) for sender in Sender}
 
     def open(self, data: bytes) -> Opened | None:
         """The authentic message in ``data`` (handshake or frames), or None (counted)."""
@@ -78,24 +90,24 @@ class ProxyInbox:
         return opened
 
     def _route(self, sender: Sender) -> str:
-        return outbox(self.run, ROLE_OF.get(sender, "netem"))
+        return self._routes[sender]
 
     def frames(self, opened: Opened) -> Incoming | None:
         """The checked samples and END of a member's frames message."""
         role = ROLE_OF[opened.sender]
         self.last_heard[role] = time.time()
-        parts = wire_block.split_message(opened.body, self.session)
+        body = opened.body
+        parts = None if len(body) < BLOCK_BYTES else wire_block.split_message(body, self.session)
         if parts is not None and not parts[0]:
             block = self._checked_block(role, parts[1])
-            return Incoming(role, block) if block.size else None
-        frames = wire.decode_batch(opened.body, self.session, None, self.rejected)
-        samples = [f for f in frames if self._sane_sample(role, f)]
-        ends = [f for f in frames if f.flags]
-        incoming = Incoming(role, wire_block.block_of(samples, self.widths[role]))
-        for frame in ends:
-            if self._sane_end(role, frame):
+            return Incoming(role, block=block) if block.size else None
+        # a few frames (real time), or not a clean block: frame by frame
+        frames = wire.decode_batch(body, self.session, None, self.rejected)
+        incoming = Incoming(role, frames=[f for f in frames if self._sane_sample(role, f)])
+        for frame in frames:
+            if frame.flags and self._sane_end(role, frame):
                 incoming.end = frame
-        return incoming if incoming.block.size or incoming.end else None
+        return incoming if incoming.frames or incoming.end else None
 
     def _checked_block(self, role: str, block: np.ndarray) -> np.ndarray:
         """The rows of a clean block that pass every sample check (others counted)."""

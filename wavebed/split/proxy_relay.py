@@ -59,13 +59,15 @@ def forward_virtual(proxy, subscription) -> None:
 def virtual_messages(proxy, incoming: Incoming) -> list[tuple[str, bytes]]:
     """(inbox key, body) of the stamped samples, horizons in front, then an END."""
     role, block = incoming.role, incoming.block
+    if block is None:  # the few frames of a damaged batch: as records
+        block = wire_block.block_of(incoming.frames, proxy.inbox.widths[role])
     target = inbox(proxy.options.run, OTHER[role])
     out: list[tuple[str, bytes]] = []
     if block.size:
         stamped = _stamped(proxy, role, block)
         rows = max(1, (proxy.postman.room - wire.HEADER_SIZE) // block.dtype.itemsize)
         pieces = wire_block.send_tick_chunks(stamped, rows)
-        last = int(block["send_tick"][-1])
+        last = incoming.last_send
         for i, piece in enumerate(pieces):
             upto = last if i == len(pieces) - 1 else int(piece["send_tick"][-1])
             out.append((target, _horizon(proxy, role, upto) + piece.tobytes()))
@@ -115,13 +117,22 @@ class RealtimeForwarder:
         proxy, role = self.proxy, incoming.role
         target = inbox(proxy.options.run, OTHER[role])
         dt, margin, now = proxy.scenario.dt, proxy.options.margin, time.time()
-        if incoming.block.size:
+        direction, channel = proxy.directions[role], FORWARD_CHANNEL[role]
+        copies: list[tuple[int, bytes]] = [
+            (copy.release_tick, wire.encode(copy))
+            for frame in incoming.frames
+            for copy in direction.stamp(frame, channel)
+        ]
+        if incoming.block is not None and incoming.block.size:
             stamped = _stamped(proxy, role, incoming.block)
-            for release, row in zip(stamped["release_tick"].tolist(), stamped, strict=True):
-                at = proxy.epoch + release * dt - margin
-                if at < now:
-                    proxy.directions[role].late_forward += 1
-                self._push(at, target, row.tobytes())
+            copies += zip(
+                stamped["release_tick"].tolist(), [r.tobytes() for r in stamped], strict=True
+            )
+        for release, body in copies:
+            at = proxy.epoch + release * dt - margin
+            if at < now:
+                direction.late_forward += 1
+            self._push(at, target, body)
         if incoming.end is not None:
             self._push(now, target, _passed_on(incoming.end, role))
 

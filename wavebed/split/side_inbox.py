@@ -19,7 +19,9 @@ Checks, in order:
    HEARTBEAT and ABORTED come on the CONTROL channel (``flags``);
 4. each sample: the side's input channel (``channel``) and width
    (``length``), no flags (``flags``), a send tick in [0, limit] (``tick``)
-   and a release tick after it (``release``). The limit is, in virtual time,
+   and a release tick after it (``release``); one frame at a time for the
+   short messages of real time, as one numpy block for a virtual-time batch
+   (the same checks, ``_take_sample`` and ``_take_block``). The limit is, in virtual time,
    the horizon (after this message's HORIZON: the proxy never sends a sample
    sent after the horizon it promises); in real time, the side's wall-clock
    tick plus the proxy's forwarding lead (its margin) and SKEW_S of clock
@@ -46,6 +48,7 @@ from wavebed.split.wire import Channel, Flag, Frame
 
 SKEW_S = 0.05  # real time: s of clock difference between hosts tolerated on send ticks
 CONTROL_FLAGS = Flag.HORIZON | Flag.END_OF_RUN | Flag.HEARTBEAT | Flag.ABORTED
+BLOCK_BYTES = 1024  # a body this long is a virtual-time batch: checked as one numpy block
 
 
 @dataclass
@@ -126,22 +129,27 @@ class SideInbox:
         if self.session is None:  # frames before this side joined a session
             self.stats.rejected.add(Reason.SESSION)
             return
-        parts = wire_block.split_message(opened.body, self.session)
-        if parts is None:  # not a clean block: the general decoder counts what is bad
-            frames = wire.decode_batch(opened.body, self.session, None, self.stats.rejected)
-            controls = [f for f in frames if f.flags & CONTROL_FLAGS]
-            samples = [f for f in frames if not f.flags & CONTROL_FLAGS]
-            block = None
-        else:
-            controls, block = parts
-            samples = []
+        body = opened.body
+        parts = None if len(body) < BLOCK_BYTES else wire_block.split_message(body, self.session)
+        if parts is None:  # a few frames (real time), or not a clean block: frame by frame
+            frames = wire.decode_batch(body, self.session, None, self.stats.rejected)
+            for frame in frames:
+                if frame.flags & CONTROL_FLAGS:
+                    self._take_control(frame)
+            limit = self._limit(now_tick)
+            for frame in frames:
+                if not frame.flags & CONTROL_FLAGS:
+                    self._take_sample(frame, tick, limit)
+            return
+        controls, block = parts
         for frame in controls:
             self._take_control(frame)
-        limit = self.known_until if now_tick is None else int(now_tick) + self.lead_ticks
-        if samples:
-            self._take_block(_rows(samples, self.in_width, self.stats.rejected), tick, limit)
-        if block is not None and block.size:
-            self._take_block(block, tick, limit)
+        if block.size:
+            self._take_block(block, tick, self._limit(now_tick))
+
+    def _limit(self, now_tick: float | None) -> int:
+        """The latest send tick a sample may have (module doc, check 4)."""
+        return self.known_until if now_tick is None else int(now_tick) + self.lead_ticks
 
     def _take_control(self, frame: Frame) -> None:
         rejected, flags = self.stats.rejected, frame.flags
@@ -176,6 +184,28 @@ class SideInbox:
         stats.peer_diverged = bool(frame.flags & Flag.DIVERGED)
         self.stop_before = min(self.stop_before, frame.send_tick + 1)
         self.peer_stopped = bool(frame.flags & Flag.STOP)
+
+    def _take_sample(self, frame: Frame, tick: int, limit: int) -> None:
+        """One sample: into the buffer if sane (the checks of _take_block, one frame)."""
+        reason = None
+        if frame.channel != self.in_channel:
+            reason = Reason.CHANNEL
+        elif frame.payload.size != self.in_width:
+            reason = Reason.LENGTH
+        elif frame.flags:
+            reason = Reason.FLAGS
+        elif not 0 <= frame.send_tick <= limit:
+            reason = Reason.TICK
+        elif frame.release_tick <= frame.send_tick:
+            reason = Reason.RELEASE
+        if reason is not None:
+            self.stats.rejected.add(reason)
+            return
+        self.last_sample = time.monotonic()
+        self.stats.received += 1
+        if frame.release_tick < tick:
+            self._note_late(1, frame.release_tick)
+        self.buffer.push(frame.release_tick, frame.send_tick, frame.payload)
 
     def _take_block(self, block: np.ndarray, tick: int, limit: int) -> None:
         """Samples of one width: the sane ones into the buffer, the others counted."""
@@ -221,11 +251,3 @@ class SideInbox:
         self.stats.late += count
         first = self.stats.first_late_tick
         self.stats.first_late_tick = release_tick if first is None else min(first, release_tick)
-
-
-def _rows(samples: list[Frame], width: int, rejected: RejectCounter) -> np.ndarray:
-    """Decoded sample frames as records; those of another width counted (``length``)."""
-    fitting = [f for f in samples if f.payload.size == width]
-    if len(fitting) < len(samples):
-        rejected.add(Reason.LENGTH, len(samples) - len(fitting))
-    return wire_block.block_of(fitting, width)
