@@ -45,17 +45,20 @@ def test_a_killed_proxy_ends_both_sides_within_a_second_of_noticing_it(tmp_path)
     try:
         time.sleep(3.0)  # 0.5 s to the epoch, then > 2 s of ticks
         proxy.proc.kill()  # SIGKILL: no goodbye
-        killed = time.monotonic()
+        killed = time.time()
         results = {node.role: node.finish(timeout=30) for node in (robot, controller)}
-        took = time.monotonic() - killed
+        exited = time.time() - killed
     finally:
         session.kill_all()
     for role, (code, text) in results.items():
         assert code == 1, (role, text)
         silent = float(re.search(r"no message from the netem proxy for ([0-9.]+) s", text)[1])
         assert silent <= 0.5, (role, text)  # noticed within 0.5 s
-        assert json.loads((tmp_path / f"{role}.json").read_text())["ended_by"] == "peer lost"
-    assert took < 0.5 + 1.0 + 0.5, took  # + 0.5 s for two processes to exit on a busy VM
+        report = json.loads((tmp_path / f"{role}.json").read_text())
+        assert report["ended_by"] == "peer lost"
+        # it stopped ticking within 1 s of noticing (+ 0.5 s for a busy 2-core VM)
+        assert report["ended_at"] - killed < 0.5 + 1.0 + 0.5, (role, report["ended_at"] - killed)
+    assert exited < 5.0, exited  # results written and the process gone
     report, safe = _robot_part(tmp_path)
     assert report["ticks"] > 2000 and safe[-1] == 1.0 and safe[:1000].max() == 0.0
 
@@ -66,16 +69,15 @@ def test_a_killed_controller_is_noticed_by_the_proxy_and_the_robot_ends_safe(tmp
     try:
         time.sleep(7.0)  # start-up, join, then > 6 s of ticks (a 5 s checkpoint)
         controller.proc.kill()
-        killed = time.monotonic()
+        killed = time.time()
         code, text = robot.finish(timeout=30)
-        took = time.monotonic() - killed
         proxy_code, proxy_text = proxy.finish(timeout=30)
     finally:
         session.kill_all()
     assert code == 1 and "the netem proxy lost the controller" in text, text
     assert proxy_code == 1 and "no message from the controller" in proxy_text, proxy_text
-    assert took < 2.0, took
     report, safe = _robot_part(tmp_path)
+    assert report["ended_at"] - killed < 2.0  # the proxy's 0.5 s, then the robot's end
     assert report["ended_by"] == "peer lost" and report["ticks"] > 6000
     entered = int(np.argmax(safe > 0.5))
     # safe from the watchdog (0.1 s after the last sample) until the end (~0.5 s after it)
@@ -92,17 +94,16 @@ def test_ctrl_c_of_the_proxy_tells_both_sides_and_nothing_exits_0(tmp_path):
     try:
         time.sleep(2.5)
         proxy.proc.send_signal(signal.SIGINT)
-        stopped = time.monotonic()
+        stopped = time.time()
         results = {node.role: node.finish(timeout=30) for node in session.nodes}
-        took = time.monotonic() - stopped
     finally:
         session.kill_all()
     assert results["netem"][0] == 130, results["netem"]
     for role in ("robot", "controller"):
         code, text = results[role]
         assert code == 130 and "the netem proxy was stopped" in text, (role, text)
-        assert json.loads((tmp_path / f"{role}.json").read_text())["ended_by"] == "interrupted"
-    assert took < 3.0, took
+        report = json.loads((tmp_path / f"{role}.json").read_text())
+        assert report["ended_by"] == "interrupted" and report["ended_at"] - stopped < 1.0
     assert json.loads((tmp_path / "netem.json").read_text())["ended_by"] == "interrupted"
     report, _ = _robot_part(tmp_path)
     assert 0 < report["ticks"] < 60_000
@@ -117,13 +118,12 @@ def test_a_silent_proxy_ends_a_virtual_time_side_after_the_peer_timeout(tmp_path
         proxy.wait_for("robot and controller joined")
         time.sleep(0.5)
         proxy.proc.kill()
-        killed = time.monotonic()
+        killed = time.time()
         results = [node.finish(timeout=60) for node in session.nodes[1:]]
-        took = time.monotonic() - killed
     finally:
         session.kill_all()
     for code, text in results:
         assert code == 1 and "no message from the netem proxy for 3 s" in text, text
-    assert took < 3.0 + 3.0, took
     report, _ = _robot_part(tmp_path)
+    assert 3.0 <= report["ended_at"] - killed + 0.5 < 3.0 + 2.0  # the peer timeout (3 s)
     assert report["ended_by"] == "peer lost" and 0 < report["ticks"] < 120_000

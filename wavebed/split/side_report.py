@@ -1,7 +1,8 @@
 """What a side node writes: ``<role>.npz`` (signals), ``<role>.json`` (report), status lines.
 
 The report (read by the merge, :mod:`wavebed.split.merge`) holds how the side
-ended (``ended_by``, an :class:`wavebed.core.run.EndedBy` value), the
+ended (``ended_by``, an :class:`wavebed.core.run.EndedBy` value, and
+``ended_at``, the wall-clock time it stopped ticking, Unix s), the
 ``session`` id (16 hex digits; the merge joins only halves of one session),
 its packet counters (received, late, rejected by reason, stale) and, in real
 time, its tick timing.
@@ -47,6 +48,7 @@ def report(node, rows: int) -> dict[str, Any]:
         "ended_by": str(node.ended_by),
         "ticks": rows,
         "wall_time_s": node.wall_time_s,
+        "ended_at": node.ended_at,
         "packets_received": stats.received,
         "packets_late": stats.late,
         "first_late_tick": stats.first_late_tick,

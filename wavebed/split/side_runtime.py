@@ -75,6 +75,7 @@ class SideNode:
         self.stop_at = steps
         self.ended_by = EndedBy.FINISHED
         self.wall_time_s = 0.0
+        self.ended_at: float | None = None  # wall-clock s when the run stopped ticking
         self.check_divergence = hasattr(block, "diverged")
         self.session: int | None = None
         self.postman: Postman | None = None
@@ -148,6 +149,7 @@ class SideNode:
             say_line(f"{self.role}: error:\n{traceback.format_exc()}")
         finally:
             self.wall_time_s = time.perf_counter() - began
+            self.ended_at = time.time()
             self.stop_at = min(self.stop_at, self.log.rows)
             # the transport may already be gone; the results still count
             with contextlib.suppress(Exception):
