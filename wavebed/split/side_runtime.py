@@ -76,6 +76,7 @@ class SideNode:
         self.stop_at = steps
         self.ended_by = EndedBy.FINISHED
         self.wall_time_s = 0.0
+        self.ended_at: float | None = None  # wall-clock s when the run stopped ticking
         self.session: int | None = None
         self.scheduling: dict[str, Any] | None = None  # real time: what took effect (run_node)
         self.postman: Postman | None = None
@@ -147,6 +148,7 @@ class SideNode:
             say_line(f"{self.role}: error:\n{traceback.format_exc()}")
         finally:
             self.wall_time_s = time.perf_counter() - began
+            self.ended_at = time.time()
             self.stop_at = min(self.stop_at, self.log.rows)
             # the transport may already be gone; the results still count
             with contextlib.suppress(Exception):
