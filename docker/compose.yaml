@@ -19,8 +19,10 @@
 # Where the kernel groups real-time CPU time by cgroup (cgroup v1 with
 # CONFIG_RT_GROUP_SCHED: /sys/fs/cgroup/cpu/docker/cpu.rt_runtime_us exists) a
 # container gets SCHED_FIFO only with a real-time budget of its own,
-# WAVEBED_RT_RUNTIME_US µs in every WAVEBED_RT_PERIOD_US (10 ms) per node:
-# docker/run.sh sets it (docker/rt-budget.sh; and the Docker daemon's share,
+# WAVEBED_RT_ROBOT_US, WAVEBED_RT_CONTROLLER_US and WAVEBED_RT_NETEM_US µs in
+# every WAVEBED_RT_PERIOD_US (10 ms): docker/run.sh sets them, 7 : 7 : 5 of what
+# is left (docker/rt-budget.sh; WAVEBED_RT_RUNTIME_US: one value for all three
+# instead; and the Docker daemon's share,
 # if that is 0: the `dockerd --cpu-rt-runtime` of the running daemon); without
 # it (0) the nodes run at normal priority and print their fallback line. The
 # Rerun collector runs at SCHED_IDLE with the smallest CPU weight: it takes
@@ -35,8 +37,9 @@
 # WAVEBED_UID/WAVEBED_GID (who runs the containers and owns the results;
 # run.sh passes yours; unset: the owner of the secrets), WAVEBED_IMAGE (the
 # image of every service, default wavebed:latest, as docker/build.sh tags it;
-# IMAGE=... docker/build.sh builds another tag), WAVEBED_RT_RUNTIME_US and
-# WAVEBED_RT_PERIOD_US (above; default 0: no real-time budget),
+# IMAGE=... docker/build.sh builds another tag), WAVEBED_RT_ROBOT_US,
+# WAVEBED_RT_CONTROLLER_US, WAVEBED_RT_NETEM_US (run.sh: from WAVEBED_RT_RUNTIME_US
+# or rt-budget.sh) and WAVEBED_RT_PERIOD_US (above; default 0: no real-time budget),
 # COMPOSE_PROJECT_NAME (run.sh: wavebed).
 # Written in the compose file format 3.8, which docker-compose 1.29 and
 # `docker compose` both accept.
@@ -53,7 +56,6 @@ x-node: &node
   environment: *caller
   init: true
   cap_add: [SYS_NICE, IPC_LOCK]  # real time: SCHED_FIFO and mlockall (wavebed/split/realtime.py)
-  cpu_rt_runtime: ${WAVEBED_RT_RUNTIME_US:-0}us  # µs of SCHED_FIFO time per period (cgroup v1)
   cpu_rt_period: ${WAVEBED_RT_PERIOD_US:-10000}us  # short: a node over its budget stalls < 10 ms
   stop_grace_period: 30s  # time to write the results and merge, even on a busy host
   depends_on: [rerun]
@@ -76,6 +78,7 @@ services:
 
   netem:
     <<: *node
+    cpu_rt_runtime: ${WAVEBED_RT_NETEM_US:-0}us  # µs of SCHED_FIFO per period (cgroup v1)
     command: >-
       netem scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results/${SCENARIO:-paper_fig9}
       --mode ${MODE:-realtime} --listen tls/0.0.0.0:7447 --zenoh-config /secrets/zenoh.json5 --key-file /secrets/run.key
@@ -88,6 +91,7 @@ services:
 
   robot:
     <<: *node
+    cpu_rt_runtime: ${WAVEBED_RT_ROBOT_US:-0}us  # µs of SCHED_FIFO per period (cgroup v1)
     command: >-
       robot scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results/${SCENARIO:-paper_fig9}
       --mode ${MODE:-realtime} --connect tls/netem:7447 --zenoh-config /secrets/zenoh.json5 --key-file /secrets/run.key
@@ -100,6 +104,7 @@ services:
 
   controller:
     <<: *node
+    cpu_rt_runtime: ${WAVEBED_RT_CONTROLLER_US:-0}us  # µs of SCHED_FIFO per period (cgroup v1)
     command: >-
       controller scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results/${SCENARIO:-paper_fig9}
       --mode ${MODE:-realtime} --connect tls/netem:7447 --zenoh-config /secrets/zenoh.json5 --key-file /secrets/run.key

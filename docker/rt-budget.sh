@@ -1,17 +1,21 @@
 #!/usr/bin/env bash
-# The real-time budget of each node of a compose run, printed in µs of
-# SCHED_FIFO time per WAVEBED_RT_PERIOD_US (default 10000), for compose.yaml's
-# WAVEBED_RT_RUNTIME_US; docker/run.sh calls it (DESIGN §7).
+# The real-time budget of each node of a compose run: prints "ROBOT CONTROLLER
+# NETEM", µs of SCHED_FIFO time per WAVEBED_RT_PERIOD_US (default 10000) each,
+# for compose.yaml's WAVEBED_RT_ROBOT_US, WAVEBED_RT_CONTROLLER_US and
+# WAVEBED_RT_NETEM_US; docker/run.sh calls it (DESIGN §7).
 #
 # Where the kernel rations SCHED_FIFO time by cgroup (cgroup v1 with
 # CONFIG_RT_GROUP_SCHED), a container gets none unless its cgroup has a
 # budget, and Docker's own cgroup (the daemon's --cpu-rt-runtime) has 0 by
 # default: SCHED_FIFO then fails even with CAP_SYS_NICE. This gives Docker's
 # cgroup what the machine's root group allows (if it has 0 and we may write
-# it: root), then each node a third of what no running container holds. The
-# 10 ms period: a node that overruns its share is held back for less than
-# 10 ms, below the playout margin, not for up to a second (the default 1 s
-# period). Prints 0 where nothing is rationed (cgroup v2) or none is left.
+# it: root), then shares what no running container holds 7 : 7 : 5 between
+# robot, controller and proxy: what each needs (measured, DESIGN §7: a side's
+# tick loop 27-35 % of a core with its 50 µs spin, the proxy's 22-26 %; a
+# budget binds per CPU, and a loop is one thread on one CPU). The 10 ms
+# period: a node that overruns its share is held back for less than 10 ms,
+# below the playout margin, not for up to a second (the default 1 s period).
+# Prints "0 0 0" where nothing is rationed (cgroup v2) or too little is left.
 #
 #   DOCKER_CPU_CGROUP   Docker's cpu cgroup (default /sys/fs/cgroup/cpu/docker)
 set -euo pipefail
@@ -20,7 +24,7 @@ period="${WAVEBED_RT_PERIOD_US:-10000}"
 used=0
 log() { echo "rt-budget: $*" >&2; }
 if [[ ! -f "$parent/cpu.rt_runtime_us" ]]; then
-    echo 0  # no real-time group scheduling here: nothing to ration (cgroup v2, or not built in)
+    echo 0 0 0  # no real-time group scheduling here: nothing to ration (cgroup v2, or not built in)
     exit 0
 fi
 root="$(dirname "$parent")"
@@ -43,11 +47,14 @@ for child in "$parent"/*/; do  # what the running containers hold, per second
     ((share > 0)) && used=$((used + share * 1000000 / $(cat "$child/cpu.rt_period_us")))
 done
 total=$((total * 1000000 / $(cat "$parent/cpu.rt_period_us")))
-budget=$(((total - used) / 3 * period / 1000000))
-if ((budget * 10 < period)); then  # under 10 % each
+left=$(((total - used) * period / 1000000))  # µs per period, for the three nodes
+weights=(7 7 5)  # robot, controller, netem
+shares=()
+for w in "${weights[@]}"; do shares+=($((left * w / 19))); done
+if ((shares[2] * 10 < period)); then  # the proxy under 10 %: not enough for a run
     log "no real-time budget for the containers ($parent: $total µs/s, $used µs/s held): the nodes run at normal priority"
-    budget=0
+    shares=(0 0 0)
 else
-    log "real-time budget: $budget µs of SCHED_FIFO per $period µs per node"
+    log "real-time budget per $period µs: robot ${shares[0]}, controller ${shares[1]}, netem ${shares[2]} µs of SCHED_FIFO"
 fi
-echo "$budget"
+echo "${shares[*]}"

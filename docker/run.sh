@@ -60,16 +60,20 @@ fi
 "$HERE/make-secrets.sh"
 # each node's real-time budget, where cgroups ration it (docker/rt-budget.sh)
 export WAVEBED_RT_PERIOD_US="${WAVEBED_RT_PERIOD_US:-10000}"
-if [[ -z "${WAVEBED_RT_RUNTIME_US:-}" ]]; then
+if [[ -n "${WAVEBED_RT_RUNTIME_US:-}" ]]; then  # yours, for every node
+    budgets=("$WAVEBED_RT_RUNTIME_US" "$WAVEBED_RT_RUNTIME_US" "$WAVEBED_RT_RUNTIME_US")
+else
     started="$("${COMPOSE[@]}" ps -q netem 2>/dev/null || true)"
     if [[ -n "$started" ]]; then  # a proxy started before (by hand): keep its budget, or
         # `up` would recreate it (a changed setting) and the stopped proxy's part would stay
-        WAVEBED_RT_RUNTIME_US="$(docker inspect -f '{{.HostConfig.CpuRealtimeRuntime}}' "$started")"
+        proxy="$(docker inspect -f '{{.HostConfig.CpuRealtimeRuntime}}' "$started")"
+        budgets=($((proxy * 7 / 5)) $((proxy * 7 / 5)) "$proxy")  # rt-budget.sh's 7 : 7 : 5
     else
-        WAVEBED_RT_RUNTIME_US="$("$HERE/rt-budget.sh")"
+        read -r -a budgets < <("$HERE/rt-budget.sh")
     fi
-    export WAVEBED_RT_RUNTIME_US
 fi
+export WAVEBED_RT_ROBOT_US="${budgets[0]}" WAVEBED_RT_CONTROLLER_US="${budgets[1]}"
+export WAVEBED_RT_NETEM_US="${budgets[2]}"
 docker image inspect "$WAVEBED_IMAGE" >/dev/null 2>&1 || "$HERE/build.sh"
 
 OUT="$RESULTS_DIR/$SCENARIO"

@@ -54,22 +54,26 @@ def _caller() -> tuple[int, int]:
 
 
 def test_the_compose_nodes_ask_for_real_time_and_the_collector_for_the_least_cpu(project):
-    services = _services({**project.env(), "WAVEBED_RT_RUNTIME_US": "3000"})
+    budgets = {"robot": 3500, "controller": 3400, "netem": 2500}  # each node its own
+    env = {f"WAVEBED_RT_{role.upper()}_US": str(us) for role, us in budgets.items()}
+    services = _services({**project.env(), **env})
     for role in NODES:
         node = services[role]
         assert "cap_add:\n- SYS_NICE\n- IPC_LOCK\n" in node, role
         assert "entrypoint:\n- as-caller\n- --rt\n- wavebed\n" in node, role
-        assert "cpu_rt_runtime: 3000\n" in node and "cpu_rt_period: 10000\n" in node, role
+        assert f"cpu_rt_runtime: {budgets[role]}\n" in node, role
+        assert "cpu_rt_period: 10000\n" in node, role
         assert re.search(r"^user: '?\"?0:0", node, re.M), role  # as-caller drops it
     collector = services["rerun"]
     assert "entrypoint:\n- as-caller\n- rerun-collector\n" in collector
     assert "cpu_shares: 2\n" in collector and "cap_add" not in collector
 
 
-def test_the_budget_is_a_third_of_what_no_container_holds_and_dockers_share_is_filled(tmp_path):
+def test_the_budget_shares_what_no_container_holds_7_7_5_and_fills_dockers_share(tmp_path):
     """docker/rt-budget.sh on a cgroup tree of plain files: the root group allows
     950 ms/s, Docker's group has 0 (so it gets 950 ms/s), a running container holds
-    3 ms per 10 ms: each node gets (950 - 300) / 3 ms/s, 2166 µs per 10 ms."""
+    3 ms per 10 ms: 6500 µs per 10 ms are left, robot and controller 7/19 of it
+    (2394 µs), the proxy 5/19 (1710 µs)."""
     root = tmp_path / "cpu"
     docker, other = root / "docker", root / "docker" / "abc123"
     other.mkdir(parents=True)
@@ -80,12 +84,12 @@ def test_the_budget_is_a_third_of_what_no_container_holds_and_dockers_share_is_f
     (other / "cpu.rt_period_us").write_text("10000\n")
     env = {**os.environ, "DOCKER_CPU_CGROUP": str(docker), "WAVEBED_RT_PERIOD_US": "10000"}
     done = sh(str(DOCKER / "rt-budget.sh"), env=env)
-    assert done.stdout.strip() == "2166"
+    assert done.stdout.split() == ["2394", "2394", "1710"]
     assert (docker / "cpu.rt_runtime_us").read_text().strip() == "950000"
     (other / "cpu.rt_runtime_us").write_text("9000\n")  # nearly all taken: none left
-    assert sh(str(DOCKER / "rt-budget.sh"), env=env).stdout.strip() == "0"
+    assert sh(str(DOCKER / "rt-budget.sh"), env=env).stdout.split() == ["0", "0", "0"]
     env["DOCKER_CPU_CGROUP"] = str(tmp_path / "nowhere")  # cgroup v2: nothing to ration
-    assert sh(str(DOCKER / "rt-budget.sh"), env=env).stdout.strip() == "0"
+    assert sh(str(DOCKER / "rt-budget.sh"), env=env).stdout.split() == ["0", "0", "0"]
 
 
 def test_a_node_container_gets_fifo_and_locked_memory_as_the_caller(image):
@@ -95,7 +99,7 @@ def test_a_node_container_gets_fifo_and_locked_memory_as_the_caller(image):
     cmd = ["docker", "run", "--rm", "--user", "0:0", "--cap-add", "SYS_NICE"]
     cmd += ["--cap-add", "IPC_LOCK", "-e", f"WAVEBED_UID={uid}", "-e", f"WAVEBED_GID={gid}"]
     if RT_CGROUP.exists():  # SCHED_FIFO needs a real-time budget in the container's cgroup
-        budget = int(sh(str(DOCKER / "rt-budget.sh")).stdout)
+        budget = min(map(int, sh(str(DOCKER / "rt-budget.sh")).stdout.split()))
         if budget == 0:
             pytest.skip("no real-time budget left for a container (docker/rt-budget.sh)")
         cmd += ["--cpu-rt-period", "10000", "--cpu-rt-runtime", str(min(budget, 1000))]

@@ -16,10 +16,11 @@ import gc
 import time
 from collections.abc import Iterator
 
-# default: spin (do not sleep) for the last 100 µs before a deadline. Measured on the
-# 2-core VM, 5 s real-time fig9 runs alternated (DESIGN §4): node p99 lateness 8–10 µs
-# for 100 µs as for 300 µs, and 0.45 CPU-s a second less for the three processes
-SPIN_S = 100e-6
+# default: spin (do not sleep) for the last 50 µs before a deadline. Measured on the
+# 2-core VM, 12 s real-time fig9 runs alternated (DESIGN §4): node p99 lateness 0.1 µs
+# for 50 µs as for 100 µs (and 8–10 µs for 100 as for 300 µs before the proxy woke once
+# a tick), 4–5 % of a core less per side: what fits a side in Docker's real-time budget
+SPIN_S = 50e-6
 
 
 class TickClock:

@@ -13,6 +13,9 @@ controller, T2 for controller → robot) and send them to the other side.
   ends the session (``peer lost``).
 - Real time: each sample is held until ``margin`` s before its release tick,
   then forwarded alone; the receiver's buffer releases it at the tick. The
+  proxy wakes once a tick (WAKE_PHASE into it), takes what has arrived and
+  forwards what falls due before its next wake, up to a tick early (one wake
+  a tick instead of one per packet and per due time: DESIGN §4). The
   proxy sends each member a HEARTBEAT every HEARTBEAT_S (0.05 s, so a side
   hears from it at least every 100 ms even when the link drops everything),
   and a member silent since the epoch for longer than the liveness rule allows
@@ -24,6 +27,7 @@ controller, T2 for controller → robot) and send them to the other side.
 from __future__ import annotations
 
 import heapq
+import math
 import time
 from typing import TYPE_CHECKING
 
@@ -31,6 +35,7 @@ import numpy as np
 
 from wavebed.core.run import EndedBy
 from wavebed.split import wire, wire_block
+from wavebed.split.clock import TickClock
 from wavebed.split.proxy_inbox import Incoming
 from wavebed.split.session import ROLES, PeerTimeout, inbox, peer_lost, say
 from wavebed.split.wire import Channel, Flag, Frame
@@ -41,7 +46,7 @@ if TYPE_CHECKING:
 OTHER = {"robot": "controller", "controller": "robot"}
 FORWARD_CHANNEL = {"robot": Channel.CONTROLLER_IN, "controller": Channel.ROBOT_IN}
 HEARTBEAT_S = 0.05  # real time: a HEARTBEAT to each member this often
-IDLE_WAIT_S = 0.05  # real time: longest wait for a packet when nothing is due
+WAKE_PHASE = 0.5  # real time: the proxy wakes this far (ticks) into each tick, after the sides send
 
 
 def forward_virtual(proxy, subscription) -> None:
@@ -92,32 +97,47 @@ class RealtimeForwarder:
         self.lost: set[str] = set()
 
     def run(self, subscription) -> None:
+        """Wake once a tick, half a tick after its start: take what has arrived,
+        forward what falls due before the next wake (up to one tick early: the
+        receiver's buffer holds it to its release tick either way)."""
         proxy = self.proxy
+        dt = proxy.scenario.dt
         give_up = proxy.epoch + proxy.scenario.t_end + proxy.options.peer_timeout
         for role in ROLES:
             proxy.inbox.last_heard[role] = proxy.epoch  # silence counts from tick 0
+        clock = TickClock(proxy.epoch + WAKE_PHASE * dt, dt, spin=0.0)
         next_beat = time.time()
+        wake = max(0, math.ceil(clock.now_tick()))
         while (proxy.inbox.ended | self.lost) != set(ROLES) or self.due:
+            clock.wait(wake)
+            self._take_arrived(subscription)
             now = time.time()
-            while self.due and self.due[0][0] <= now:
-                at, _, target, body, direction = heapq.heappop(self.due)
-                proxy.postman.send(target, body)
-                if direction is not None:
-                    direction.forwarded(now - at)
+            self._forward_due(now, before=now + dt)
             if now >= next_beat:
                 proxy.tell_members(Flag.HEARTBEAT, skip=self.lost)
                 next_beat = now + HEARTBEAT_S
             self._check_members(now)
-            # sleep until a packet or a heartbeat is due, or one arrives: the sides need the cores
-            until = min(next_beat, self.due[0][0] if self.due else now + IDLE_WAIT_S)
-            data = subscription.recv(timeout=max(until - time.time(), 1e-6))
-            if data is None:
-                if time.time() > give_up:
-                    raise PeerTimeout("the run did not end in time")
-                continue
+            if now > give_up:
+                raise PeerTimeout("the run did not end in time")
+            wake = max(wake + 1, math.floor(clock.now_tick()) + 1)  # a stall skips ticks
+
+    def _take_arrived(self, subscription) -> None:
+        """Every message that has arrived since the last wake, checked and held."""
+        proxy = self.proxy
+        while (data := subscription.try_recv()) is not None:
             incoming = proxy.take(data)
             if incoming is not None:
                 self._hold(incoming)
+
+    def _forward_due(self, now: float, before: float) -> None:
+        """Send every held message due before ``before`` (wall s); a sample's
+        direction counts its lateness (negative: sent early)."""
+        send = self.proxy.postman.send
+        while self.due and self.due[0][0] < before:
+            at, _, target, body, direction = heapq.heappop(self.due)
+            send(target, body)
+            if direction is not None:
+                direction.forwarded(now - at)
 
     def _hold(self, incoming: Incoming) -> None:
         proxy, role = self.proxy, incoming.role

@@ -129,7 +129,7 @@ class SideNode:
         room = self.postman.room - wire.HEADER_SIZE  # the proxy puts a horizon in front
         route = outbox(self.options.run, self.role)
         bodies = wire_block.encode_block(
-            self.out_channel, self.session, first_tick, np.stack(outs), room
+            self.out_channel, self.session, first_tick, _rows(outs), room
         )
         if self.inbox.clock is not None:  # real time: a clock request rides along when due
             bodies[-1] += self.inbox.clock.request()
@@ -186,3 +186,8 @@ class SideNode:
         when its process is known to be gone (split/merge.py).
         """
         return side_report.save(self, final)
+
+
+def _rows(outs: list[np.ndarray]) -> np.ndarray:
+    """The samples as rows of one array (one sample, real time's case: a view, no copy)."""
+    return outs[0].reshape(1, -1) if len(outs) == 1 else np.stack(outs)

@@ -54,7 +54,7 @@ from __future__ import annotations
 
 import enum
 import struct
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -136,8 +136,14 @@ class Frame:
 
     def stamped(self, release_tick: int, channel: Channel | None = None) -> Frame:
         """This frame with its release tick set (and, for the proxy, its new channel)."""
-        return replace(
-            self, release_tick=release_tick, channel=self.channel if channel is None else channel
+        return _trusted_frame(  # a checked frame with two fields changed: no re-check, no copy
+            self.channel if channel is None else Channel(channel),
+            self.flags,
+            self.session,
+            self.seq,
+            self.send_tick,
+            release_tick,
+            self.payload,
         )
 
     def __eq__(self, other: object) -> bool:

@@ -53,6 +53,11 @@ def encode_block(
     rows, width = payloads.shape
     if not np.isfinite(payloads).all():
         raise ValueError("payload is not finite (NaN or inf)")
+    if rows == 1:  # real time's one sample a tick: the same bytes, a tenth of the cost
+        head = wire.HEADER.pack(
+            MAGIC, VERSION, channel, 0, 0, width, 0, session, first_tick, first_tick, wire.UNSTAMPED
+        )
+        return [head + payloads.astype("<f8", copy=False).tobytes()]
     block = np.zeros(rows, block_dtype(width))
     block["magic"], block["version"], block["channel"] = MAGIC, VERSION, channel
     block["count"], block["session"] = width, session
