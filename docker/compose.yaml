@@ -20,11 +20,13 @@
 # CONFIG_RT_GROUP_SCHED: /sys/fs/cgroup/cpu/docker/cpu.rt_runtime_us exists) a
 # container gets SCHED_FIFO only with a real-time budget of its own,
 # WAVEBED_RT_ROBOT_US, WAVEBED_RT_CONTROLLER_US and WAVEBED_RT_NETEM_US µs in
-# every WAVEBED_RT_PERIOD_US (10 ms): docker/run.sh sets them, 7 : 7 : 5 of what
+# every WAVEBED_RT_PERIOD_US (20 ms): docker/run.sh sets them, 8 : 6 : 5 of what
 # is left (docker/rt-budget.sh; WAVEBED_RT_RUNTIME_US: one value for all three
 # instead; and the Docker daemon's share,
 # if that is 0: the `dockerd --cpu-rt-runtime` of the running daemon); without
-# it (0) the nodes run at normal priority and print their fallback line. The
+# it (0) the nodes run at normal priority and print their fallback line. Only
+# the nodes' loops draw on it (--rt-scope loop: their other threads at normal
+# priority, wavebed/split/realtime.py). The
 # Rerun collector runs at SCHED_IDLE with the smallest CPU weight: it takes
 # only what the nodes leave.
 #
@@ -56,7 +58,7 @@ x-node: &node
   environment: *caller
   init: true
   cap_add: [SYS_NICE, IPC_LOCK]  # real time: SCHED_FIFO and mlockall (wavebed/split/realtime.py)
-  cpu_rt_period: ${WAVEBED_RT_PERIOD_US:-10000}us  # short: a node over its budget stalls < 10 ms
+  cpu_rt_period: ${WAVEBED_RT_PERIOD_US:-20000}us  # a node over its budget stalls < 20 ms, below the margin
   stop_grace_period: 30s  # time to write the results and merge, even on a busy host
   depends_on: [rerun]
 
@@ -82,7 +84,7 @@ services:
     command: >-
       netem scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results/${SCENARIO:-paper_fig9}
       --mode ${MODE:-realtime} --listen tls/0.0.0.0:7447 --zenoh-config /secrets/zenoh.json5 --key-file /secrets/run.key
-      --rerun ${RERUN:-connect=rerun+http://rerun:9876/proxy} ${WAVEBED_ARGS:-}
+      --rerun ${RERUN:-connect=rerun+http://rerun:9876/proxy} --rt-scope loop ${WAVEBED_ARGS:-}
     volumes:
       - ${RESULTS_DIR:-../results}:/results
       - ${SCENARIOS_DIR:-../scenarios}:/wavebed/scenarios:ro
@@ -95,7 +97,7 @@ services:
     command: >-
       robot scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results/${SCENARIO:-paper_fig9}
       --mode ${MODE:-realtime} --connect tls/netem:7447 --zenoh-config /secrets/zenoh.json5 --key-file /secrets/run.key
-      --rerun ${RERUN:-connect=rerun+http://rerun:9876/proxy} ${WAVEBED_ARGS:-}
+      --rerun ${RERUN:-connect=rerun+http://rerun:9876/proxy} --rt-scope loop ${WAVEBED_ARGS:-}
     volumes:
       - ${RESULTS_DIR:-../results}:/results
       - ${SCENARIOS_DIR:-../scenarios}:/wavebed/scenarios:ro
@@ -108,7 +110,7 @@ services:
     command: >-
       controller scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results/${SCENARIO:-paper_fig9}
       --mode ${MODE:-realtime} --connect tls/netem:7447 --zenoh-config /secrets/zenoh.json5 --key-file /secrets/run.key
-      --rerun ${RERUN:-connect=rerun+http://rerun:9876/proxy} ${WAVEBED_ARGS:-}
+      --rerun ${RERUN:-connect=rerun+http://rerun:9876/proxy} --rt-scope loop ${WAVEBED_ARGS:-}
     volumes:
       - ${RESULTS_DIR:-../results}:/results
       - ${SCENARIOS_DIR:-../scenarios}:/wavebed/scenarios:ro

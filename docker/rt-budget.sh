@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The real-time budget of each node of a compose run: prints "ROBOT CONTROLLER
-# NETEM", µs of SCHED_FIFO time per WAVEBED_RT_PERIOD_US (default 10000) each,
+# NETEM", µs of SCHED_FIFO time per WAVEBED_RT_PERIOD_US (default 20000) each,
 # for compose.yaml's WAVEBED_RT_ROBOT_US, WAVEBED_RT_CONTROLLER_US and
 # WAVEBED_RT_NETEM_US; docker/run.sh calls it (DESIGN §7).
 #
@@ -9,18 +9,20 @@
 # budget, and Docker's own cgroup (the daemon's --cpu-rt-runtime) has 0 by
 # default: SCHED_FIFO then fails even with CAP_SYS_NICE. This gives Docker's
 # cgroup what the machine's root group allows (if it has 0 and we may write
-# it: root), then shares what no running container holds 7 : 7 : 5 between
-# robot, controller and proxy: what each needs (measured, DESIGN §7: a side's
-# tick loop 27-35 % of a core with its 50 µs spin, the proxy's 22-26 %; a
-# budget binds per CPU, and a loop is one thread on one CPU). The 10 ms
-# period: a node that overruns its share is held back for less than 10 ms,
-# below the playout margin, not for up to a second (the default 1 s period).
+# it: root), then shares what no running container holds 8 : 6 : 5 between
+# robot, controller and proxy, by what each needs (measured, DESIGN §7: the
+# robot's tick loop 27-33 % of a core with its 50 µs spin, the controller's
+# 23-29 %, the proxy's 22-26 %; a budget binds per CPU, and a loop is one
+# thread on one CPU). The 20 ms period: a node that overruns its share is held
+# back for less than 20 ms, below the playout margin, not for up to a second
+# (the default 1 s period); 10 ms gave more overruns (bursts of a few ticks'
+# work over the share).
 # Prints "0 0 0" where nothing is rationed (cgroup v2) or too little is left.
 #
 #   DOCKER_CPU_CGROUP   Docker's cpu cgroup (default /sys/fs/cgroup/cpu/docker)
 set -euo pipefail
 parent="${DOCKER_CPU_CGROUP:-/sys/fs/cgroup/cpu/docker}"
-period="${WAVEBED_RT_PERIOD_US:-10000}"
+period="${WAVEBED_RT_PERIOD_US:-20000}"
 used=0
 log() { echo "rt-budget: $*" >&2; }
 if [[ ! -f "$parent/cpu.rt_runtime_us" ]]; then
@@ -48,7 +50,7 @@ for child in "$parent"/*/; do  # what the running containers hold, per second
 done
 total=$((total * 1000000 / $(cat "$parent/cpu.rt_period_us")))
 left=$(((total - used) * period / 1000000))  # µs per period, for the three nodes
-weights=(7 7 5)  # robot, controller, netem
+weights=(8 6 5)  # robot, controller, netem
 shares=()
 for w in "${weights[@]}"; do shares+=($((left * w / 19))); done
 if ((shares[2] * 10 < period)); then  # the proxy under 10 %: not enough for a run

@@ -59,7 +59,7 @@ if [[ ! -f "$SCENARIOS_DIR/$SCENARIO.toml" ]]; then
 fi
 "$HERE/make-secrets.sh"
 # each node's real-time budget, where cgroups ration it (docker/rt-budget.sh)
-export WAVEBED_RT_PERIOD_US="${WAVEBED_RT_PERIOD_US:-10000}"
+export WAVEBED_RT_PERIOD_US="${WAVEBED_RT_PERIOD_US:-20000}"
 if [[ -n "${WAVEBED_RT_RUNTIME_US:-}" ]]; then  # yours, for every node
     budgets=("$WAVEBED_RT_RUNTIME_US" "$WAVEBED_RT_RUNTIME_US" "$WAVEBED_RT_RUNTIME_US")
 else
@@ -67,7 +67,7 @@ else
     if [[ -n "$started" ]]; then  # a proxy started before (by hand): keep its budget, or
         # `up` would recreate it (a changed setting) and the stopped proxy's part would stay
         proxy="$(docker inspect -f '{{.HostConfig.CpuRealtimeRuntime}}' "$started")"
-        budgets=($((proxy * 7 / 5)) $((proxy * 7 / 5)) "$proxy")  # rt-budget.sh's 7 : 7 : 5
+        budgets=($((proxy * 8 / 5)) $((proxy * 6 / 5)) "$proxy")  # rt-budget.sh's 8 : 6 : 5
     else
         read -r -a budgets < <("$HERE/rt-budget.sh")
     fi

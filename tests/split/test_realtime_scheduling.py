@@ -196,6 +196,7 @@ def test_a_realtime_run_reports_fifo_everywhere_and_uses_the_default_margin(tmp_
         ["--spin", "-1"],
         ["--cpus", "0,1"],
         ["--cpus", "0,1,x"],
+        ["--rt-scope", "all"],
     ],
 )
 def test_bad_real_time_options_are_refused_with_exit_2(bad, capsys):
@@ -236,3 +237,43 @@ def test_raising_a_thread_that_is_not_fifo_changes_nothing():
     assert os.sched_getscheduler(0) != os.SCHED_FIFO  # the test process itself
     assert raise_this_thread() is None
     assert os.sched_getscheduler(0) != os.SCHED_FIFO
+
+
+SCOPE_LOOP = """
+import json, os, threading, time
+from wavebed.split.realtime import RealtimeOptions, apply_scheduling, loop_scheduling
+options = RealtimeOptions(priority=20, scope="loop")
+report = apply_scheduling(options, "probe")
+zenoh_like = threading.Thread(target=time.sleep, args=(5,), daemon=True)
+zenoh_like.start()  # started before the loop, so FIFO 20 by inheritance
+def policy(tid):  # proc(5) fields 40 and 41: rt_priority, policy
+    fields = open(f"/proc/self/task/{tid}/stat").read().rsplit(")", 1)[1].split()
+    return [int(fields[37]), int(fields[38])]
+got = {"scope": report["scope"], "before": policy(zenoh_like.native_id)}
+def loop():
+    loop_scheduling(options, raise_by=1)
+    got.update(loop=policy(threading.get_native_id()), other=policy(zenoh_like.native_id),
+               main=policy(os.getpid()))
+runner = threading.Thread(target=loop)
+runner.start()
+runner.join()
+print(json.dumps(got))
+"""
+
+
+@ROOT_ONLY
+def test_with_rt_scope_loop_the_loop_alone_keeps_fifo_and_every_other_thread_runs_normal():
+    """--rt-scope loop (docker/compose.yaml): under a cgroup real-time budget only the
+    loop draws on it. [priority, policy] per thread; SCHED_FIFO is 1, SCHED_OTHER 0."""
+    done = subprocess.run(
+        [sys.executable, "-c", SCOPE_LOOP], cwd=ROOT, capture_output=True, text=True, timeout=60
+    )
+    assert done.returncode == 0, done.stderr
+    got = json.loads(done.stdout.strip().splitlines()[-1])
+    assert got == {
+        "scope": "loop",
+        "before": [20, 1],
+        "loop": [21, 1],
+        "other": [0, 0],
+        "main": [0, 0],
+    }

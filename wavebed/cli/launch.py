@@ -133,6 +133,7 @@ def _child_commands(
     common += ["--transport", options.transport]
     rt = options.realtime
     common += ["--rt", rt.policy, "--rt-priority", str(rt.priority), "--spin", str(rt.spin)]
+    common += ["--rt-scope", rt.scope]
     if options.zenoh_config:
         common += ["--zenoh-config", options.zenoh_config]
     key_file = resolve_key_file(options.key_file)  # made once, shared by the three

@@ -12,7 +12,13 @@ from pathlib import Path
 
 from wavebed.split.clock import SPIN_S
 from wavebed.split.margin import MARGIN_CAP_S
-from wavebed.split.realtime import DEFAULT_PRIORITY, POLICIES, RealtimeOptions, parse_cpus
+from wavebed.split.realtime import (
+    DEFAULT_PRIORITY,
+    POLICIES,
+    SCOPES,
+    RealtimeOptions,
+    parse_cpus,
+)
 
 MARGIN_HELP = (
     "real time: s before its release tick that netem forwards a packet; the receiver "
@@ -50,8 +56,9 @@ def _cpus(text: str) -> dict[str, int]:
         raise argparse.ArgumentTypeError(str(err)) from None
 
 
-def add_realtime_args(parser: argparse.ArgumentParser, cpu: str) -> None:
-    """--rt, --rt-priority, --spin and ``cpu``: "--cpu" (one node) or "--cpus" (``run``)."""
+def add_realtime_args(parser: argparse.ArgumentParser, cpu: str, scope: bool = True) -> None:
+    """--rt, --rt-priority, --spin, --rt-scope (nodes and ``run``: ``scope``) and
+    ``cpu``: "--cpu" (one node) or "--cpus" (``run``)."""
     parser.add_argument(
         "--rt",
         choices=POLICIES,
@@ -73,6 +80,16 @@ def add_realtime_args(parser: argparse.ArgumentParser, cpu: str) -> None:
         help=f"real time: s to spin instead of sleeping before each tick (default {SPIN_S:g}; "
         "0: sleep only)",
     )
+    if scope:
+        parser.add_argument(
+            "--rt-scope",
+            choices=SCOPES,
+            default="process",
+            help="real time: which threads keep SCHED_FIFO: process (default) every thread, the "
+            "loop one step above; loop: only the tick loop (the proxy's forwarding loop), the "
+            "rest at normal priority, for a cgroup real-time budget (Docker on cgroup v1, "
+            "which docker/compose.yaml uses)",
+        )
     if cpu == "--cpu":
         parser.add_argument("--cpu", type=int, help="real time: run this node on this CPU only")
     else:
@@ -86,7 +103,11 @@ def add_realtime_args(parser: argparse.ArgumentParser, cpu: str) -> None:
 
 def realtime_options(args: argparse.Namespace) -> RealtimeOptions:
     return RealtimeOptions(
-        policy=args.rt, priority=args.rt_priority, cpu=getattr(args, "cpu", None), spin=args.spin
+        policy=args.rt,
+        priority=args.rt_priority,
+        cpu=getattr(args, "cpu", None),
+        spin=args.spin,
+        scope=getattr(args, "rt_scope", "process"),
     )
 
 
@@ -113,7 +134,7 @@ def add_rtcheck(sub) -> None:
     )
     check.add_argument("--json", type=Path, metavar="FILE", help="write the figures to FILE")
     check.add_argument("--no-cyclictest", action="store_true", help="the own loop only")
-    add_realtime_args(check, "--cpu")
+    add_realtime_args(check, "--cpu", scope=False)
 
 
 def rtcheck(args: argparse.Namespace) -> int:

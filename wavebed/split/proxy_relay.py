@@ -37,6 +37,7 @@ from wavebed.core.run import EndedBy
 from wavebed.split import wire, wire_block
 from wavebed.split.clock import TickClock
 from wavebed.split.proxy_inbox import Incoming
+from wavebed.split.realtime import loop_scheduling
 from wavebed.split.session import ROLES, PeerTimeout, inbox, peer_lost, say
 from wavebed.split.wire import Channel, Flag, Frame
 
@@ -106,6 +107,7 @@ class RealtimeForwarder:
         for role in ROLES:
             proxy.inbox.last_heard[role] = proxy.epoch  # silence counts from tick 0
         clock = TickClock(proxy.epoch + WAKE_PHASE * dt, dt, spin=0.0)
+        loop_scheduling(proxy.options.realtime, raise_by=0)
         next_beat = time.time()
         wake = max(0, math.ceil(clock.now_tick()))
         while (proxy.inbox.ended | self.lost) != set(ROLES) or self.due:

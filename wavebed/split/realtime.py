@@ -29,6 +29,17 @@ equal priority), and a loop woken while a peer spins waits for it. One step
 up, a loop preempts them at once; they run while the loops sleep, and the
 playout margin absorbs the delay of a forwarded packet (DESIGN §4).
 
+``scope`` (``--rt-scope``) says which threads keep SCHED_FIFO once the
+loops run: ``process`` (default) all of them, the loop one step above;
+``loop`` only the tick loop of a side and the proxy's forwarding loop, every
+other thread (Zenoh's, the checkpoint writer) back to SCHED_OTHER
+(:func:`keep_fifo_for_this_thread_only`). Where the kernel rations FIFO time
+by cgroup (Docker on cgroup v1, DESIGN §7) every FIFO thread of a node draws
+on the one budget it has per CPU, and a loop thrown over it is held back for
+the rest of the period; there only the loops should draw on it. On a host
+without rationing ``process`` is better: a Zenoh callback or the writer
+holding the GIL at normal priority can keep the loop waiting.
+
 Each step that is not permitted is skipped; the node says so in one line
 and runs on. :func:`apply_scheduling` returns what took effect, read back
 from the kernel: the ``"scheduling"`` dict of the node's report.
@@ -46,6 +57,7 @@ from __future__ import annotations
 import ctypes
 import os
 import resource
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -53,6 +65,7 @@ from typing import Any
 from wavebed.split.clock import SPIN_S
 
 POLICIES = ("auto", "off")
+SCOPES = ("process", "loop")
 DEFAULT_PRIORITY = 20  # SCHED_FIFO 1..99; below the kernel's threaded IRQs (50)
 TIMER_SLACK_NS = 1000
 MCL_CURRENT, MCL_FUTURE, MCL_ONFAULT = 1, 2, 4
@@ -67,13 +80,15 @@ class RealtimeOptions:
     policy: ``auto`` (try each step, fall back where not permitted) or ``off``
     (ordinary scheduling). priority: SCHED_FIFO priority, 1..99. cpu: the
     one CPU to run on, or None (any). spin: s TickClock spins before each
-    deadline instead of sleeping.
+    deadline instead of sleeping. scope: the threads that keep SCHED_FIFO,
+    ``process`` (all) or ``loop`` (the loop only; module doc).
     """
 
     policy: str = "auto"
     priority: int = DEFAULT_PRIORITY
     cpu: int | None = None
     spin: float = SPIN_S
+    scope: str = "process"
 
 
 def apply_scheduling(options: RealtimeOptions, who: str, log=print) -> dict[str, Any]:
@@ -95,6 +110,7 @@ def apply_scheduling(options: RealtimeOptions, who: str, log=print) -> dict[str,
         "requested": _requested(options),
         **scheduling_state(),
         "spin_us": options.spin * 1e6,
+        "scope": options.scope,
         "not_permitted": failures,
     }
 
@@ -116,6 +132,32 @@ def raise_this_thread(step: int = 1) -> int | None:
     except OSError:  # RLIMIT_RTPRIO below it, without CAP_SYS_NICE
         return None
     return priority
+
+
+def keep_fifo_for_this_thread_only() -> int:
+    """Every other thread of this process that runs SCHED_FIFO back to SCHED_OTHER
+    (``--rt-scope loop``); how many. A thread that ended meanwhile is skipped."""
+    me, moved = threading.get_native_id(), 0
+    for task in Path("/proc/self/task").iterdir():
+        tid = int(task.name)
+        try:
+            if tid != me and os.sched_getscheduler(tid) == os.SCHED_FIFO:
+                os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
+                moved += 1
+        except OSError:  # gone, or not ours to change
+            continue
+    return moved
+
+
+def loop_scheduling(options: RealtimeOptions, raise_by: int) -> None:
+    """A real-time loop's own thread: ``raise_by`` FIFO steps up, and with scope
+    ``loop`` the only FIFO thread of the process."""
+    if options.policy != "auto":
+        return
+    if raise_by:
+        raise_this_thread(raise_by)
+    if options.scope == "loop" and os.sched_getscheduler(0) == os.SCHED_FIFO:
+        keep_fifo_for_this_thread_only()
 
 
 def scheduling_state() -> dict[str, Any]:

@@ -31,7 +31,7 @@ import numpy as np
 from wavebed.core.run import EndedBy
 from wavebed.split import side_report
 from wavebed.split.clock import TickClock
-from wavebed.split.realtime import raise_this_thread
+from wavebed.split.realtime import loop_scheduling
 from wavebed.split.session import peer_lost, say
 from wavebed.split.side_join import Start
 
@@ -76,8 +76,7 @@ def run_virtual(node, subscription, start: Start) -> None:
 def run_realtime(node, subscription, start: Start) -> None:
     """Tick k at epoch + k·dt: drain the inbox, step, publish at once."""
     dt = node.scenario.dt
-    if node.options.realtime.policy == "auto":
-        raise_this_thread()
+    loop_scheduling(node.options.realtime, raise_by=1)
     clock = TickClock(start.epoch, dt, node.options.realtime.spin)
     check_every = max(1, round(LIVENESS_CHECK_S / dt))
     second = max(1, round(1.0 / dt))
