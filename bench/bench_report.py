@@ -307,6 +307,25 @@ def memory_bounded(r: dict) -> list[Figure]:
     return out
 
 
+def docker_realtime(r: dict) -> list[Figure]:
+    """Each compose kind against the host in the same rounds (issue #13 item 6)."""
+    out: list[Figure] = []
+    target, rounds = r["targets"], len(r["rounds"])
+    for kind, s in r["summary"].items():
+        label = f"{kind}, {rounds} rounds of {r['t_end']:g} s {r['scenario']}"
+        out.append(fig(f"median node tick lateness p99, {label}", s["median_node_p99_us"], "µs"))
+        out.append(fig(f"worst node tick lateness p99, {label}", s["worst_node_p99_us"], "µs"))
+        if kind == "host":
+            continue
+        bound = f"<= {target['docker_over_host_p99']:g}"
+        out.append(fig(f"median p99 {kind} / host, {label}", s["p99_over_host"], "ratio", bound))
+        late = f"== {target['packets_late']}"
+        out.append(fig(f"late packets, all runs, {label}", s["packets_late_all_runs"], "", late))
+        equal = s["runs_equal_to_virtual_time"]
+        out.append(fig(f"runs equal to virtual time, {label}", equal, "", f">= {rounds}"))
+    return out
+
+
 EXTRACTORS: dict[str, Callable[[dict], list[Figure]]] = {
     "sim_speed": sim_speed,
     "split_speed": split_speed,
@@ -317,6 +336,7 @@ EXTRACTORS: dict[str, Callable[[dict], list[Figure]]] = {
     "realtime_vs_rtcheck": realtime_vs_rtcheck,
     "transport_realtime": transport_realtime,
     "memory_bounded": memory_bounded,
+    "docker_realtime": docker_realtime,
 }
 
 

@@ -65,6 +65,7 @@ ORDER = (
     "realtime_vs_rtcheck",
     "transport_realtime",
     "memory_bounded",
+    "docker_realtime",
 )
 
 
@@ -102,6 +103,8 @@ def arguments(name: str, quick: bool, keep: Path) -> list[str] | None:
         return quick_args if quick else []
     if name == "memory_bounded":
         return ["--short", "1", "--long", "5"] if quick else []
+    if name == "docker_realtime":  # needs the image (docker/build.sh) and root for the budget
+        return None if quick else ["--runs", "5"]
     raise ValueError(name)
 
 

@@ -20,7 +20,7 @@
 # CONFIG_RT_GROUP_SCHED: /sys/fs/cgroup/cpu/docker/cpu.rt_runtime_us exists) a
 # container gets SCHED_FIFO only with a real-time budget of its own,
 # WAVEBED_RT_ROBOT_US, WAVEBED_RT_CONTROLLER_US and WAVEBED_RT_NETEM_US µs in
-# every WAVEBED_RT_PERIOD_US (20 ms): docker/run.sh sets them, 8 : 6 : 5 of what
+# every WAVEBED_RT_PERIOD_US (20 ms): docker/run.sh sets them, 5 : 4 : 5 of what
 # is left (docker/rt-budget.sh; WAVEBED_RT_RUNTIME_US: one value for all three
 # instead; and the Docker daemon's share,
 # if that is 0: the `dockerd --cpu-rt-runtime` of the running daemon); without

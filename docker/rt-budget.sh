@@ -9,11 +9,12 @@
 # budget, and Docker's own cgroup (the daemon's --cpu-rt-runtime) has 0 by
 # default: SCHED_FIFO then fails even with CAP_SYS_NICE. This gives Docker's
 # cgroup what the machine's root group allows (if it has 0 and we may write
-# it: root), then shares what no running container holds 8 : 6 : 5 between
-# robot, controller and proxy, by what each needs (measured, DESIGN §7: the
-# robot's tick loop 27-33 % of a core with its 50 µs spin, the controller's
-# 23-29 %, the proxy's 22-26 %; a budget binds per CPU, and a loop is one
-# thread on one CPU). The 20 ms period: a node that overruns its share is held
+# it: root), then shares what no running container holds 5 : 4 : 5 between
+# robot, controller and proxy, by what each loop needs (measured in the
+# containers with the Rerun collector on, DESIGN §7: the robot's tick loop
+# 27-29 % of a core with its 50 µs spin, the controller's 22 %, the proxy's
+# 27-31 %; a budget binds per CPU, and a loop is one thread on one CPU; the
+# nodes' other threads run at normal priority, --rt-scope loop). The 20 ms period: a node that overruns its share is held
 # back for less than 20 ms, below the playout margin, not for up to a second
 # (the default 1 s period); 10 ms gave more overruns (bursts of a few ticks'
 # work over the share).
@@ -50,9 +51,9 @@ for child in "$parent"/*/; do  # what the running containers hold, per second
 done
 total=$((total * 1000000 / $(cat "$parent/cpu.rt_period_us")))
 left=$(((total - used) * period / 1000000))  # µs per period, for the three nodes
-weights=(8 6 5)  # robot, controller, netem
+weights=(5 4 5)  # robot, controller, netem
 shares=()
-for w in "${weights[@]}"; do shares+=($((left * w / 19))); done
+for w in "${weights[@]}"; do shares+=($((left * w / 14))); done
 if ((shares[2] * 10 < period)); then  # the proxy under 10 %: not enough for a run
     log "no real-time budget for the containers ($parent: $total µs/s, $used µs/s held): the nodes run at normal priority"
     shares=(0 0 0)

@@ -26,6 +26,7 @@ BENCHMARKS = (
     "realtime_vs_rtcheck",
     "transport_realtime",
     "memory_bounded",
+    "docker_realtime",  # full mode only (its quick entry says so)
 )
 
 
@@ -48,7 +49,7 @@ def test_every_benchmark_ran_and_wrote_its_json(quick_bench):
     assert report["mode"] == "quick"
     assert list(report["benchmarks"]) == list(BENCHMARKS)
     for name, entry in report["benchmarks"].items():
-        if name == "rerun_overhead" and entry["status"] == "skipped":
+        if name in ("rerun_overhead", "docker_realtime") and entry["status"] == "skipped":
             assert entry["note"]  # absent, or no quick mode yet: said so
             continue
         assert entry["status"] == "ok", (name, entry.get("log_tail"))
@@ -108,7 +109,7 @@ def test_markdown_table_has_each_figure_beside_its_target(quick_bench):
     out, _, stdout = quick_bench
     text = (out / "results.md").read_text()
     assert "| benchmark | figure | measured | target | met |" in text
-    for name in BENCHMARKS:
+    for name in BENCHMARKS[:-1]:  # docker_realtime has no quick figures
         assert f"| {name} |" in text
     rows = [line for line in text.splitlines() if line.startswith("| ") and "figure" not in line]
     assert all(line.count("|") - line.count("\\|") == 6 for line in rows), "stray pipes"

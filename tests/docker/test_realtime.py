@@ -70,11 +70,11 @@ def test_the_compose_nodes_ask_for_real_time_and_the_collector_for_the_least_cpu
     assert "cpu_shares: 2\n" in collector and "cap_add" not in collector
 
 
-def test_the_budget_shares_what_no_container_holds_8_6_5_and_fills_dockers_share(tmp_path):
+def test_the_budget_shares_what_no_container_holds_5_4_5_and_fills_dockers_share(tmp_path):
     """docker/rt-budget.sh on a cgroup tree of plain files: the root group allows
     950 ms/s, Docker's group has 0 (so it gets 950 ms/s), a running container holds
-    3 ms per 10 ms: 13000 µs per 20 ms are left, the robot 8/19 of it (5473 µs),
-    the controller 6/19 (4105 µs), the proxy 5/19 (3421 µs)."""
+    3 ms per 10 ms: 13000 µs per 20 ms are left, the robot and the proxy 5/14 of it
+    (4642 µs), the controller 4/14 (3714 µs)."""
     root = tmp_path / "cpu"
     docker, other = root / "docker", root / "docker" / "abc123"
     other.mkdir(parents=True)
@@ -85,7 +85,7 @@ def test_the_budget_shares_what_no_container_holds_8_6_5_and_fills_dockers_share
     (other / "cpu.rt_period_us").write_text("10000\n")
     env = {**os.environ, "DOCKER_CPU_CGROUP": str(docker), "WAVEBED_RT_PERIOD_US": "20000"}
     done = sh(str(DOCKER / "rt-budget.sh"), env=env)
-    assert done.stdout.split() == ["5473", "4105", "3421"]
+    assert done.stdout.split() == ["4642", "3714", "4642"]
     assert (docker / "cpu.rt_runtime_us").read_text().strip() == "950000"
     (other / "cpu.rt_runtime_us").write_text("9000\n")  # nearly all taken: none left
     assert sh(str(DOCKER / "rt-budget.sh"), env=env).stdout.split() == ["0", "0", "0"]
