@@ -27,8 +27,9 @@ class QueueSubscription:
     """Messages on one key expression, handed by a Zenoh callback to a queue.
 
     ``recv(timeout)`` is then a real timed wait (a futex, no polling), which
-    the real-time proxy needs to sleep exactly until its next packet is due
-    without spending a core on polls. Closed with the transport.
+    the proxy uses while the sides join and in virtual time, so it waits
+    without spending a core on polls (in real time it wakes once a tick and
+    drains with ``try_recv``). Closed with the transport.
     """
 
     def __init__(self, session: zenoh.Session, key: str):
