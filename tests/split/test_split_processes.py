@@ -78,6 +78,9 @@ def _children_of(pid: int) -> list[int]:
     return [int(p) for p in text.split()]
 
 
+ROLES_LOGS = ("netem", "robot", "controller")
+
+
 def test_interrupting_wavebed_run_leaves_no_process_and_a_readable_partial_result(tmp_path):
     cmd = [sys.executable, "-m", "wavebed.cli", "run", str(SCENARIO), "--mode", "realtime"]
     cmd += ["--out", str(tmp_path), "--quiet", "--set", "t_end=60"]
@@ -90,10 +93,12 @@ def test_interrupting_wavebed_run_leaves_no_process_and_a_readable_partial_resul
     time.sleep(2.5)  # the run is under way (START epoch + 2 s)
     proc.send_signal(signal.SIGINT)
     began = time.monotonic()
-    proc.communicate(timeout=20)
+    said = proc.communicate(timeout=20)[0].decode(errors="replace")
     assert time.monotonic() - began < 5.0  # every process ends within its 2 s, plus merging
     assert proc.returncode == 130
     assert all(not os.path.exists(f"/proc/{c}") for c in children), "orphan process left"
+    logs = {name: _text(tmp_path / f"{name}.log")[-1500:] for name in ROLES_LOGS}
+    assert (tmp_path / "summary.json").exists(), (said, logs)  # what went wrong, if it did
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["ended_by"] == "interrupted"
     assert 0 < summary["steps"] < 60_000
