@@ -4,6 +4,9 @@
 # for compose.yaml's WAVEBED_RT_ROBOT_US, WAVEBED_RT_CONTROLLER_US and
 # WAVEBED_RT_NETEM_US; docker/run.sh calls it (DESIGN §7).
 #
+#   rt-budget.sh             the shares of what the machine has left
+#   rt-budget.sh PROXY_US    the shares that go with a proxy already given PROXY_US
+#
 # Where the kernel rations SCHED_FIFO time by cgroup (cgroup v1 with
 # CONFIG_RT_GROUP_SCHED), a container gets none unless its cgroup has a
 # budget, and Docker's own cgroup (the daemon's --cpu-rt-runtime) has 0 by
@@ -14,16 +17,22 @@
 # containers with the Rerun collector on, DESIGN §7: the robot's tick loop
 # 27-29 % of a core with its 50 µs spin, the controller's 22 %, the proxy's
 # 27-31 %; a budget binds per CPU, and a loop is one thread on one CPU; the
-# nodes' other threads run at normal priority, --rt-scope loop). The 20 ms period: a node that overruns its share is held
-# back for less than 20 ms, below the playout margin, not for up to a second
-# (the default 1 s period); 10 ms gave more overruns (bursts of a few ticks'
-# work over the share).
+# nodes' other threads run at normal priority, --rt-scope loop). The 20 ms
+# period: a node that overruns its share is held back for less than 20 ms,
+# below the playout margin, not for up to a second (the default 1 s period);
+# 10 ms gave more overruns (bursts of a few ticks' work over the share).
 # Prints "0 0 0" where nothing is rationed (cgroup v2) or too little is left.
 #
 #   DOCKER_CPU_CGROUP   Docker's cpu cgroup (default /sys/fs/cgroup/cpu/docker)
 set -euo pipefail
 parent="${DOCKER_CPU_CGROUP:-/sys/fs/cgroup/cpu/docker}"
 period="${WAVEBED_RT_PERIOD_US:-20000}"
+weights=(5 4 5)  # robot, controller, netem
+sum=$((weights[0] + weights[1] + weights[2]))
+if [[ $# -gt 0 ]]; then  # the proxy's share is given: the others in proportion
+    echo "$(($1 * weights[0] / weights[2])) $(($1 * weights[1] / weights[2])) $1"
+    exit 0
+fi
 used=0
 log() { echo "rt-budget: $*" >&2; }
 if [[ ! -f "$parent/cpu.rt_runtime_us" ]]; then
@@ -51,9 +60,8 @@ for child in "$parent"/*/; do  # what the running containers hold, per second
 done
 total=$((total * 1000000 / $(cat "$parent/cpu.rt_period_us")))
 left=$(((total - used) * period / 1000000))  # µs per period, for the three nodes
-weights=(5 4 5)  # robot, controller, netem
 shares=()
-for w in "${weights[@]}"; do shares+=($((left * w / 14))); done
+for w in "${weights[@]}"; do shares+=($((left * w / sum))); done
 if ((shares[2] * 10 < period)); then  # the proxy under 10 %: not enough for a run
     log "no real-time budget for the containers ($parent: $total µs/s, $used µs/s held): the nodes run at normal priority"
     shares=(0 0 0)

@@ -67,7 +67,7 @@ else
     if [[ -n "$started" ]]; then  # a proxy started before (by hand): keep its budget, or
         # `up` would recreate it (a changed setting) and the stopped proxy's part would stay
         proxy="$(docker inspect -f '{{.HostConfig.CpuRealtimeRuntime}}' "$started")"
-        budgets=("$proxy" $((proxy * 4 / 5)) "$proxy")  # rt-budget.sh's 5 : 4 : 5
+        read -r -a budgets < <("$HERE/rt-budget.sh" "$proxy")  # the sides' in proportion
     else
         read -r -a budgets < <("$HERE/rt-budget.sh")
     fi

@@ -89,6 +89,8 @@ def test_the_budget_shares_what_no_container_holds_5_4_5_and_fills_dockers_share
     assert (docker / "cpu.rt_runtime_us").read_text().strip() == "950000"
     (other / "cpu.rt_runtime_us").write_text("9000\n")  # nearly all taken: none left
     assert sh(str(DOCKER / "rt-budget.sh"), env=env).stdout.split() == ["0", "0", "0"]
+    given = sh(str(DOCKER / "rt-budget.sh"), "5000", env=env)  # a proxy started by hand
+    assert given.stdout.split() == ["5000", "4000", "5000"]  # the sides in proportion
     env["DOCKER_CPU_CGROUP"] = str(tmp_path / "nowhere")  # cgroup v2: nothing to ration
     assert sh(str(DOCKER / "rt-budget.sh"), env=env).stdout.split() == ["0", "0", "0"]
 
