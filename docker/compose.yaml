@@ -70,6 +70,7 @@ services:
     environment: *caller
     init: true
     cpu_shares: 2  # the smallest CPU weight: the nodes first (it runs at SCHED_IDLE too)
+    stop_grace_period: 2m  # stopped, it compacts the recording (rerun-collector.sh)
     command: ["/results/${SCENARIO:-paper_fig9}/run.rrd"]
     volumes:
       - ${RESULTS_DIR:-../results}:/results

@@ -3,7 +3,12 @@
 # that the nodes connect to (--rerun connect=rerun+http://rerun:9876/proxy)
 # and that saves everything they send, as one recording, to an .rrd. A viewer
 # may connect to it too, live. Stopped (docker stop: SIGTERM), it ends the
-# server and rewrites the file with its index footer (`rerun rrd migrate`).
+# server and rewrites the file compacted, with its index footer (`rerun rrd
+# optimize`: the server stores every small chunk the nodes' loggers sent, ~10 000
+# for 12 s of paper_fig9, and a viewer opening that shows its views filling in
+# for many seconds; compacted, ~240 chunks, the host's `--rerun save` has ~700).
+# Above OPTIMIZE_MAX_BYTES (optimize holds the recording in memory) or if
+# optimize fails, it only adds the footer (`rerun rrd migrate`).
 #
 #   rerun-collector [OUT.rrd] [more rerun options]       (default /results/run.rrd)
 set -eu
@@ -23,11 +28,21 @@ os.execv(sys.argv[1], sys.argv[1:])' "$@"
 }
 idle "$bin" --save "$out" --bind 0.0.0.0 --port 9876 "$@" &
 pid=$!
+OPTIMIZE_MAX_BYTES=$((2 * 1024 * 1024 * 1024))
+compact() {  # the file compacted in place (a kill mid-way leaves the original)
+    [ "$(stat -c %s "$out")" -le "$OPTIMIZE_MAX_BYTES" ] || return 1
+    "$bin" rrd optimize "$out" -o "$out.optimized" >/dev/null 2>&1 \
+        && mv -f "$out.optimized" "$out"
+}
 finish() {
     kill -TERM "$pid" 2>/dev/null || true
     wait "$pid" 2>/dev/null || true
-    if [ -s "$out" ] && "$bin" rrd migrate "$out" >/dev/null 2>&1; then
-        rm -f "${out%.rrd}.backup.rrd"
+    if [ -s "$out" ]; then
+        rm -f "$out.optimized"
+        if ! compact && "$bin" rrd migrate "$out" >/dev/null 2>&1; then
+            rm -f "${out%.rrd}.backup.rrd"
+        fi
+        rm -f "$out.optimized"
     fi
     echo "rerun: saved $out"
     exit 0

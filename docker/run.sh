@@ -116,8 +116,9 @@ waiter=$!
 while kill -0 "$waiter" 2>/dev/null; do wait "$waiter" || true; done
 trap - INT TERM
 # the nodes closed their Rerun streams before exiting: let the collector write, then stop it
+# (it compacts the file as it stops: ~1 s for 12 s of run, more for long ones)
 sleep 1
-"${COMPOSE[@]}" stop --timeout 10 rerun >/dev/null 2>&1 || true
+"${COMPOSE[@]}" stop --timeout 120 rerun >/dev/null 2>&1 || true
 kill "$logs" 2>/dev/null || true
 wait "$logs" 2>/dev/null || true
 

@@ -11,6 +11,7 @@ import atexit
 import os
 import shutil
 import signal
+import subprocess
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -112,3 +113,22 @@ def scenarios_dir() -> Path:
 @pytest.fixture(scope="session")
 def omni_urdf() -> Path:
     return OMNI_URDF
+
+
+@pytest.fixture(scope="session")
+def display():
+    """An X display of our own for the Rerun viewer (another one may run on :99)."""
+    from wavebed.recording import screenshot
+
+    if shutil.which("Xvfb") is None:
+        pytest.skip("Xvfb not installed (.ci/run installs xvfb and mesa-vulkan-drivers)")
+    name = screenshot.free_display()
+    server = screenshot.start_xvfb(name)
+    try:
+        yield name
+    finally:
+        server.terminate()
+        try:
+            server.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            server.kill()

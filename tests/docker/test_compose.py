@@ -11,14 +11,21 @@ import time
 import numpy as np
 import pytest
 
+from robot_side.robots import joint_names, load_model
 from tests.docker.helpers import COMPOSE_FILE, load_json, sh
+from tests.recording.rrd_helpers import chunks_per_entity, empty_views
 from tests.split.helpers import ROOT, load_signals, sim
+from wavebed.core.scenario_load import load_scenario
+from wavebed.recording.view import layout
 
 pytestmark = [pytest.mark.docker, pytest.mark.slow]
 
 PARTS = ("robot.json", "controller.json", "netem.json")
 PARTS += ("robot.chunks", "controller.chunks", "netem.chunks")  # signals, packet logs
 MERGED = ("summary.json", "signals.npz", "figure.png")
+# chunks of one entity in a compacted 5 s recording (rerun rrd optimize: 4 at most;
+# `wavebed run --rerun save` ~6; the collector's file as received: ~100)
+COMPACT_CHUNKS = 8
 
 
 def _networks(project, service: str) -> set[str]:
@@ -41,9 +48,15 @@ def test_the_compose_file_is_accepted_and_its_node_networks_are_internal(project
         assert info["Internal"] is True, net
 
 
-def test_a_paper_scenario_runs_end_to_end_in_real_time_with_one_recording(project, tmp_path):
+def test_a_paper_scenario_runs_end_to_end_in_real_time_with_one_recording(
+    project, tmp_path, request
+):
     """paper_fig9 for 5 s through compose; the results belong to the caller (as
-    root, the test calls as another user: the files must come out as that one)."""
+    root, the test calls as another user: the files must come out as that one).
+    The collector's recording is compacted (uncompacted: ~100 chunks per entity for
+    5 s, and a 12 s one showed 3 of the storage view's 5 series missing and no
+    q_d ghost in the viewer, still loading when its screenshot was taken) and,
+    where Xvfb is installed, every default view shows data in the real viewer."""
     project.variables["WAVEBED_ARGS"] = "--set t_end=5"
     owner = (os.getuid(), os.getgid())
     if owner[0] == 0:
@@ -77,6 +90,15 @@ def test_a_paper_scenario_runs_end_to_end_in_real_time_with_one_recording(projec
     assert got["q"][:clean].tobytes() == want["q"][:clean].tobytes()
     assert _rrd_top_entities(out / "run.rrd") >= {"robot", "controller", "netem"}
     print(f"compose run of 5 s (real time): {seconds:.1f} s wall")
+    chunks = chunks_per_entity(out / "run.rrd")
+    assert max(chunks.values()) <= COMPACT_CHUNKS, sorted(chunks.items(), key=lambda c: -c[1])[:3]
+    if shutil.which("Xvfb"):
+        names = joint_names(
+            load_model(load_scenario(ROOT / "scenarios/paper_fig9.toml").robot.urdf)
+        )
+        plan = layout(names, feedback=True, live=True)
+        png = tmp_path / "compose.png"
+        assert empty_views(out / "run.rrd", plan, png, request.getfixturevalue("display")) == []
 
 
 def test_stopping_the_project_mid_run_leaves_readable_partial_results(project):

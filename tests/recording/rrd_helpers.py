@@ -1,4 +1,5 @@
-"""Reading a saved Rerun recording back (rerun-sdk 0.41 ``RrdReader``), for tests."""
+"""Reading a saved Rerun recording back (rerun-sdk 0.41 ``RrdReader``), and looking at
+it in the real viewer (``empty_views``), for tests."""
 
 from __future__ import annotations
 
@@ -8,7 +9,12 @@ from pathlib import Path
 import numpy as np
 from rerun.chunk import RrdReader
 
+from wavebed.recording import screenshot
+from wavebed.recording.view import Layout
+
 SCALARS = "Scalars:scalars"
+PLOTTED_COLUMNS = 0.5  # a plot: series colour in at least half its pixel columns
+PLOTTED_3D = 0.005  # the 3D view: the arm's colours in at least 0.5 % of its pixels
 
 
 @dataclass
@@ -49,3 +55,27 @@ def read_rrd(path: Path) -> Recording:
             np.concatenate([v for _, v in pieces]),
         )
     return out
+
+
+def empty_views(rrd: Path, plan: Layout, png: Path, display: str) -> list[str]:
+    """The views of ``plan`` that show no data when the viewer opens ``rrd`` on X
+    ``display`` ("name: score"); the screenshot is saved to ``png`` (path printed)."""
+    screenshot.render(rrd, png, display)
+    print(f"screenshot: {png}")
+    image = screenshot.load_png(png)
+    assert image.shape[:2] == (2160, 3840)  # 1920×1080 at the viewer's scale 2
+    empty = []
+    for rect in screenshot.view_rects(plan):
+        score = screenshot.plotted(image, rect)
+        if score < (PLOTTED_COLUMNS if rect.is_plot else PLOTTED_3D):
+            empty.append(f"{rect.name}: {score:.3f}")
+    return empty
+
+
+def chunks_per_entity(path: Path) -> dict[str, int]:
+    """How many chunks of each entity the file holds (a compacted recording: a few)."""
+    counts: dict[str, int] = {}
+    for chunk in RrdReader(str(path)).stream():
+        name = str(chunk.entity_path)
+        counts[name] = counts.get(name, 0) + 1
+    return counts

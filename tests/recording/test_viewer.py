@@ -12,21 +12,16 @@ The screenshots stay in pytest's tmp dir (their paths are printed).
 
 from __future__ import annotations
 
-import shutil
-import subprocess
-
 import pytest
 
 from robot_side.robots import joint_names, load_model, urdf_path
-from tests.recording.rrd_helpers import read_rrd
+from tests.recording.rrd_helpers import empty_views, read_rrd
 from wavebed.cli import commands as cli
 from wavebed.core.scenario_load import load_scenario
 from wavebed.recording import screenshot
 from wavebed.recording.arm import Arm
 from wavebed.recording.view import layout
 
-PLOTTED_COLUMNS = 0.5  # a plot: series colour in at least half its pixel columns
-PLOTTED_3D = 0.005  # the 3D view: the arm's colours in at least 0.5 % of its pixels
 RUNS = {
     # name: (command, scenario, t_end, split, more options)
     "split_fig9": ("run", "paper_fig9.toml", 3.0, True, ()),
@@ -50,23 +45,6 @@ def recordings(tmp_path_factory, scenarios_dir):
     return made
 
 
-@pytest.fixture(scope="module")
-def display():
-    """An X display of our own for the viewer (another one may run on :99)."""
-    if shutil.which("Xvfb") is None:
-        pytest.skip("Xvfb not installed (.ci/run installs xvfb and mesa-vulkan-drivers)")
-    name = screenshot.free_display()
-    server = screenshot.start_xvfb(name)
-    try:
-        yield name
-    finally:
-        server.terminate()
-        try:
-            server.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            server.kill()
-
-
 @pytest.mark.parametrize("run", list(RUNS))
 def test_every_view_query_matches_a_logged_entity_by_rerun_filter_rules(recordings, run):
     rrd, plan, arm_contents = recordings[run]
@@ -80,19 +58,8 @@ def test_every_view_query_matches_a_logged_entity_by_rerun_filter_rules(recordin
 @pytest.mark.parametrize("run", list(RUNS))
 def test_every_view_shows_plotted_data_in_the_real_viewer(recordings, display, run, tmp_path):
     rrd, plan, _ = recordings[run]
-    png = screenshot.render(rrd, tmp_path / f"{run}.png", display)
-    print(f"screenshot: {png}")
-    image = screenshot.load_png(png)
-    assert image.shape[:2] == (2160, 3840)  # 1920×1080 at the viewer's scale 2
-    scores = {
-        r.name: (screenshot.plotted(image, r), r.is_plot) for r in screenshot.view_rects(plan)
-    }
-    empty = [
-        f"{name}: {score:.3f}"
-        for name, (score, is_plot) in scores.items()
-        if score < (PLOTTED_COLUMNS if is_plot else PLOTTED_3D)
-    ]
-    assert not empty, f"views without data in {png}: {empty}"
+    png = tmp_path / f"{run}.png"
+    assert empty_views(rrd, plan, png, display) == [], f"views without data in {png}"
 
 
 def test_a_filter_matches_a_path_or_its_subtree_as_rerun_documents():
