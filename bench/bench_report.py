@@ -315,9 +315,17 @@ def docker_realtime(r: dict) -> list[Figure]:
         label = f"{kind}, {rounds} rounds of {r['t_end']:g} s {r['scenario']}"
         out.append(fig(f"median node tick lateness p99, {label}", s["median_node_p99_us"], "µs"))
         out.append(fig(f"worst node tick lateness p99, {label}", s["worst_node_p99_us"], "µs"))
-        if kind == "host":
+        misses = s.get("median_deadline_misses")  # (not in results before 2026-12-23)
+        if misses is not None:
+            out.append(fig(f"median deadline misses, both sides, {label}", misses, "ticks"))
+        if not kind.startswith("docker"):
             continue
-        bound = f"<= {target['docker_over_host_p99']:g}"
+        bound: str | None = f"<= {target['docker_over_host_p99']:g}"
+        same = s.get("p99_over_host_same_options")
+        if same is not None:
+            name = f"median p99 {kind} / host with the same options, {label}"
+            out.append(fig(name, same, "ratio", bound))
+            bound = None  # the target is the same options' ratio
         out.append(fig(f"median p99 {kind} / host, {label}", s["p99_over_host"], "ratio", bound))
         late = f"== {target['packets_late']}"
         out.append(fig(f"late packets, all runs, {label}", s["packets_late_all_runs"], "", late))

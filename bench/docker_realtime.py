@@ -5,17 +5,22 @@
 
 Each round runs, back to back on the same machine (so under the same load):
 
-1. ``wavebed run SCENARIO --mode realtime`` on the host (default options);
-2. ``docker/run.sh`` with ``RERUN=off`` (three containers, mutual TLS, the
+1. ``docker/run.sh`` with ``RERUN=off`` (three containers, mutual TLS, the
    bridge networks, no Rerun collector);
-3. ``docker/run.sh`` as shipped (the Rerun collector on), unless ``--no-collector``;
+2. ``wavebed run SCENARIO --mode realtime`` on the host with the options the
+   compose nodes ran with (their ``--spin``, read from their report: compose
+   passes ``--spin 0``, DESIGN §7);
+3. the same on the host with the default options (``host``);
+4. ``docker/run.sh`` as shipped (the Rerun collector on), unless ``--no-collector``;
 
 and compares each with ``wavebed sim`` bit for bit (q, qdot, tau_s). The
 image must exist (``docker/build.sh``); the secrets are made afresh in a
-temporary folder. Target: each Docker figure within 1.5x of the host's
-(median node p99 tick lateness over the rounds) and 0 late packets at the
-default margin. Every run records the load average at its start and what
-scheduling the nodes got (SCHED_FIFO, or the nodes' "not permitted" reasons).
+temporary folder. Target: each Docker figure within 1.5x of the host's with
+the same options (median node p99 tick lateness over the rounds) and 0 late
+packets at the default margin; the ratio to the default host and the
+deadline misses (ticks begun after the next was due, both sides) are reported
+beside. Every run records the load average at its start and what scheduling
+the nodes got (SCHED_FIFO, or the nodes' "not permitted" reasons).
 Writes bench/results/docker_realtime.json.
 """
 
@@ -37,6 +42,7 @@ from realtime_vs_rtcheck import ROOT, live_run, ratio, read_run, say_run, signal
 
 TARGETS = {"docker_over_host_p99": 1.5, "packets_late": 0}
 NODES = ("robot", "controller", "netem")
+SAME = "host_with_docker_options"  # the host run with the compose nodes' options
 
 
 def docker_run(args, work: Path, label: str, reference: dict, rerun: bool) -> dict:
@@ -64,14 +70,17 @@ def docker_run(args, work: Path, label: str, reference: dict, rerun: bool) -> di
     run = read_run(out, reference, ["RERUN=on" if rerun else "RERUN=off"], load)
     split = json.loads((out / "summary.json").read_text())["split"]
     run["not_permitted"] = {r: split[r]["scheduling"]["not_permitted"] for r in NODES}
+    run["spin_us"] = split["robot"]["scheduling"]["spin_us"]
     run["run_sh_said"] = [line for line in done.stderr.splitlines() if line.startswith("run: ")]
     return run
 
 
 def summarise(rounds: list[dict[str, dict]]) -> dict[str, Any]:
-    """Medians over the rounds, and each Docker kind over the host as a ratio."""
+    """Medians over the rounds, and each Docker kind over the host as a ratio (the
+    target: over the host with the same options)."""
     summary: dict[str, Any] = {}
     host_p99 = median(r["host"]["node_lateness_p99_us"] for r in rounds)
+    same_p99 = median(r[SAME]["node_lateness_p99_us"] for r in rounds)
     for kind in rounds[0]:
         runs = [r[kind] for r in rounds]
         p99 = median(r["node_lateness_p99_us"] for r in runs)
@@ -79,13 +88,17 @@ def summarise(rounds: list[dict[str, dict]]) -> dict[str, Any]:
             "median_node_p99_us": p99,
             "worst_node_p99_us": max(r["node_lateness_p99_us"] for r in runs),
             "worst_within_0.5ms_fraction": min(r["within_0.5ms_fraction"] for r in runs),
+            "median_deadline_misses": median(r["deadline_misses"] for r in runs),
+            "worst_deadline_misses": max(r["deadline_misses"] for r in runs),
             "packets_late_all_runs": sum(r["packets_late"] for r in runs),
             "runs_equal_to_virtual_time": sum(r["equals_virtual_time"] for r in runs),
             "runs_under_fifo": sum(set(r["scheduling"].values()) == {"SCHED_FIFO"} for r in runs),
             "p99_over_host": ratio(p99, host_p99),
+            "p99_over_host_same_options": ratio(p99, same_p99),
         }
-        if kind != "host":
-            close = (summary[kind]["p99_over_host"] or 0) <= TARGETS["docker_over_host_p99"]
+        if kind.startswith("docker"):
+            over = summary[kind]["p99_over_host_same_options"] or 0
+            close = over <= TARGETS["docker_over_host_p99"]
             clean = summary[kind]["packets_late_all_runs"] == TARGETS["packets_late"]
             summary[kind]["meets_targets"] = close and clean
     return summary
@@ -114,8 +127,10 @@ def main() -> None:
         reference = signals(work / "virtual")
         rounds = []
         for i in range(args.runs):
-            one = {"host": live_run(scenario, args.t_end, work / f"host{i}", reference, [])}
-            one["docker"] = docker_run(args, work, f"docker{i}", reference, rerun=False)
+            one = {"docker": docker_run(args, work, f"docker{i}", reference, rerun=False)}
+            same = ["--spin", f"{one['docker']['spin_us'] * 1e-6:g}"]  # the compose nodes'
+            one[SAME] = live_run(scenario, args.t_end, work / f"same{i}", reference, same)
+            one["host"] = live_run(scenario, args.t_end, work / f"host{i}", reference, [])
             if not args.no_collector:
                 one["docker_collector"] = docker_run(args, work, f"dockerc{i}", reference, True)
             rounds.append(one)
@@ -135,7 +150,10 @@ def main() -> None:
     for kind, s in result["summary"].items():
         print(
             f"{kind}: median node p99 {s['median_node_p99_us']:.0f} µs "
-            f"({s['p99_over_host']:.2f}x the host), {s['packets_late_all_runs']} late packets, "
+            f"({s['p99_over_host_same_options']:.2f}x the host with the same options, "
+            f"{s['p99_over_host']:.2f}x with its defaults), "
+            f"deadline misses median {s['median_deadline_misses']:g}, "
+            f"{s['packets_late_all_runs']} late packets, "
             f"{s['runs_under_fifo']}/{args.runs} runs under SCHED_FIFO"
         )
     print(f"written to {args.out}")

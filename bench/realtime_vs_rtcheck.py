@@ -85,6 +85,7 @@ def read_run(out: Path, reference: dict, options: list[str], load: float) -> dic
         "node_lateness_p99_us": max(s["lateness_p99_us"] for s in sides.values()),
         "within_0.5ms_fraction": min(s["within_0.5ms_fraction"] for s in sides.values()),
         "packets_late": sum(s["packets_late"] for s in sides.values()),
+        "deadline_misses": sum(s["deadline_misses"] for s in sides.values()),
         "equals_virtual_time": all(
             got[k].shape == reference[k].shape and got[k].tobytes() == reference[k].tobytes()
             for k in COMPARED

@@ -26,7 +26,10 @@
 # if that is 0: the `dockerd --cpu-rt-runtime` of the running daemon); without
 # it (0) the nodes run at normal priority and print their fallback line. Only
 # the nodes' loops draw on it (--rt-scope loop: their other threads at normal
-# priority, wavebed/split/realtime.py). The
+# priority, wavebed/split/realtime.py), and they sleep up to each tick instead
+# of spinning its last 50 µs (--spin 0): a spinning FIFO thread spends its budget
+# waiting, and a side over its budget stalls for the rest of the period (DESIGN §7;
+# WAVEBED_ARGS="--spin 5e-5" spins again: the options there come last). The
 # Rerun collector runs at SCHED_IDLE with the smallest CPU weight: it takes
 # only what the nodes leave.
 #
@@ -85,7 +88,7 @@ services:
     command: >-
       netem scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results/${SCENARIO:-paper_fig9}
       --mode ${MODE:-realtime} --listen tls/0.0.0.0:7447 --zenoh-config /secrets/zenoh.json5 --key-file /secrets/run.key
-      --rerun ${RERUN:-connect=rerun+http://rerun:9876/proxy} --rt-scope loop ${WAVEBED_ARGS:-}
+      --rerun ${RERUN:-connect=rerun+http://rerun:9876/proxy} --rt-scope loop --spin 0 ${WAVEBED_ARGS:-}
     volumes:
       - ${RESULTS_DIR:-../results}:/results
       - ${SCENARIOS_DIR:-../scenarios}:/wavebed/scenarios:ro
@@ -98,7 +101,7 @@ services:
     command: >-
       robot scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results/${SCENARIO:-paper_fig9}
       --mode ${MODE:-realtime} --connect tls/netem:7447 --zenoh-config /secrets/zenoh.json5 --key-file /secrets/run.key
-      --rerun ${RERUN:-connect=rerun+http://rerun:9876/proxy} --rt-scope loop ${WAVEBED_ARGS:-}
+      --rerun ${RERUN:-connect=rerun+http://rerun:9876/proxy} --rt-scope loop --spin 0 ${WAVEBED_ARGS:-}
     volumes:
       - ${RESULTS_DIR:-../results}:/results
       - ${SCENARIOS_DIR:-../scenarios}:/wavebed/scenarios:ro
@@ -111,7 +114,7 @@ services:
     command: >-
       controller scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results/${SCENARIO:-paper_fig9}
       --mode ${MODE:-realtime} --connect tls/netem:7447 --zenoh-config /secrets/zenoh.json5 --key-file /secrets/run.key
-      --rerun ${RERUN:-connect=rerun+http://rerun:9876/proxy} --rt-scope loop ${WAVEBED_ARGS:-}
+      --rerun ${RERUN:-connect=rerun+http://rerun:9876/proxy} --rt-scope loop --spin 0 ${WAVEBED_ARGS:-}
     volumes:
       - ${RESULTS_DIR:-../results}:/results
       - ${SCENARIOS_DIR:-../scenarios}:/wavebed/scenarios:ro

@@ -64,6 +64,7 @@ def test_the_compose_nodes_ask_for_real_time_and_the_collector_for_the_least_cpu
         assert f"cpu_rt_runtime: {budgets[role]}\n" in node, role
         assert "cpu_rt_period: 20000\n" in node, role
         assert "--rt-scope loop" in " ".join(node.split()), role  # only the loops draw on it
+        assert "--spin 0" in " ".join(node.split()), role  # no budget spent spinning
         assert re.search(r"^user: '?\"?0:0", node, re.M), role  # as-caller drops it
     collector = services["rerun"]
     assert "entrypoint:\n- as-caller\n- rerun-collector\n" in collector
