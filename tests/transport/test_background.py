@@ -1,7 +1,6 @@
 """The background publisher over real Zenoh peers: order, flush, errors, its thread."""
 
 import os
-import socket
 import threading
 
 import pytest
@@ -10,7 +9,6 @@ from tests.transport.test_transport import RUN, TOPIC, WAIT_S, frames, receive, 
 from wavebed.split.wire import Channel, decode, encode
 from wavebed.transport.background import BackgroundPublisher
 from wavebed.transport.base import TransportClosed
-from wavebed.transport.udp_nodes import UdpHub
 
 
 def test_messages_handed_over_arrive_intact_and_in_order(zenoh_pair):  # noqa: F811
@@ -71,22 +69,3 @@ def test_stop_flushes_and_ends_the_thread_and_other_attributes_pass_through(zeno
     assert sender.max_message == connector.max_message
     assert sender.peer_id == connector.peer_id
     assert sender.thread_policy == os.sched_getscheduler(0)  # inherited from its maker
-
-
-def test_a_udp_hubs_answers_and_puts_leave_in_the_order_handed_over():
-    """The proxy over UDP answers a HELLO with ``send_to`` and forwards with ``publish``:
-    both go through the sender thread, so neither overtakes the other."""
-    with UdpHub(("127.0.0.1", 0)) as hub, socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as side:
-        side.bind(("127.0.0.1", 0))
-        side.settimeout(WAIT_S)
-        hub.pin(TOPIC, side.getsockname())
-        sender = BackgroundPublisher(hub)
-        for i in range(100):
-            if i % 2:
-                sender.send_to(TOPIC, b"answer %d" % i, side.getsockname())
-            else:
-                sender.publish(TOPIC, b"put %d" % i)
-        sender.stop()
-        got = [side.recv(100) for _ in range(100)]
-    assert [int(m.split()[1]) for m in got] == list(range(100))
-    assert got[1].startswith(b"answer") and got[0].startswith(b"put")

@@ -35,7 +35,6 @@ from wavebed.split.handshake import canonical_scenario, decode_message, hex_id
 from wavebed.split.proxy_inbox import Incoming, ProxyInbox
 from wavebed.split.proxy_join import Admission
 from wavebed.split.proxy_relay import OTHER, RealtimeForwarder, forward_virtual
-from wavebed.split.realtime import realtime_publishing
 from wavebed.split.rejects import FrameRejected, Reason
 from wavebed.split.seal import Kind, MacKey, Opened, Sender
 from wavebed.split.session import (
@@ -175,8 +174,8 @@ class Proxy:
         subscription = transport.subscribe(all_outboxes(self.options.run), timed_waits=True)
         try:
             self.wait_for_sides(subscription)
-            if self.options.mode == "realtime":  # its puts from a sender thread, as a side's
-                with no_gc_pauses(), realtime_publishing(self.postman, self.scheduling):
+            if self.options.mode == "realtime":
+                with no_gc_pauses():
                     RealtimeForwarder(self).run(subscription)
             else:
                 forward_virtual(self, subscription)

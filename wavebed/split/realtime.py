@@ -54,18 +54,15 @@ by default) leaves the rest of the machine 5 % even if a node runs away.
 
 from __future__ import annotations
 
-import contextlib
 import ctypes
 import os
 import resource
 import threading
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from wavebed.split.clock import SPIN_S
-from wavebed.transport.background import publishing_in_background
 
 POLICIES = ("auto", "off")
 SCOPES = ("process", "loop")
@@ -161,21 +158,6 @@ def loop_scheduling(options: RealtimeOptions, raise_by: int) -> None:
         raise_this_thread(raise_by)
     if options.scope == "loop" and os.sched_getscheduler(0) == os.SCHED_FIFO:
         keep_fifo_for_this_thread_only()
-
-
-@contextlib.contextmanager
-def realtime_publishing(postman, scheduling: dict[str, Any] | None) -> Iterator[None]:
-    """A real-time loop's puts from a sender thread made here, before the loop's own
-    scheduling (with ``--rt-scope loop`` it runs at normal priority, off the loop's
-    real-time budget; wavebed/transport/background.py); its policy is noted in
-    ``scheduling`` (the node's report) as ``publisher_policy``."""
-    sender = None
-    try:
-        with publishing_in_background(postman) as sender:
-            yield
-    finally:
-        if scheduling is not None and sender is not None and sender.thread_policy is not None:
-            scheduling["publisher_policy"] = policy_name(sender.thread_policy)
 
 
 def policy_name(policy: int | None) -> str:

@@ -31,9 +31,10 @@ import numpy as np
 from wavebed.core.run import EndedBy
 from wavebed.split import side_report
 from wavebed.split.clock import TickClock
-from wavebed.split.realtime import loop_scheduling, realtime_publishing
+from wavebed.split.realtime import loop_scheduling, policy_name
 from wavebed.split.session import peer_lost, say
 from wavebed.split.side_join import Start
+from wavebed.transport.background import BackgroundPublisher
 
 MAX_BATCH = 1000  # ticks per batch in virtual time
 LIVENESS_CHECK_S = 0.02  # real time: how often the silence is checked
@@ -77,8 +78,18 @@ def run_realtime(node, subscription, start: Start) -> None:
     """Tick k at epoch + k·dt: drain the inbox, step, publish at once (the puts
     from a sender thread, made before the loop's scheduling: with ``--rt-scope
     loop`` it runs at normal priority, off the loop's real-time budget)."""
-    with realtime_publishing(node.postman, node.scheduling):
+    sender = BackgroundPublisher(node.postman.transport)
+    node.postman.transport = sender
+    finished = False
+    try:
         _realtime_loop(node, subscription, start)
+        finished = True
+    finally:
+        node.postman.transport = sender.transport
+        # every sample out before the END frames; a loop's own exception tells how it ended
+        sender.stop(raise_error=finished)
+        if node.scheduling is not None and sender.thread_policy is not None:
+            node.scheduling["publisher_policy"] = policy_name(sender.thread_policy)
 
 
 def _realtime_loop(node, subscription, start: Start) -> None:

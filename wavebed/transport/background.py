@@ -13,9 +13,7 @@ Ports: ``publish(key, data)`` (the wrapped transport's), ``flush()`` (every
 message handed over has been put), ``stop()`` (flush, then end the thread);
 ``thread_policy``: the sender thread's scheduling policy (``os.SCHED_*``) at its
 first put, None before. A put that fails in the thread is raised by the next
-``publish``/``flush``. Every other attribute is the wrapped transport's (a UDP
-hub's ``send_to`` queued as ``publish`` is).
-``publishing_in_background`` swaps one in for the length of a ``with`` block.
+``publish``/``flush``. Every other attribute is the wrapped transport's.
 """
 
 from __future__ import annotations
@@ -23,8 +21,6 @@ from __future__ import annotations
 import os
 import queue
 import threading
-from collections.abc import Iterator
-from contextlib import contextmanager
 from typing import Any
 
 _STOP = object()
@@ -47,14 +43,11 @@ class BackgroundPublisher:
 
     def publish(self, key: str, data: bytes) -> None:
         """Hand ``data`` for ``key`` to the sender thread (put in the order given)."""
-        self._hand_over(self.transport.publish, (key, data))
-
-    def _hand_over(self, send: Any, args: tuple) -> None:
         self._raise_error()
         with self._lock:
             self._pending += 1
             self._idle.clear()
-        self._queue.put((send, args))
+        self._queue.put((key, data))
 
     def flush(self, timeout: float | None = None) -> bool:
         """Wait until every message handed over has been put; False on timeout."""
@@ -72,20 +65,16 @@ class BackgroundPublisher:
             self._raise_error()
 
     def __getattr__(self, name: str) -> Any:
-        found = getattr(self.transport, name)
-        if name == "send_to":  # a UDP hub's answer to an address: queued too, in order
-            return lambda *args: self._hand_over(found, args)
-        return found
+        return getattr(self.transport, name)
 
     def _run(self) -> None:
-        get = self._queue.get
+        get, publish = self._queue.get, self.transport.publish
         while (item := get()) is not _STOP:
             if self.thread_policy is None and hasattr(os, "sched_getscheduler"):
                 self.thread_policy = os.sched_getscheduler(0)
             try:
                 if self._error is None:
-                    send, args = item
-                    send(*args)
+                    publish(*item)
             except BaseException as err:  # handed to the loop's thread
                 self._error = err
             with self._lock:
@@ -97,22 +86,3 @@ class BackgroundPublisher:
         if self._error is not None:
             err, self._error = self._error, None
             raise err
-
-
-@contextmanager
-def publishing_in_background(owner: Any) -> Iterator[BackgroundPublisher]:
-    """``owner.transport`` (a Postman's) published from a sender thread inside the
-    block, made here (so it has the scheduling of the thread that enters); on the
-    way out every message handed over is put before the old transport is back
-    (what follows, e.g. END frames, stays behind it). A failed put is raised at
-    the end, unless the block itself raised: its exception tells how it ended."""
-    sender = BackgroundPublisher(owner.transport)
-    owner.transport = sender
-    try:
-        yield sender
-    except BaseException:
-        owner.transport = sender.transport
-        sender.stop(raise_error=False)
-        raise
-    owner.transport = sender.transport
-    sender.stop()
