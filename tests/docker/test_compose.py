@@ -84,7 +84,6 @@ def test_a_paper_scenario_runs_end_to_end_in_real_time_with_one_recording(
         report = summary["split"][role]
         assert report["mode"] == "realtime" and report["ended_by"] == "finished"
         assert report["scheduling"]["spin_us"] == 0  # compose: no real-time budget spent spinning
-        assert report["scheduling"]["publisher_policy"] == "SCHED_OTHER"  # off the budget too
     # where no packet came late, real time equals the in-process run bit for bit
     lates = [summary["split"][r]["first_late_tick"] for r in ("robot", "controller")]
     clean = min([t for t in lates if t is not None], default=5000)

@@ -174,8 +174,6 @@ def test_a_realtime_run_reports_fifo_everywhere_and_uses_the_default_margin(tmp_
         assert scheduling["priority"] == 20 and scheduling["not_permitted"] == []
         assert scheduling["spin_us"] == pytest.approx(1e6 * SPIN_S)
         assert scheduling["cpus"] == [{"robot": 0, "controller": 1, "netem": 1}[role]]
-        if role != "netem":  # --rt-scope process: the side's sender thread is FIFO too
-            assert scheduling["publisher_policy"] == "SCHED_FIFO", (role, scheduling)
     margin = default_margin(load_scenario(scenario_path))
     assert split["netem"]["margin_s"] == margin == pytest.approx(0.039)
     # late packets are possible on a loaded machine (counted, see test_split_realtime);

@@ -160,18 +160,13 @@ def loop_scheduling(options: RealtimeOptions, raise_by: int) -> None:
         keep_fifo_for_this_thread_only()
 
 
-def policy_name(policy: int | None) -> str:
-    """``os.SCHED_FIFO`` → "SCHED_FIFO" (None: "unknown")."""
-    names = {os.SCHED_OTHER: "SCHED_OTHER", os.SCHED_FIFO: "SCHED_FIFO"}
-    names |= {os.SCHED_RR: "SCHED_RR", os.SCHED_BATCH: "SCHED_BATCH"}
-    return "unknown" if policy is None else names.get(policy, "other")
-
-
 def scheduling_state() -> dict[str, Any]:
     """What this thread has now: policy, priority, memory lock, timer slack, CPUs."""
     state: dict[str, Any] = {"policy": "unknown", "priority": 0}
     if hasattr(os, "sched_getscheduler"):
-        state["policy"] = policy_name(os.sched_getscheduler(0))
+        names = {os.SCHED_OTHER: "SCHED_OTHER", os.SCHED_FIFO: "SCHED_FIFO"}
+        names |= {os.SCHED_RR: "SCHED_RR", os.SCHED_BATCH: "SCHED_BATCH"}
+        state["policy"] = names.get(os.sched_getscheduler(0), "other")
         state["priority"] = os.sched_getparam(0).sched_priority
     state["memory_locked_kib"] = _status_kib("VmLck")
     state["timer_slack_ns"] = _prctl(PR_GET_TIMERSLACK)

@@ -31,10 +31,9 @@ import numpy as np
 from wavebed.core.run import EndedBy
 from wavebed.split import side_report
 from wavebed.split.clock import TickClock
-from wavebed.split.realtime import loop_scheduling, policy_name
+from wavebed.split.realtime import loop_scheduling
 from wavebed.split.session import peer_lost, say
 from wavebed.split.side_join import Start
-from wavebed.transport.background import BackgroundPublisher
 
 MAX_BATCH = 1000  # ticks per batch in virtual time
 LIVENESS_CHECK_S = 0.02  # real time: how often the silence is checked
@@ -75,24 +74,7 @@ def run_virtual(node, subscription, start: Start) -> None:
 
 
 def run_realtime(node, subscription, start: Start) -> None:
-    """Tick k at epoch + k·dt: drain the inbox, step, publish at once (the puts
-    from a sender thread, made before the loop's scheduling: with ``--rt-scope
-    loop`` it runs at normal priority, off the loop's real-time budget)."""
-    sender = BackgroundPublisher(node.postman.transport)
-    node.postman.transport = sender
-    finished = False
-    try:
-        _realtime_loop(node, subscription, start)
-        finished = True
-    finally:
-        node.postman.transport = sender.transport
-        # every sample out before the END frames; a loop's own exception tells how it ended
-        sender.stop(raise_error=finished)
-        if node.scheduling is not None and sender.thread_policy is not None:
-            node.scheduling["publisher_policy"] = policy_name(sender.thread_policy)
-
-
-def _realtime_loop(node, subscription, start: Start) -> None:
+    """Tick k at epoch + k·dt: drain the inbox, step, publish at once."""
     dt = node.scenario.dt
     loop_scheduling(node.options.realtime, raise_by=1)
     clock = TickClock(start.epoch, dt, node.options.realtime.spin)
