@@ -6,7 +6,7 @@
 # server and rewrites the file compacted, with its index footer (`rerun rrd
 # optimize`: the server stores every small chunk the nodes' loggers sent, ~10 000
 # for 12 s of paper_fig9, and a viewer opening that shows its views filling in
-# for many seconds; compacted, ~240 chunks, the host's `--rerun save` has ~700).
+# for many seconds; compacted, ~180 chunks; the host's `--rerun save` has ~600).
 # Above OPTIMIZE_MAX_BYTES (optimize holds the recording in memory) or if
 # optimize fails, it only adds the footer (`rerun rrd migrate`).
 #
