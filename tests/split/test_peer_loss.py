@@ -19,7 +19,7 @@ import numpy as np
 
 from tests.split.nodes import Session
 from wavebed.core.chunks import Journal
-from wavebed.split.halves import chunks_folder, load_signals, read_part
+from wavebed.split.halves import chunks_folder, read_part
 
 REALTIME = ("--mode", "realtime", "--set", "t_end=60", "--set", "robot.watchdog=0.1")
 
@@ -90,7 +90,7 @@ def test_a_killed_controller_is_noticed_by_the_proxy_and_the_robot_ends_safe(tmp
     assert [first for first, _ in chunks] == [0]
     part = read_part(tmp_path, "controller")
     assert part is not None and part.report["final"] is False
-    uc = load_signals(part)["uc"]
+    uc = np.concatenate([columns["uc"] for _, columns in part.signals.chunks()])
     assert uc.shape[0] == part.report["ticks_saved"] == 5000 and np.isfinite(uc).all()
     robot = Journal(chunks_folder(tmp_path, "robot"))  # the robot's final save: every row
     assert robot.rows() == report["ticks"] == report["ticks_saved"]

@@ -34,9 +34,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from wavebed.core.chunks import Columns, Journal
+from wavebed.core.chunks import Journal
 
 SIDES = ("robot", "controller")
 LOCK = "merge.lock"
@@ -113,12 +111,6 @@ def packets_folder(out: Path, channel: str | None = None) -> Path:
 def chunks_folder(out: Path, role: str) -> Path:
     """Where a side's checkpoints go: ``<role>.chunks`` (split/side_report.py)."""
     return out / f"{role}.chunks"
-
-
-def load_signals(part: Part) -> Columns:
-    """A side's signals, its chunks joined (the whole run in memory)."""
-    pieces = [columns for _, columns in part.signals.chunks()]
-    return {name: np.concatenate([p[name] for p in pieces]) for name in pieces[0]}
 
 
 def session_of(folder: Path, name: str) -> str | None:
