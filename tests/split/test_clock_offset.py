@@ -169,7 +169,11 @@ def test_the_run_time_estimate_follows_a_drifting_clock_and_warns_once(tmp_path)
     assert all(code == 0 for code, _ in codes.values()), codes
     controller = _side_report(tmp_path, "controller")["clock_offset"]
     run = controller["run"]
-    assert controller["warning"] is None  # −5 ms at join: fine
+    # −5 ms of 20 at join: quiet, unless a stalled exchange's round trip leaves the
+    # estimate less than half the margin (seen once in CI: +2.30 ± 8.44 ms)
+    stalled = abs(controller["offset_ms"]) + controller["uncertainty_ms"] > 10
+    warned = controller["warning"]
+    assert warned is None or (stalled and "less than half" in warned), controller
     assert run["exchanges"] >= 10 and run["injected_drift_ppm"] == 8000, run
     # it followed: the last estimate is the best of the last 8 exchanges (2.2-3.0 s), where
     # the truth is 12.6-19 ms; it lies within the estimate ± its uncertainty (a stalled
