@@ -38,11 +38,10 @@ finish() {
     kill -TERM "$pid" 2>/dev/null || true
     wait "$pid" 2>/dev/null || true
     if [ -s "$out" ]; then
-        rm -f "$out.optimized"
         if ! compact && "$bin" rrd migrate "$out" >/dev/null 2>&1; then
             rm -f "${out%.rrd}.backup.rrd"
         fi
-        rm -f "$out.optimized"
+        rm -f "$out.optimized"  # what a failed optimize left
     fi
     echo "rerun: saved $out"
     exit 0
