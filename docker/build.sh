@@ -71,7 +71,7 @@ SRC="$(mktemp -d)"
 trap 'rm -rf "$SRC"' EXIT
 tar -c -C "$ROOT" --exclude=./.venv --exclude=./.git --exclude=./build --exclude=./results \
     --exclude=./docker --exclude=./bench/results --exclude='*.egg-info' --exclude=__pycache__ \
-    --exclude='.*_cache' . | tar -x -C "$SRC"
+    --exclude='.*_cache' --exclude='*.so' . | tar -x -C "$SRC"
 rm -rf "$WHEELS/project"
 SOURCE_DATE_EPOCH=315532800 "$PYTHON" -m pip wheel --quiet --disable-pip-version-check \
     --no-deps --wheel-dir "$WHEELS/project" "$SRC"

@@ -67,6 +67,31 @@ class LoopbackChannel:
         for release in plan.copies[i]:
             push(release, tick, payload)
 
+    def planned(self, first: int, stop: int) -> tuple[np.ndarray, np.ndarray]:
+        """The planned release ticks of sends first … (at most) stop − 1, the next
+        window's when the current one has ended, as int64 (offsets, releases): send
+        first + i's copies are ``releases[offsets[i]:offsets[i + 1]]``; ``len(offsets)
+        − 1`` sends, fewer than asked at the window's end. Nothing counts as sent
+        until :meth:`made` (the compiled tick, wavebed/native/loop.py)."""
+        plan = self.plan
+        if plan is None or first != self.sent:
+            raise ValueError(f"planned sends from {first}: the channel is at {self.sent}")
+        if first - plan.start >= len(plan.base):
+            self.settle()
+            plan = self.plan = self._plan(first)
+        lo, hi = first - plan.start, min(stop - plan.start, len(plan.base))
+        if plan.copies is None:
+            return np.arange(hi - lo + 1, dtype=np.int64), np.array(plan.base[lo:hi], np.int64)
+        copies = plan.copies[lo:hi]
+        offsets = np.zeros(hi - lo + 1, dtype=np.int64)
+        np.cumsum([len(c) for c in copies], out=offsets[1:])
+        releases = np.fromiter((r for c in copies for r in c), np.int64, int(offsets[-1]))
+        return offsets, releases
+
+    def made(self, stop: int) -> None:
+        """The planned sends up to stop − 1 were made (by the compiled tick)."""
+        self.sent = stop
+
     def settle(self) -> None:
         """Count and log in the link the planned sends made since the last settle."""
         if self.plan is not None:

@@ -55,6 +55,7 @@ class Plant:
         self.v = np.array(v0, dtype=float)
         if integrator not in INTEGRATORS:
             raise ValueError(f"integrator {integrator!r}: expected one of {INTEGRATORS}")
+        self.integrator = integrator
         self._advance = self._rk4 if integrator == "rk4" else self._semi_implicit
         # the float RK4 computes Plant.acceleration's ABA itself: a subclass that
         # changes the acceleration (a plant of your own, e.g. with friction) keeps numpy's

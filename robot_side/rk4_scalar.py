@@ -33,10 +33,15 @@ VECTOR_JOINTS = frozenset(
 )
 
 
+def vector_joints(model: pin.Model) -> bool:
+    """True when every joint of the model integrates as q + v (nq = nv)."""
+    joints = [j.shortname() for j in model.joints][1:]  # the universe joint left out
+    return model.nq == model.nv and all(name in VECTOR_JOINTS for name in joints)
+
+
 def fits(model: pin.Model) -> bool:
     """True for a 3-joint model whose joints all integrate as q + v."""
-    joints = [j.shortname() for j in model.joints][1:]  # the universe joint left out
-    return model.nq == model.nv == 3 and all(name in VECTOR_JOINTS for name in joints)
+    return model.nv == 3 and vector_joints(model)
 
 
 class Rk4Scalar3:

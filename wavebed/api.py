@@ -225,12 +225,14 @@ def simulate(
     scenario: Scenario,
     progress: Callable[[int, int], None] | None = None,
     journal: Path | None = None,
+    engine: str = "auto",
 ) -> RawRun:
     """The raw in-process run (before analysis: :func:`finish`), ``progress(tick, steps)``;
-    ``journal``: its signals streamed to chunk files in that folder (DESIGN §3)."""
+    ``journal``: its signals streamed to chunk files in that folder (DESIGN §3);
+    ``engine``: auto, compiled or python (wavebed.core.run.ENGINES)."""
     from wavebed import inprocess
 
-    return inprocess.simulate(scenario, progress=progress, journal=journal)
+    return inprocess.simulate(scenario, progress=progress, journal=journal, engine=engine)
 
 
 def _run_split(

@@ -3,7 +3,9 @@
 The robot side, the controller side and the two netem links are built from
 the scenario and stepped by the core loop (:mod:`wavebed.core.loop`) over
 in-process channels: the same blocks and the same link as the split
-processes, so every mode gives the same bits.
+processes, so every mode gives the same bits. The shipped blocks' ticks run
+compiled when the kernel is built (:mod:`wavebed.native`, the same bits ~10x
+faster, DESIGN §8 "The compiled tick"); ``engine`` chooses.
 """
 
 from __future__ import annotations
@@ -22,12 +24,15 @@ from wavebed.core.loop import run_loop
 from wavebed.core.ports import SideBlock
 from wavebed.core.run import EndedBy, RawRun, effective_delays
 from wavebed.core.scenario import Scenario
+from wavebed.native.kernel import Unavailable
+from wavebed.native.loop import run_compiled, unsupported
 
 
 def simulate(
     scenario: Scenario,
     progress: Callable[[int, int], None] | None = None,
     journal: Path | None = None,
+    engine: str = "auto",
 ) -> RawRun:
     """Run the scenario to t_end (or divergence) in one process.
 
@@ -45,17 +50,17 @@ def simulate(
     if store is not None:
         store.remove()  # what a killed run of the same folder left
     chunks = None if store is None else ChunkJoin(3, store.write, _extras(channels, scenario.dt))
-    result = run_loop(
-        robot,
-        controller,
-        uplink,
-        downlink,
-        scenario.steps,
-        scenario.dt,
-        scenario.evaluation.divergence_limit,
-        progress,
-        chunks,
-    )
+    loop_args = (robot, controller, uplink, downlink, steps, scenario.dt)
+    rest = (scenario.evaluation.divergence_limit, progress, chunks)
+    why = "asked for" if engine == "python" else unsupported(robot, controller, (uplink, downlink))
+    try:
+        if why:
+            raise Unavailable(why)
+        result, ran = run_compiled(*loop_args, *rest), "compiled"  # type: ignore[arg-type]
+    except Unavailable as reason:
+        if engine == "compiled":
+            raise
+        result, ran = run_loop(*loop_args, *rest), f"python ({reason})"
     for _, ch in channels:
         ch.settle()
     network = {
@@ -75,6 +80,7 @@ def simulate(
         resolved,
         network,
         journal=store,
+        engine=ran,
     )
 
 

@@ -53,6 +53,7 @@ def summary_of(
         "dt": scenario.dt,
         "wall_time_s": raw.wall_time_s,
         "real_time_factor": raw.steps * scenario.dt / raw.wall_time_s if raw.wall_time_s else None,
+        **({"engine": raw.engine} if raw.engine else {}),  # in process: what ran the ticks
         "robot_joints": raw.resolved.n,
         "joint_names": list(raw.resolved.joint_names),
         "effort": effort_report(scenario.robot, peak_torque),
@@ -158,7 +159,8 @@ def human_summary(summary: dict[str, Any]) -> str:
         headline(summary),
         *split_lines(summary),
         f"  t_end {summary['t_end']:.3f} s ({summary['steps']} ticks) in "
-        f"{summary['wall_time_s']:.2f} s wall = {summary['real_time_factor'] or 0:.3g}x real time",
+        f"{summary['wall_time_s']:.2f} s wall = {summary['real_time_factor'] or 0:.3g}x real time"
+        + (f", {summary['engine']}" if "engine" in summary else ""),
         f"  final error q - qd = [{err}] rad; max |q| = {_rad(summary['max_abs_q'])}",
         *convergence_lines(summary),
         *effort_lines(summary),

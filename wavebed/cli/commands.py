@@ -112,7 +112,8 @@ def _sim(args: argparse.Namespace) -> int:
 
     scenario, out = _load_run(args)
     show = sys.stderr.isatty() and not args.quiet and log.isEnabledFor(logging.INFO)
-    raw = api.simulate(scenario, progress=_progress if show else None, journal=out / JOURNAL)
+    progress = _progress if show else None
+    raw = api.simulate(scenario, progress, out / JOURNAL, engine=args.engine)
     if show:
         print(file=sys.stderr)
     result = api.finish(raw, out, figure=not args.no_figure)

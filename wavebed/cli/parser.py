@@ -13,6 +13,7 @@ from wavebed import __version__
 from wavebed.cli import checks, exits, logs
 from wavebed.cli import realtime as realtime_cli
 from wavebed.cli.checks import OneLineParser
+from wavebed.core.run import ENGINES
 from wavebed.core.scenario import Scenario
 from wavebed.split.session import DEFAULT_ENDPOINT, DEFAULT_ENDPOINTS, TRANSPORTS
 
@@ -53,6 +54,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--out", type=checks.output_dir, help="result directory (default: results/<scenario name>)"
     )
     sim.add_argument("--no-figure", action="store_true", help="skip figure.png")
+    sim.add_argument(
+        "--engine",
+        choices=ENGINES,
+        default="auto",
+        help="what steps the ticks: the compiled kernel (same bits, ~10x faster), the Python "
+        "blocks, or auto: compiled where it runs the scenario (default: auto)",
+    )
     sim.add_argument("--quiet", action="store_true", help="print nothing but errors")
     _rerun_arg(sim, "OUT/run.rrd")
     run = sub.add_parser(

@@ -61,10 +61,7 @@ def run_loop(
 
     ``chunks``: stream the logs to it (their chunks in order, DESIGN §3), and
     return no signals; else every row stays in memory."""
-    sinks = (None,) * 3 if chunks is None else tuple(chunks.sink(i) for i in range(3))
-    robot_log = SignalLog(steps, robot.ports.widths(), sinks[0])
-    controller_log = SignalLog(steps, controller.ports.widths(), sinks[1])
-    used = SignalLog(steps, dict.fromkeys(SEND_TICKS, 0), sinks[2])  # of the sample in use
+    robot_log, controller_log, used = logs = open_logs(robot, controller, steps, chunks)
     ended_by = EndedBy.FINISHED
     start = time.perf_counter()
     up_buffer, down_buffer = uplink.buffer, downlink.buffer
@@ -88,8 +85,26 @@ def run_loop(
                 progress(k, steps)
     except KeyboardInterrupt:
         ended_by = EndedBy.INTERRUPTED
-    wall = time.perf_counter() - start
-    logs = (robot_log, controller_log, used)
+    return loop_result(logs, chunks, ended_by, time.perf_counter() - start, dt)
+
+
+def open_logs(
+    robot: SideBlock, controller: SideBlock, steps: int, chunks: ChunkJoin | None
+) -> tuple[SignalLog, SignalLog, SignalLog]:
+    """The robot's, the controller's and the send ticks in use's logs (streamed to
+    ``chunks`` when given)."""
+    sinks = (None,) * 3 if chunks is None else tuple(chunks.sink(i) for i in range(3))
+    return (
+        SignalLog(steps, robot.ports.widths(), sinks[0]),
+        SignalLog(steps, controller.ports.widths(), sinks[1]),
+        SignalLog(steps, dict.fromkeys(SEND_TICKS, 0), sinks[2]),  # of the samples in use
+    )
+
+
+def loop_result(
+    logs: tuple[SignalLog, ...], chunks: ChunkJoin | None, ended_by: EndedBy, wall: float, dt: float
+) -> LoopResult:
+    """The logs closed into the loop's result (streamed: no signals, the chunks finished)."""
     if chunks is not None:
         for log in logs:
             log.close()

@@ -22,6 +22,11 @@ class EndedBy(enum.StrEnum):
     ERROR = "error"
 
 
+# What steps an in-process run's ticks: the compiled kernel where it runs the
+# scenario (wavebed.native), else the Python blocks; auto chooses so.
+ENGINES = ("auto", "compiled", "python")
+
+
 @dataclass
 class RawRun:
     """Per-tick signals of a run and its cost.
@@ -30,7 +35,8 @@ class RawRun:
     reads its per-joint vectors; the robot's kinetic energy is a signal, so
     analysis needs no robot model). ``network``: per channel (T1, T2), the
     link counters and the receiver's late and stale counts. ``journal``: a
-    streamed run's signals (``signals`` is then empty, DESIGN §3).
+    streamed run's signals (``signals`` is then empty, DESIGN §3). ``engine``:
+    what stepped an in-process run's ticks (``compiled``, or ``python (why)``).
     """
 
     signals: dict[str, np.ndarray]
@@ -41,6 +47,7 @@ class RawRun:
     resolved: ResolvedScenario
     network: dict = field(default_factory=dict)
     journal: Journal | None = None
+    engine: str = ""
 
 
 def effective_delay(sent: np.ndarray, dt: float, first_tick: int = 0) -> np.ndarray:

@@ -82,24 +82,36 @@ class SignalLog:
         if len(pending) >= CHUNK:
             self.flush()
 
+    def write_block(self, k: int, columns: list[np.ndarray]) -> None:
+        """Record ticks k … k + rows − 1 at once, one array of rows per signal (in order)."""
+        self.flush()
+        if k != self._flushed:
+            raise ValueError(f"a block from tick {k}: the log has {self._flushed} rows")
+        self.rows = k + len(columns[0])
+        self._store(columns)
+
     def flush(self) -> None:
         """Copy the pending rows into the columns (a full chunk goes to the sink)."""
-        pending = self._pending
-        size = self.size
-        while pending:
+        pending, self._pending = self._pending, []
+        if pending:
+            self._store([[row[i] for row in pending] for i in range(len(self.widths))])
+
+    def _store(self, columns: list) -> None:
+        """Rows of every signal (arrays or lists of a row each) after the stored ones."""
+        size, done, rows = self.size, 0, len(columns[0])
+        while done < rows:
             offset = self._flushed - self.first_resident
             segment, start = divmod(offset, size) if self.segmented else (0, offset)
             if segment == len(self.segments):
                 self.segments.append(self._new_segment())
-            room = size - start
-            part, rest = pending[:room], pending[room:]
-            if not part:
+            part = min(size - start, rows - done)
+            if part <= 0:
                 raise IndexError(f"a log of {size} rows is full")
-            for i, column in enumerate(self.segments[segment]):
-                column[start : start + len(part)] = [row[i] for row in part]
-            self._flushed += len(part)
-            self._pending = pending = rest
-            if self.sink is not None and start + len(part) == size:
+            for column, values in zip(self.segments[segment], columns, strict=True):
+                column[start : start + part] = values[done : done + part]
+            self._flushed += part
+            done += part
+            if self.sink is not None and start + part == size:
                 self._hand_over(size)
 
     def close(self) -> None:
