@@ -9,7 +9,10 @@ signals, not just the loop) and its naive peer (bench/naive_loop.py: the
 obvious Pinocchio loop, semi-implicit Euler with 4 substeps, ring-buffer
 delays, the Cor. 1 controller; on the scenario itself when it is position
 feedback, else on paper_fig9), alternating the two ``--repeat`` times and
-keeping the fastest of each (the least disturbed by other load). Reports the
+keeping the fastest of each (the least disturbed by other load). ``simulate``
+runs its default engine (the compiled tick, wavebed/native, where it runs the
+scenario) and, alternated with it, the Python blocks (``engine="python"``): the
+same bits, reported as the compiled/Python speed ratio. Reports the
 real-time factor beside the issue's target (>= 50x), the speed relative to
 the naive loop (target >= 1.75x), the ratio of each substep count to 1, CPU
 time beside wall time, and the load average at the start and the end
@@ -57,11 +60,13 @@ def measure(name: str, substeps: int, t_end: float, repeat: int) -> dict:
     )
     peer_name = name if scenario.architecture == "position_feedback" else NAIVE_DEFAULT
     peer = load_scenario(ROOT / "scenarios" / f"{peer_name}.toml", [f"t_end={t_end}"])
-    ours, naive, runs = [], [], []
+    ours, python, naive, runs = [], [], [], []
     for _ in range(repeat):
         ours.append(timed(lambda: runs.append(simulate(scenario))))
+        python.append(timed(lambda: simulate(scenario, engine="python")))
         naive.append(timed(lambda: naive_run(peer)))
     wall, cpu = min(ours)
+    python_wall = min(python)[0]
     naive_wall, naive_cpu = min(naive)
     # a run that diverged stopped early: its speed is over the ticks it ran
     ticks = runs[0].steps
@@ -72,11 +77,14 @@ def measure(name: str, substeps: int, t_end: float, repeat: int) -> dict:
         "t_end": t_end,
         "ticks": ticks,
         "ended_by": str(runs[0].ended_by),
+        "engine": runs[0].engine,
         "wall_s": wall,
         "cpu_s": cpu,
         "loop_wall_s": min(r.wall_time_s for r in runs),
         "ticks_per_s": ticks / wall,
         "real_time_factor": simulated / wall,
+        "python_engine_real_time_factor": simulated / python_wall,
+        "ratio_to_python_engine": python_wall / wall,
         "naive_scenario": peer_name,
         "naive_wall_s": naive_wall,
         "naive_cpu_s": naive_cpu,
@@ -114,14 +122,17 @@ def main() -> None:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2))
     print(
-        f"{'scenario':18} {'sub':>3} {'x real time':>11} {'naive':>7} {'ours/naive':>10} "
-        f"{'(cpu)':>6}   targets >= {TARGET_REAL_TIME_FACTOR:g}x, >= {TARGET_RATIO_TO_NAIVE}x"
+        f"{'scenario':18} {'sub':>3} {'x real time':>11} {'python':>7} {'naive':>7} "
+        f"{'ours/naive':>10} {'(cpu)':>6}   targets >= {TARGET_REAL_TIME_FACTOR:g}x, "
+        f">= {TARGET_RATIO_TO_NAIVE}x"
     )
     for r in rows:
         print(
             f"{r['scenario']:18} {r['substeps']:3d} {r['real_time_factor']:11.1f} "
+            f"{r['python_engine_real_time_factor']:7.1f} "
             f"{r['naive_real_time_factor']:7.1f} {r['ratio_to_naive']:10.2f} "
             f"{r['cpu_ratio_to_naive']:6.2f}"
+            + ("" if r["engine"] == "compiled" else f"  [{r['engine']}]")
             + ("" if r["ended_by"] == "finished" else f"  ({r['ended_by']} at tick {r['ticks']})")
         )
     start, end = result["load_average"]["start"], result["load_average"]["end"]

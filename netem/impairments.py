@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from wavebed.core.scenario import ImpairmentConfig
 
 MASK = (1 << 64) - 1
@@ -35,6 +37,22 @@ def uniform(seed: int, channel: int, seq: int, purpose: int) -> float:
     x = _splitmix(seed & MASK)
     x = _splitmix(x ^ (channel << 56) ^ (purpose << 48) ^ (seq & ((1 << 48) - 1)))
     return (x >> 11) * (1.0 / (1 << 53))
+
+
+def _splitmix_array(x: np.ndarray) -> np.ndarray:
+    """:func:`_splitmix` of every element (uint64 arithmetic wraps as ``& MASK`` does)."""
+    x = x + np.uint64(0x9E3779B97F4A7C15)
+    x = (x ^ (x >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    x = (x ^ (x >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return x ^ (x >> np.uint64(31))
+
+
+def uniforms(seed: int, channel: int, first: int, count: int, purpose: int) -> np.ndarray:
+    """:func:`uniform` for seq = first … first + count − 1, the same bits (numpy uint64)."""
+    key = _splitmix(seed & MASK) ^ (channel << 56) ^ (purpose << 48)
+    seqs = np.arange(first, first + count, dtype=np.uint64) & np.uint64((1 << 48) - 1)
+    x = _splitmix_array(np.uint64(key) ^ seqs)
+    return (x >> np.uint64(11)).astype(np.float64) * (1.0 / (1 << 53))
 
 
 class Impairments:
@@ -70,6 +88,46 @@ class Impairments:
         if self._draw(seq, DUPLICATE) < self.config.duplicate:
             copies.append(self._jitter(seq, JITTER_COPY))
         return copies
+
+    def fates(self, first: int, count: int) -> list[list[int]]:
+        """``[fate(s, s) for s in range(first, first + count)]``, the draws made with numpy
+        at once (the Gilbert-Elliott chain stepped in order, as ``fate`` steps it)."""
+        if not self.active:
+            return [[0] for _ in range(count)]
+        cfg, draw = self.config, lambda p: uniforms(self.seed, self.channel, first, count, p)
+        u_loss, ticks = draw(LOSS), np.arange(first, first + count)
+        lost = (u_loss < cfg.loss) | self._burst_losses(first, count, u_loss)
+        for a, b in self.windows:
+            lost |= (a <= ticks) & (ticks < b)
+        jitter = (draw(JITTER) * self.jitter_ticks).astype(np.int64) if self.jitter_ticks else None
+        copies: list[list[int]] = [[] if x else [0] for x in lost.tolist()]
+        if jitter is not None:
+            copies = [[j] if c else c for c, j in zip(copies, jitter.tolist(), strict=True)]
+        if cfg.duplicate:
+            second = (
+                (draw(JITTER_COPY) * self.jitter_ticks).astype(np.int64).tolist()
+                if (self.jitter_ticks)
+                else [0] * count
+            )
+            for i in np.flatnonzero((draw(DUPLICATE) < cfg.duplicate) & ~lost).tolist():
+                copies[i].append(second[i])
+        return copies
+
+    def _burst_losses(self, first: int, count: int, u_loss: np.ndarray) -> np.ndarray:
+        """:meth:`_burst_loss` of seq = first … first + count − 1 (the chain at first − 1)."""
+        ge = self.config.gilbert_elliott
+        if not ge.p_enter_bad:
+            return np.zeros(count, dtype=bool)
+        if self._stepped != first - 1:
+            raise ValueError(f"the Gilbert-Elliott chain is at {self._stepped}, not {first - 1}")
+        bad, states = self._bad, []
+        leave, enter = ge.p_leave_bad, ge.p_enter_bad
+        for u in uniforms(self.seed, self.channel, first, count, BURST).tolist():
+            bad = u >= leave if bad else u < enter
+            states.append(bad)
+        self._bad, self._stepped = bad, first + count - 1
+        loss = np.where(states, ge.loss_bad, ge.loss_good)
+        return u_loss < loss
 
     def _jitter(self, seq: int, purpose: int) -> int:
         return int(self._draw(seq, purpose) * self.jitter_ticks) if self.jitter_ticks else 0

@@ -62,8 +62,8 @@ class Link:
         base = self.schedule.release_ticks(sends, start).tolist()
         if not self.impairments.active:
             return Plan(base, None, start)
-        fate = self.impairments.fate
-        copies = [[b + extra for extra in fate(s, s)] for s, b in enumerate(base, start)]
+        fates = self.impairments.fates(start, sends)  # numpy draws, fate's bits
+        copies = [[b + extra for extra in f] for b, f in zip(base, fates, strict=True)]
         return Plan(base, copies, start)
 
     def record(self, plan: Plan, begin: int, end: int) -> None:

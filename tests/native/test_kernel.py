@@ -29,6 +29,7 @@ def test_the_kernels_dynamics_are_pinocchios_bit_for_bit(robot):
 def test_a_model_other_than_the_kernels_is_caught_by_the_check():
     model = load_model("omni")
     dynamics = load().dynamics(model)
+    assert load().dynamics(model) is dynamics  # checked once per model
     heavier = model.copy()
     heavier.inertias[2].mass = heavier.inertias[2].mass * 1.001
     assert first_mismatch(dynamics, model) == ""

@@ -125,3 +125,22 @@ def test_random_delay_stays_in_its_band_and_under_its_rate_bound():
     assert delay.max_rate <= 0.5
     assert np.array_equal(values, RandomDelay(0.1, 0.05, 0.05, 0.5, 3, "T1").over(t))
     assert not np.array_equal(values, RandomDelay(0.1, 0.05, 0.05, 0.5, 4, "T1").over(t))
+
+
+ALL_AT_ONCE = ImpairmentConfig(
+    loss=0.2,
+    duplicate=0.05,
+    jitter=0.004,
+    gilbert_elliott=GilbertElliottConfig(p_enter_bad=0.01, p_leave_bad=0.2, loss_bad=0.8),
+    blackout=(BlackoutConfig(start=3.0, end=3.5),),
+)
+
+
+@pytest.mark.parametrize("kind", [*sorted(KINDS), "all at once"])
+@pytest.mark.parametrize("seed", [0, 42])
+def test_the_numpy_draws_of_a_window_equal_fate_packet_by_packet(kind, seed):
+    config = KINDS.get(kind, ALL_AT_ONCE)
+    n = 30_000  # windows of uneven length: the Gilbert-Elliott chain carries across them
+    at_once = Impairments(config, seed, "T2", DT)
+    windows = at_once.fates(0, 777) + at_once.fates(777, 20_000) + at_once.fates(20_777, 9_223)
+    assert windows == fates(config, seed, "T2", n)

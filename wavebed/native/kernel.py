@@ -22,8 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 NAME = "_tick_kernel"
-DOUBLE_P = ctypes.POINTER(ctypes.c_double)
-INT64_P = ctypes.POINTER(ctypes.c_int64)
+ADDRESS = ctypes.c_void_p  # arrays go in by address (``ndarray.ctypes.data``: cheap)
 CHECK_STATES = 16  # random states on which the kernel's dynamics must equal Pinocchio's
 
 
@@ -60,7 +59,7 @@ class KernelConfig(ctypes.Structure):
             )
         ),
         *(
-            (name, DOUBLE_P)
+            (name, ADDRESS)
             for name in ("K1", "K2", "qd", "inv_gain", "xc0", "q0", "v0", "limit", "push")
         ),
     ]
@@ -76,10 +75,10 @@ def library_path() -> Path | None:
     return None
 
 
-def pointer(array: np.ndarray):
-    """A ctypes pointer to a contiguous float64 array (the caller keeps the array alive)."""
-    assert array.dtype == np.float64 and array.flags.c_contiguous
-    return array.ctypes.data_as(DOUBLE_P)
+def pointer(array: np.ndarray) -> int:
+    """The address of a contiguous float64 or int64 array (the caller keeps it alive)."""
+    assert array.dtype in (np.float64, np.int64) and array.flags.c_contiguous
+    return array.ctypes.data
 
 
 class Library:
@@ -92,9 +91,9 @@ class Library:
             "wb_dynamics_load": (vp, [ctypes.c_char_p, c_long, ctypes.c_char_p, c_long]),
             "wb_dynamics_free": (None, [vp]),
             "wb_dynamics_nv": (ctypes.c_int, [vp]),
-            "wb_aba": (None, [vp, DOUBLE_P, DOUBLE_P, DOUBLE_P, DOUBLE_P]),
-            "wb_gravity": (None, [vp, DOUBLE_P, DOUBLE_P]),
-            "wb_kinetic_energy": (ctypes.c_double, [vp, DOUBLE_P, DOUBLE_P]),
+            "wb_aba": (None, [vp, ADDRESS, ADDRESS, ADDRESS, ADDRESS]),
+            "wb_gravity": (None, [vp, ADDRESS, ADDRESS]),
+            "wb_kinetic_energy": (ctypes.c_double, [vp, ADDRESS, ADDRESS]),
             "wb_pinocchio_version": (ctypes.c_char_p, []),
             "wb_kernel_new": (vp, [ctypes.POINTER(KernelConfig), vp]),
             "wb_kernel_free": (None, [vp]),
@@ -104,36 +103,39 @@ class Library:
                     vp,
                     ctypes.c_int64,
                     ctypes.c_int64,
-                    INT64_P,
-                    INT64_P,
-                    INT64_P,
-                    INT64_P,
-                    ctypes.POINTER(DOUBLE_P),
+                    ADDRESS,
+                    ADDRESS,
+                    ADDRESS,
+                    ADDRESS,
+                    ADDRESS,
                     ctypes.POINTER(c_int32),
                 ],
             ),
             "wb_kernel_rejected_commands": (ctypes.c_int64, [vp]),
             "wb_kernel_stale_dropped": (ctypes.c_int64, [vp, c_int32]),
-            "wb_kernel_state": (None, [vp, DOUBLE_P, DOUBLE_P, DOUBLE_P]),
+            "wb_kernel_state": (None, [vp, ADDRESS, ADDRESS, ADDRESS]),
         }
         for name, (restype, argtypes) in signatures.items():
             fn = getattr(lib, name)
             fn.restype, fn.argtypes = restype, argtypes
         self.pinocchio_version = lib.wb_pinocchio_version().decode()
+        self._checked: dict[str, Dynamics] = {}  # by the model's text: loaded and checked once
 
     def dynamics(self, model: pin.Model) -> Dynamics:
         """The model in the kernel, checked bit for bit against Pinocchio (Unavailable if not)."""
-        return Dynamics(self, model)
+        text = model.saveToString()
+        if text not in self._checked:
+            self._checked[text] = Dynamics(self, model, text)
+        return self._checked[text]
 
 
 class Dynamics:
     """A model loaded into the kernel (freed with the object)."""
 
-    def __init__(self, library: Library, model: pin.Model):
+    def __init__(self, library: Library, model: pin.Model, text: str):
         self.library, lib = library, library.lib
-        text = model.saveToString().encode()
-        error = ctypes.create_string_buffer(512)
-        self.handle = lib.wb_dynamics_load(text, len(text), error, len(error))
+        encoded, error = text.encode(), ctypes.create_string_buffer(512)
+        self.handle = lib.wb_dynamics_load(encoded, len(encoded), error, len(error))
         if not self.handle:
             raise Unavailable(f"the kernel could not read the model: {error.value.decode()}")
         mismatch = first_mismatch(self, model)

@@ -28,7 +28,7 @@ from wavebed.core.chunks import ChunkJoin
 from wavebed.core.loop import DIVERGENCE_CHECK_TICKS, PROGRESS_TICKS, LoopResult, loop_result
 from wavebed.core.loop import open_logs as open_loop_logs
 from wavebed.core.run import EndedBy
-from wavebed.native.kernel import DOUBLE_P, INT64_P, KernelConfig, Unavailable, load, pointer
+from wavebed.native.kernel import ADDRESS, KernelConfig, Unavailable, load, pointer
 
 SEGMENT = 1000  # ticks a kernel call (~1 ms of wall time): progress and Ctrl-C between
 ARCHITECTURES = {"direct": 0, "scattering": 1, "scattering_gains": 2, "position_feedback": 3}
@@ -140,19 +140,18 @@ def run_compiled(
     handle = lib.wb_kernel_new(ctypes.byref(config), dynamics.handle)
     logs = open_loop_logs(robot, controller, steps, chunks)
     segment = [[np.empty((SEGMENT, w) if w else SEGMENT) for w in log.widths] for log in logs]
-    columns = (DOUBLE_P * sum(map(len, segment)))(*(pointer(c) for cs in segment for c in cs))
+    columns = (ADDRESS * sum(map(len, segment)))(*(pointer(c) for cs in segment for c in cs))
     diverged, ended_by, start = ctypes.c_int32(0), EndedBy.FINISHED, time.perf_counter()
     try:
         k = 0
         while k < steps:
             up, down = uplink.planned(k, k + SEGMENT), downlink.planned(k, k + SEGMENT)
             count = min(len(up[0]), len(down[0])) - 1
-            plans = (p.ctypes.data_as(INT64_P) for p in (*up, *down))
+            plans = (pointer(p) for p in (*up, *down))
             rows = lib.wb_kernel_run(handle, k, count, *plans, columns, ctypes.byref(diverged))
             for ch in (uplink, downlink):  # before the logs: a full chunk settles the links
                 ch.made(k + rows)
-            for log, cs in zip(logs, segment, strict=True):
-                log.write_block(k, [c[:rows] for c in cs])
+            _write(logs, segment, k, rows)
             for tick in range(-(-k // PROGRESS_TICKS) * PROGRESS_TICKS, k + rows, PROGRESS_TICKS):
                 if progress is not None:
                     progress(tick, steps)
@@ -167,6 +166,18 @@ def run_compiled(
         lib.wb_kernel_free(handle)
         del keep
     return loop_result(logs, chunks, ended_by, time.perf_counter() - start, dt)
+
+
+def _write(logs, segment: list[list[np.ndarray]], first: int, rows: int) -> None:
+    """Rows first … first + rows − 1 of the segment into the logs, split where a
+    streamed log's chunk ends: each chunk is handed over by every log in turn, as
+    the tick-by-tick loop does (wavebed.core.chunks.ChunkJoin)."""
+    size, a = logs[0].size, first
+    while a < first + rows:
+        b = min(first + rows, (a // size + 1) * size)
+        for log, columns in zip(logs, segment, strict=True):
+            log.write_block(a, [c[a - first : b - first] for c in columns])
+        a = b
 
 
 def _hand_back(lib, handle, robot: RobotSide, controller: ControllerSide, channels) -> None:

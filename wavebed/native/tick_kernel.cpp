@@ -13,9 +13,11 @@
 //               uc = (√(2b)·v2 − w)/(K1 + b), yc = K1·uc + w, z2 = (yc − b·uc)/√(2b)
 //   channels:   each send released at its planned ticks (netem.link.Plan), the newest
 //               released sample in use (wavebed/core/playout.py)
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <initializer_list>
 #include <queue>
 #include <vector>
 
