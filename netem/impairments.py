@@ -94,24 +94,28 @@ class Impairments:
         at once (the Gilbert-Elliott chain stepped in order, as ``fate`` steps it)."""
         if not self.active:
             return [[0] for _ in range(count)]
-        cfg, draw = self.config, lambda p: uniforms(self.seed, self.channel, first, count, p)
+        cfg = self.config
+
+        def draw(purpose: int) -> np.ndarray:
+            return uniforms(self.seed, self.channel, first, count, purpose)
+
         u_loss, ticks = draw(LOSS), np.arange(first, first + count)
         lost = (u_loss < cfg.loss) | self._burst_losses(first, count, u_loss)
         for a, b in self.windows:
             lost |= (a <= ticks) & (ticks < b)
-        jitter = (draw(JITTER) * self.jitter_ticks).astype(np.int64) if self.jitter_ticks else None
-        copies: list[list[int]] = [[] if x else [0] for x in lost.tolist()]
-        if jitter is not None:
-            copies = [[j] if c else c for c, j in zip(copies, jitter.tolist(), strict=True)]
+        first_copy = self._jitters(draw, JITTER, count)
+        copies = [[] if gone else [j] for gone, j in zip(lost.tolist(), first_copy, strict=True)]
         if cfg.duplicate:
-            second = (
-                (draw(JITTER_COPY) * self.jitter_ticks).astype(np.int64).tolist()
-                if (self.jitter_ticks)
-                else [0] * count
-            )
+            second = self._jitters(draw, JITTER_COPY, count)
             for i in np.flatnonzero((draw(DUPLICATE) < cfg.duplicate) & ~lost).tolist():
                 copies[i].append(second[i])
         return copies
+
+    def _jitters(self, draw, purpose: int, count: int) -> list[int]:
+        """:meth:`_jitter` of each packet of a window, ticks."""
+        if not self.jitter_ticks:
+            return [0] * count
+        return (draw(purpose) * self.jitter_ticks).astype(np.int64).tolist()
 
     def _burst_losses(self, first: int, count: int, u_loss: np.ndarray) -> np.ndarray:
         """:meth:`_burst_loss` of seq = first … first + count − 1 (the chain at first − 1)."""
