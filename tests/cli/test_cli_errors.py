@@ -363,7 +363,7 @@ def test_sigterm_ends_a_sim_like_ctrl_c_with_exit_130_and_results(tmp_path):
     # a sim killed by SIGTERM (docker stop) died with 143 and no result files
     cmd = [sys.executable, "-m", "wavebed", "sim", FIG6, "--out", str(tmp_path), "--quiet"]
     proc = subprocess.Popen(
-        [*cmd, "--no-figure", "--set", "t_end=400"],  # ~1 min of work: still running below
+        [*cmd, "--no-figure", "--set", "t_end=8000"],  # > 1 min even compiled: still running
         cwd=ROOT,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -374,7 +374,7 @@ def test_sigterm_ends_a_sim_like_ctrl_c_with_exit_130_and_results(tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["ended_by"] == "interrupted" and 0 < summary["steps"] < 400_000
+    assert summary["ended_by"] == "interrupted" and 0 < summary["steps"] < 8_000_000
 
 
 def test_a_reader_closing_stdout_early_ends_quietly_without_a_traceback():
