@@ -299,3 +299,22 @@ def test_run_help_states_the_default_run_name_and_the_nodes_theirs(capsys, monke
     assert "(default: the scenario name; give the same --run to all three)" in " ".join(
         capsys.readouterr().out.split()
     )
+
+
+@pytest.mark.parametrize(
+    ("option", "engine"),
+    [([], "compiled"), (["--engine", "python"], "python (asked for)")],
+)
+def test_sim_says_which_engine_ran_and_engine_chooses_it(tmp_path, scenarios_dir, option, engine):
+    fig9 = str(scenarios_dir / "paper_fig9.toml")
+    done = wavebed("sim", fig9, "--set", "t_end=1", "--no-figure", "--out", str(tmp_path), *option)
+    assert done.returncode == 0, done.stderr
+    assert json.loads((tmp_path / "summary.json").read_text())["engine"] == engine
+    assert f"x real time, {engine}" in done.stdout
+
+
+def test_sim_engine_compiled_refuses_a_scenario_it_cannot_run_in_one_line(tmp_path, scenarios_dir):
+    sine = str(scenarios_dir / "tracking_sine.toml")
+    done = wavebed("sim", sine, "--engine", "compiled", "--out", str(tmp_path), "--no-figure")
+    assert done.returncode != 0
+    assert "reference q_d(t)" in done.stderr and "Traceback" not in done.stderr, done.stderr

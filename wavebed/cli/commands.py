@@ -109,11 +109,15 @@ def _sim(args: argparse.Namespace) -> int:
     from wavebed import api
     from wavebed.analysis.results import human_summary
     from wavebed.core.chunks import JOURNAL
+    from wavebed.native.kernel import Unavailable
 
     scenario, out = _load_run(args)
     show = sys.stderr.isatty() and not args.quiet and log.isEnabledFor(logging.INFO)
     progress = _progress if show else None
-    raw = api.simulate(scenario, progress, out / JOURNAL, engine=args.engine)
+    try:
+        raw = api.simulate(scenario, progress, out / JOURNAL, engine=args.engine)
+    except Unavailable as why:  # --engine compiled only: auto takes the Python blocks
+        raise BadOption(f"--engine compiled: {why} (auto steps the Python blocks)") from None
     if show:
         print(file=sys.stderr)
     result = api.finish(raw, out, figure=not args.no_figure)
