@@ -47,7 +47,7 @@ def extensions() -> list[Extension]:
     kernel = Extension(
         "wavebed.native._tick_kernel",  # a plain shared library, loaded with ctypes
         sources=[f"{NATIVE}/tick_kernel.cpp", f"{NATIVE}/dynamics.cpp"],
-        depends=[f"{NATIVE}/dynamics.hpp"],
+        depends=[f"{NATIVE}/dynamics.hpp", f"{NATIVE}/receiver.hpp"],
         include_dirs=[str(include), str(include / "eigen3")],
         library_dirs=[str(prefix / "lib")],
         libraries=["pinocchio_default", "boost_serialization"],
