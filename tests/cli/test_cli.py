@@ -314,7 +314,9 @@ def test_sim_says_which_engine_ran_and_engine_chooses_it(tmp_path, scenarios_dir
 
 
 def test_sim_engine_compiled_refuses_a_scenario_it_cannot_run_in_one_line(tmp_path, scenarios_dir):
-    sine = str(scenarios_dir / "tracking_sine.toml")
-    done = wavebed("sim", sine, "--engine", "compiled", "--out", str(tmp_path), "--no-figure")
-    assert done.returncode != 0
-    assert "reference q_d(t)" in done.stderr and "Traceback" not in done.stderr, done.stderr
+    fig9 = str(scenarios_dir / "paper_fig9.toml")
+    euler = ("--set", "robot.integrator=semi_implicit_euler")
+    done = wavebed("sim", fig9, *euler, "--engine", "compiled", "--out", str(tmp_path))
+    assert done.returncode == 2
+    assert "--engine compiled: the plant is not the shipped RK4 plant" in done.stderr
+    assert "Traceback" not in done.stderr, done.stderr

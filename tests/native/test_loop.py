@@ -3,7 +3,7 @@
 Every shipped scenario and a set of variants that reach each branch of the
 kernel (architectures, gravity compensation, torque limits, pushes, loss
 policies, impairments with duplicates and reordering, the watchdog's safe mode,
-divergence, other robots, substeps, streamed chunks) run twice, once on the
+divergence, other robots, substeps, a reference q_d(t), streamed chunks) run twice, once on the
 Python blocks and once compiled; every signal, the links' counters and how
 the run ended must be equal, bit for bit.
 """
@@ -23,7 +23,7 @@ from wavebed.native.kernel import Unavailable
 ROOT = Path(__file__).resolve().parents[2]
 COMPILED_SCENARIOS = [
     "paper_direct", "paper_fig6", "paper_fig6_offset", "paper_fig7", "paper_fig8",
-    "paper_fig9", "lossy_fig8",
+    "paper_fig9", "lossy_fig8", "tracking_sine",
 ]  # fmt: skip
 VARIANTS = {
     "panda, 7 joints": ("paper_fig6", ["robot.urdf=panda", "controller.K1=1", "controller.b=1"]),
@@ -40,6 +40,10 @@ VARIANTS = {
     "zero loss policy": ("lossy_fig8", ["robot.loss_policy=zero", "controller.loss_policy=zero"]),
     "hold loss policy": ("lossy_fig8", ["robot.loss_policy=hold", "controller.loss_policy=hold"]),
     "torque limit 0.05": ("paper_fig6", ["robot.torque_limit=0.05"]),
+    "a step in q_d(t), position feedback": (
+        "paper_fig9",
+        ["reference.kind=step", "reference.amplitude=[0.1]", "reference.start=1.0"],
+    ),
 }  # fmt: skip
 
 
@@ -99,7 +103,7 @@ def test_a_streamed_run_writes_the_same_chunks(tmp_path):
 
 def test_a_scenario_the_kernel_does_not_run_steps_the_python_blocks_and_says_why():
     for name, overrides, why in [
-        ("tracking_sine", [], "reference"),
+        ("paper_fig6", ['controller.block="examples.pd_wave:PDWaveController"'], "your own"),
         ("paper_fig9", ["robot.integrator=semi_implicit_euler"], "RK4"),
     ]:
         scenario = load_scenario(ROOT / "scenarios" / f"{name}.toml", ["t_end=1", *overrides])

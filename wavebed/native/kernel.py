@@ -37,7 +37,13 @@ class KernelConfig(ctypes.Structure):
         *((name, ctypes.c_int32) for name in ("n", "architecture", "substeps", "gravity")),
         *(
             (name, ctypes.c_int32)
-            for name in ("robot_loss", "controller_loss", "limited", "push_active")
+            for name in (
+                "robot_loss",
+                "controller_loss",
+                "limited",
+                "push_active",
+                "follows_reference",
+            )
         ),
         *(
             (name, ctypes.c_int64)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import ctypes
 import time
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -27,6 +28,7 @@ from robot_side.side import RobotSide
 from wavebed.core.chunks import ChunkJoin
 from wavebed.core.loop import DIVERGENCE_CHECK_TICKS, PROGRESS_TICKS, LoopResult, loop_result
 from wavebed.core.loop import open_logs as open_loop_logs
+from wavebed.core.reference import ReferenceFeed
 from wavebed.core.run import EndedBy
 from wavebed.native.kernel import ADDRESS, KernelConfig, Unavailable, load, pointer
 
@@ -52,8 +54,8 @@ def unsupported(robot: object, controller: object, channels: tuple[object, ...])
     """'' when the kernel runs these blocks and channels exactly, else why it does not."""
     if type(robot) is not RobotSide:
         return "the robot side is a block of your own"
-    if type(controller) is not ControllerSide:
-        return "the controller side is a block of your own or follows a reference q_d(t)"
+    if type(_inner(controller)) is not ControllerSide:
+        return "the controller side is a block of your own"
     plant = robot.plant
     if type(plant) is not Plant or plant.integrator != "rk4":
         return "the plant is not the shipped RK4 plant"
@@ -66,10 +68,16 @@ def unsupported(robot: object, controller: object, channels: tuple[object, ...])
     return ""
 
 
+def _inner(controller: Any) -> Any:
+    """The controller block behind a reference q_d(t) (ReferenceFeed), or the block itself."""
+    return controller.controller if type(controller) is ReferenceFeed else controller
+
+
 def kernel_config(
-    robot: RobotSide, controller: ControllerSide, divergence_limit: float
+    robot: RobotSide, feed: ControllerSide | ReferenceFeed, divergence_limit: float
 ) -> tuple[KernelConfig, dict[str, np.ndarray]]:
     """The kernel's config from the blocks, and the arrays it points to (keep them alive)."""
+    controller: ControllerSide = _inner(feed)
     plant, wave, compensation = robot.plant, robot.wave.impedance, robot.compensation
     if wave.root != controller.wave.impedance.root:
         raise Unavailable("the two wave ends have different impedances")
@@ -98,6 +106,7 @@ def kernel_config(
         controller_loss=LOSS_POLICIES[controller.loss.policy],
         limited=int(robot.limited),
         push_active=int(push.active),
+        follows_reference=int(feed is not controller),
         push_first=push.first,
         push_last=push.last,
         watchdog_ticks=robot.watchdog_ticks,
@@ -119,7 +128,7 @@ def kernel_config(
 
 def run_compiled(
     robot: RobotSide,
-    controller: ControllerSide,
+    controller: ControllerSide | ReferenceFeed,
     uplink: LoopbackChannel,
     downlink: LoopbackChannel,
     steps: int,
@@ -131,7 +140,8 @@ def run_compiled(
     """:func:`wavebed.core.loop.run_loop`, the ticks compiled (Unavailable if the kernel
     is not built or does not reproduce this model's dynamics)."""
     names = robot.ports.names, controller.ports.names
-    if names[0] != ROBOT_SIGNALS or names[1] not in CONTROLLER_SIGNALS:
+    follows = type(controller) is ReferenceFeed  # its signals end with q_d, the kernel's input
+    if names[0] != ROBOT_SIGNALS or names[1][: len(names[1]) - follows] not in CONTROLLER_SIGNALS:
         raise Unavailable(f"the blocks' signals are not the kernel's: {names}")
     library = load()
     dynamics = library.dynamics(robot.plant.model)
@@ -148,6 +158,9 @@ def run_compiled(
             up, down = uplink.planned(k, k + SEGMENT), downlink.planned(k, k + SEGMENT)
             count = min(len(up[0]), len(down[0])) - 1
             plans = (pointer(p) for p in (*up, *down))
+            if follows:  # q_d(k·dt) of each tick, as ReferenceFeed.step sets it
+                at, step = controller.reference.at, controller.dt  # type: ignore[union-attr]
+                segment[1][-1][:count] = [at(tick * step) for tick in range(k, k + count)]
             rows = lib.wb_kernel_run(handle, k, count, *plans, columns, ctypes.byref(diverged))
             for ch in (uplink, downlink):  # before the logs: a full chunk settles the links
                 ch.made(k + rows)
@@ -180,12 +193,12 @@ def _write(logs, segment: list[list[np.ndarray]], first: int, rows: int) -> None
         a = b
 
 
-def _hand_back(lib, handle, robot: RobotSide, controller: ControllerSide, channels) -> None:
+def _hand_back(lib, handle, robot: RobotSide, feed, channels) -> None:
     """The kernel's end state into the blocks and the receivers' buffers' counters, as
     the Python loop would leave them."""
     q, v, xc = (np.zeros(robot.n) for _ in range(3))
     lib.wb_kernel_state(handle, pointer(q), pointer(v), pointer(xc))
-    robot.plant.q, robot.plant.v, controller.state.xc = q, v, xc
+    robot.plant.q, robot.plant.v, _inner(feed).state.xc = q, v, xc
     robot.rejected_commands = int(lib.wb_kernel_rejected_commands(handle))
     for is_uplink, channel in zip((1, 0), channels, strict=True):
         channel.buffer.stale_dropped = int(lib.wb_kernel_stale_dropped(handle, is_uplink))

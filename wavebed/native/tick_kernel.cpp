@@ -36,7 +36,7 @@ constexpr int ROBOT_SIGNALS = 9, CONTROLLER_SIGNALS = 5;  // the columns of Robo
 // The scenario as the blocks hold it (mirrored by wavebed/native/kernel.py's KernelConfig).
 struct KernelConfig {
   int32_t n, architecture, substeps, gravity;
-  int32_t robot_loss, controller_loss, limited, push_active;
+  int32_t robot_loss, controller_loss, limited, push_active, follows_reference;
   int64_t push_first, push_last, watchdog_ticks, divergence_every;
   double dt, h, damping, b, root, d1, d2, forearm, upper_arm, divergence_limit;
   const double *K1, *K2, *qd, *inv_gain, *xc0, *q0, *v0, *limit, *push;
@@ -275,7 +275,8 @@ void wb_kernel_free(void* kernel) { delete static_cast<Kernel*>(kernel); }
 
 // Ticks first … first + count − 1. up/down: the release ticks of each tick's send,
 // CSR (send i's copies are releases[offsets[i] … offsets[i+1] − 1]). cols: the 9 robot,
-// 5 controller and 2 send-tick columns of the segment (row i = tick first + i).
+// 5 controller (6 following a reference: q_d, filled in by the caller) and 2 send-tick
+// columns of the segment (row i = tick first + i).
 // Returns the rows written: count, or fewer when |q| diverged (the last row included).
 int64_t wb_kernel_run(void* handle, int64_t first, int64_t count, const int64_t* up_offsets,
                       const int64_t* up_releases, const int64_t* down_offsets,
@@ -283,7 +284,10 @@ int64_t wb_kernel_run(void* handle, int64_t first, int64_t count, const int64_t*
   Kernel& k = *static_cast<Kernel*>(handle);
   double** robot = cols;
   double** controller = cols + wavebed::ROBOT_SIGNALS;
-  double** used = controller + wavebed::CONTROLLER_SIGNALS;
+  // following q_d(t) (ReferenceFeed), the controller's sixth column holds each tick's q_d:
+  // the set point of that tick, and its logged signal
+  const int32_t follows = k.c.follows_reference;
+  double** used = controller + wavebed::CONTROLLER_SIGNALS + follows;
   *diverged = 0;
   for (int64_t i = 0; i < count; ++i) {
     const int64_t tick = first + i;
@@ -294,6 +298,8 @@ int64_t wb_kernel_run(void* handle, int64_t first, int64_t count, const int64_t*
     for (int64_t j = up_offsets[i]; j < up_offsets[i + 1]; ++j)
       k.uplink.push(up_releases[j], tick, k.sent_up);
     const wavebed::Sample up = k.uplink.take(tick);
+    if (follows) std::memcpy(k.qd.data(), controller[wavebed::CONTROLLER_SIGNALS] + i * k.c.n,
+                             8 * k.c.n);  // controller.set_qd(q_d(k·dt)), then its step
     k.controller_step(up, controller, i);
     for (int64_t j = down_offsets[i]; j < down_offsets[i + 1]; ++j)
       k.downlink.push(down_releases[j], tick, k.z2);
