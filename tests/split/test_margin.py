@@ -10,7 +10,8 @@ import pytest
 from netem.delay import scenario_delay
 from netem.release import ReleaseSchedule
 from tests.split.helpers import ROOT
-from wavebed.cli.parser import build_parser, node_options
+from wavebed.cli.node_args import node_options
+from wavebed.cli.parser import build_parser
 from wavebed.core.scenario_load import load_scenario
 from wavebed.split.margin import MARGIN_CAP_S, default_margin, margin_rule
 

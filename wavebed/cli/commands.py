@@ -19,7 +19,8 @@ from pathlib import Path
 from wavebed.cli import checks, exits, logs
 from wavebed.cli import realtime as realtime_cli
 from wavebed.cli.checks import BadOption
-from wavebed.cli.parser import NODE_HELP, build_parser, node_options
+from wavebed.cli.node_args import NODE_HELP, node_options
+from wavebed.cli.parser import build_parser
 from wavebed.core.scenario import Scenario
 from wavebed.core.schema import ScenarioError
 from wavebed.split.halves import OutInUse

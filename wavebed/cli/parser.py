@@ -10,12 +10,10 @@ import argparse
 from pathlib import Path
 
 from wavebed import __version__
-from wavebed.cli import checks, exits, logs
+from wavebed.cli import checks, exits, logs, node_args
 from wavebed.cli import realtime as realtime_cli
 from wavebed.cli.checks import OneLineParser
 from wavebed.core.run import ENGINES
-from wavebed.core.scenario import Scenario
-from wavebed.split.session import DEFAULT_ENDPOINT, DEFAULT_ENDPOINTS, TRANSPORTS
 
 EPILOG = """\
 examples:
@@ -71,11 +69,11 @@ def build_parser() -> argparse.ArgumentParser:
         "files as `sim` plus each process's log.",
     )
     _scenario_args(run)
-    _node_args(run, endpoints=False)
-    for role, text in NODE_HELP.items():
+    _node_command(run, endpoints=False)
+    for role, text in node_args.NODE_HELP.items():
         node = sub.add_parser(role, help=text, description=text)
         _scenario_args(node)
-        _node_args(node, endpoints=True)
+        _node_command(node, endpoints=True)
     check = sub.add_parser(
         "check",
         help="evaluate the theorems' conditions for a scenario",
@@ -159,13 +157,6 @@ def _export_parser(sub) -> None:
     export.add_argument("--out", type=Path, help="folder for the exported file (default: DIR)")
 
 
-NODE_HELP = {
-    "robot": "run the robot side alone (connects to the netem proxy)",
-    "controller": "run the controller side alone (connects to the netem proxy)",
-    "netem": "run the netem proxy alone (robot and controller connect to it)",
-}
-
-
 def _rerun_arg(parser: argparse.ArgumentParser, saved: str) -> None:
     from wavebed.recording import parse_sink
 
@@ -187,166 +178,6 @@ def _rerun_arg(parser: argparse.ArgumentParser, saved: str) -> None:
     )
 
 
-def _node_args(parser: argparse.ArgumentParser, endpoints: bool) -> None:
+def _node_command(parser: argparse.ArgumentParser, endpoints: bool) -> None:
     _rerun_arg(parser, "OUT/run.rrd; a node alone: OUT/<role>.rrd")
-    parser.add_argument(
-        "--mode",
-        choices=("virtual", "realtime"),
-        default="virtual",
-        help="virtual: deterministic, as fast as possible (default); realtime: 1 tick per dt "
-        "of wall clock",
-    )
-    parser.add_argument(
-        "--run",
-        type=checks.run_name,
-        help="run name shared by the three processes (default: "
-        + (
-            "the scenario name; give the same --run to all three"
-            if endpoints
-            else "NAME-PID-TIME: scenario name, process id and start time, unique on this host"
-        )
-        + ")",
-    )
-    parser.add_argument(
-        "--out", type=checks.output_dir, help="result directory (default: results/<scenario name>)"
-    )
-    parser.add_argument(
-        "--transport",
-        choices=TRANSPORTS,
-        default="zenoh",
-        help="how the nodes talk: zenoh (default) or udp (raw datagrams, no discovery: the "
-        "netem proxy listens on udp/HOST:PORT, the sides send there; same frames, seal and "
-        "session rules)",
-    )
-    parser.add_argument(
-        "--zenoh-config",
-        type=checks.existing_file,
-        help="a Zenoh json5 config file applied first (TLS, auth, ACL)",
-    )
-    parser.add_argument(
-        "--key-file",
-        type=Path,
-        help="the run key shared by the three processes (default $XDG_CONFIG_HOME/wavebed/key, "
-        "made on first use, mode 0600; copy it to another host)",
-    )
-    parser.add_argument(
-        "--peer-timeout",
-        type=checks.positive_seconds,
-        default=30.0,
-        help="s to wait for the peers (default 30)",
-    )
-    parser.add_argument("--margin", type=checks.nonnegative_seconds, help=realtime_cli.MARGIN_HELP)
-    realtime_cli.add_realtime_args(parser, "--cpu" if endpoints else "--cpus")
-    parser.add_argument("--quiet", action="store_true", help="no status lines")
-    parser.add_argument(
-        "--force",
-        action="store_true",
-        help="delete the results of another session in --out first (else: refused, exit 2)",
-    )
-    parser.add_argument("--no-figure", action="store_true", help="the merge skips figure.png")
-    if endpoints:
-        parser.add_argument(
-            "--no-merge",
-            action="store_true",
-            help="do not write the merged results when both sides are done (wavebed run merges)",
-        )
-        parser.add_argument(
-            "--listen",
-            action="append",
-            default=[],
-            type=checks.endpoint,
-            help=f"endpoint to listen on (netem default {DEFAULT_ENDPOINT}; "
-            f"{DEFAULT_ENDPOINTS['udp']} with --transport udp; a side over UDP: any free port)",
-        )
-        parser.add_argument(  # set by `wavebed run` for its children only
-            "--joint-names", type=checks.joint_names, help=argparse.SUPPRESS
-        )
-        parser.add_argument(
-            "--connect",
-            action="append",
-            default=[],
-            type=checks.endpoint,
-            help=f"endpoint to connect to (robot/controller default {DEFAULT_ENDPOINT}; "
-            f"{DEFAULT_ENDPOINTS['udp']} with --transport udp)",
-        )
-        parser.add_argument(
-            "--router",
-            type=checks.endpoint,
-            metavar="ENDPOINT",
-            help="talk only to the `wavebed router` (or zenohd) at ENDPOINT, as a Zenoh "
-            "client, e.g. tcp/10.0.0.5:7447 (instead of --listen/--connect; DESIGN §9)",
-        )
-        parser.add_argument(
-            "--clock-offset-ms",
-            type=float,
-            default=0.0,
-            metavar="MS",
-            help="TEST OPTION (robot/controller): run this side's clock MS ms ahead of the "
-            "real one (negative: behind), to see the clock-offset measurement and late "
-            "packets (DESIGN §9)",
-        )
-        parser.add_argument(
-            "--clock-drift-ppm",
-            type=float,
-            default=0.0,
-            metavar="PPM",
-            help="TEST OPTION (robot/controller): from tick 0 on, this side's clock gains PPM "
-            "µs a second in the stamps of its run-time clock exchange (not its ticks), to "
-            "see the measurement follow a drift (DESIGN §9)",
-        )
-
-
-def node_options(args: argparse.Namespace, scenario: Scenario, out: Path, default_run: str):
-    from wavebed.split.margin import default_margin
-    from wavebed.split.session import NodeOptions
-
-    listen = tuple(getattr(args, "listen", ()) or ())
-    connect = tuple(getattr(args, "connect", ()) or ())
-    router = getattr(args, "router", None)
-    if router and (listen or connect):
-        raise checks.BadOption("--router: give it instead of --listen/--connect, not with them")
-    if router and args.transport == "udp":
-        raise checks.BadOption("--router: a Zenoh router; it does not carry --transport udp")
-    if router:
-        connect = (router,)
-    default_endpoint = DEFAULT_ENDPOINTS[args.transport]
-    if args.command == "netem" and not listen and not router:
-        listen = (default_endpoint,)
-    if args.command in ("robot", "controller") and not connect:
-        connect = (default_endpoint,)
-    if args.transport == "udp" and args.zenoh_config:
-        raise checks.BadOption("--zenoh-config: has no effect with --transport udp")
-    return NodeOptions(
-        mode=args.mode,
-        run=args.run or default_run,
-        listen=listen,
-        connect=connect,
-        zenoh_config=args.zenoh_config,
-        zenoh_mode="client" if router else "peer",
-        clock_offset=_clock_offset(args, "clock_offset_ms") / 1e3,
-        clock_drift=_clock_offset(args, "clock_drift_ppm") / 1e6,
-        key_file=args.key_file,
-        out=out,
-        peer_timeout=args.peer_timeout,
-        margin=default_margin(scenario) if args.margin is None else args.margin,
-        status=not args.quiet,
-        merge=not getattr(args, "no_merge", False),
-        figure=not args.no_figure,
-        rerun=args.rerun,
-        rerun_every=args.rerun_every,
-        realtime=realtime_cli.realtime_options(args),
-        transport=args.transport,
-        joint_names=tuple(getattr(args, "joint_names", None) or ()),
-    )
-
-
-def _clock_offset(args: argparse.Namespace, name: str) -> float:
-    """``--clock-offset-ms`` or ``--clock-drift-ppm`` (``name``); the proxy's clock is
-    the reference, so sides only."""
-    value = getattr(args, name, 0.0) or 0.0
-    option = "--" + name.replace("_", "-")
-    if value and args.command == "netem":
-        raise checks.BadOption(f"{option}: a test option of robot and controller only")
-    if value and args.mode != "realtime":
-        raise checks.BadOption(f"{option}: only real time has clocks (--mode realtime)")
-    return value
+    node_args.add_node_args(parser, endpoints)
