@@ -43,6 +43,7 @@ from realtime_vs_rtcheck import ROOT, live_run, ratio, read_run, say_run, signal
 TARGETS = {"docker_over_host_p99": 1.5, "packets_late": 0}
 NODES = ("robot", "controller", "netem")
 SAME = "host_with_docker_options"  # the host run with the compose nodes' options
+HELD_BACK_US = 500.0  # a run whose node p99 exceeds this had a loop held back (its budget)
 
 
 def docker_run(args, work: Path, label: str, reference: dict, rerun: bool) -> dict:
@@ -81,6 +82,7 @@ def summarise(rounds: list[dict[str, dict]]) -> dict[str, Any]:
     summary: dict[str, Any] = {}
     host_p99 = median(r["host"]["node_lateness_p99_us"] for r in rounds)
     same_p99 = median(r[SAME]["node_lateness_p99_us"] for r in rounds)
+    same_misses = sum(r[SAME]["deadline_misses"] for r in rounds)
     for kind in rounds[0]:
         runs = [r[kind] for r in rounds]
         p99 = median(r["node_lateness_p99_us"] for r in runs)
@@ -95,6 +97,10 @@ def summarise(rounds: list[dict[str, dict]]) -> dict[str, Any]:
             "runs_under_fifo": sum(set(r["scheduling"].values()) == {"SCHED_FIFO"} for r in runs),
             "p99_over_host": ratio(p99, host_p99),
             "p99_over_host_same_options": ratio(p99, same_p99),
+            # the tail: all rounds' misses over the same-options host's (counted as 1 if 0)
+            "misses_over_host_same_options": sum(r["deadline_misses"] for r in runs)
+            / max(same_misses, 1),
+            "runs_held_back": sum(r["node_lateness_p99_us"] > HELD_BACK_US for r in runs),
         }
         if kind.startswith("docker"):
             over = summary[kind]["p99_over_host_same_options"] or 0

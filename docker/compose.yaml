@@ -22,7 +22,8 @@
 # WAVEBED_RT_ROBOT_US, WAVEBED_RT_CONTROLLER_US and WAVEBED_RT_NETEM_US µs in
 # every WAVEBED_RT_PERIOD_US (20 ms): docker/run.sh sets them, 5 : 4 : 5 of what
 # is left (docker/rt-budget.sh; WAVEBED_RT_RUNTIME_US: one value for all three
-# instead; and the Docker daemon's share,
+# instead, or all three of WAVEBED_RT_ROBOT_US, WAVEBED_RT_CONTROLLER_US and
+# WAVEBED_RT_NETEM_US given: yours, per node; and the Docker daemon's share,
 # if that is 0: the `dockerd --cpu-rt-runtime` of the running daemon); without
 # it (0) the nodes run at normal priority and print their fallback line. Only
 # the nodes' loops draw on it (--rt-scope loop: their other threads at normal
@@ -43,8 +44,9 @@
 # run.sh passes yours; unset: the owner of the secrets), WAVEBED_IMAGE (the
 # image of every service, default wavebed:latest, as docker/build.sh tags it;
 # IMAGE=... docker/build.sh builds another tag), WAVEBED_RT_ROBOT_US,
-# WAVEBED_RT_CONTROLLER_US, WAVEBED_RT_NETEM_US (run.sh: from WAVEBED_RT_RUNTIME_US
-# or rt-budget.sh) and WAVEBED_RT_PERIOD_US (above; default 0: no real-time budget),
+# WAVEBED_RT_CONTROLLER_US, WAVEBED_RT_NETEM_US (run.sh: yours if you give all
+# three, else from WAVEBED_RT_RUNTIME_US or rt-budget.sh) and WAVEBED_RT_PERIOD_US
+# (above; default 0: no real-time budget),
 # COMPOSE_PROJECT_NAME (run.sh: wavebed).
 # Written in the compose file format 3.8, which docker-compose 1.29 and
 # `docker compose` both accept.

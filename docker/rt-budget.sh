@@ -6,6 +6,8 @@
 #
 #   rt-budget.sh             the shares of what the machine has left
 #   rt-budget.sh PROXY_US    the shares that go with a proxy already given PROXY_US
+#   rt-budget.sh --fill      only give Docker's cgroup its share (below), print nothing:
+#                            for budgets of your own (run.sh)
 #
 # Where the kernel rations SCHED_FIFO time by cgroup (cgroup v1 with
 # CONFIG_RT_GROUP_SCHED), a container gets none unless its cgroup has a
@@ -29,6 +31,8 @@ parent="${DOCKER_CPU_CGROUP:-/sys/fs/cgroup/cpu/docker}"
 period="${WAVEBED_RT_PERIOD_US:-20000}"
 weights=(5 4 5)  # robot, controller, netem
 sum=$((weights[0] + weights[1] + weights[2]))
+fill_only=0
+[[ "${1:-}" == "--fill" ]] && fill_only=1 && shift
 if [[ $# -gt 0 ]]; then  # the proxy's share is given: the others in proportion
     echo "$(($1 * weights[0] / weights[2])) $(($1 * weights[1] / weights[2])) $1"
     exit 0
@@ -36,7 +40,7 @@ fi
 used=0
 log() { echo "rt-budget: $*" >&2; }
 if [[ ! -f "$parent/cpu.rt_runtime_us" ]]; then
-    echo 0 0 0  # no real-time group scheduling here: nothing to ration (cgroup v2, or not built in)
+    ((fill_only)) || echo 0 0 0  # no real-time group scheduling here: nothing to ration (cgroup v2, or not built in)
     exit 0
 fi
 root="$(dirname "$parent")"
@@ -53,6 +57,7 @@ if [[ "$total" == 0 && -w "$parent/cpu.rt_runtime_us" ]]; then
         total=0
     fi
 fi
+((fill_only)) && exit 0
 for child in "$parent"/*/; do  # what the running containers hold, per second
     [[ -f "$child/cpu.rt_runtime_us" ]] || continue
     share="$(cat "$child/cpu.rt_runtime_us")"

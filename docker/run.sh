@@ -60,8 +60,18 @@ fi
 "$HERE/make-secrets.sh"
 # each node's real-time budget, where cgroups ration it (docker/rt-budget.sh)
 export WAVEBED_RT_PERIOD_US="${WAVEBED_RT_PERIOD_US:-20000}"
+budgets=()
 if [[ -n "${WAVEBED_RT_RUNTIME_US:-}" ]]; then  # yours, for every node
     budgets=("$WAVEBED_RT_RUNTIME_US" "$WAVEBED_RT_RUNTIME_US" "$WAVEBED_RT_RUNTIME_US")
+elif [[ -n "${WAVEBED_RT_ROBOT_US:-}${WAVEBED_RT_CONTROLLER_US:-}${WAVEBED_RT_NETEM_US:-}" ]]; then
+    for var in WAVEBED_RT_ROBOT_US WAVEBED_RT_CONTROLLER_US WAVEBED_RT_NETEM_US; do
+        [[ "${!var:-}" =~ ^[0-9]+$ ]] || { log "$var: give all three node budgets, in µs (0: none)"; exit 2; }
+    done  # yours, per node
+    budgets=("$WAVEBED_RT_ROBOT_US" "$WAVEBED_RT_CONTROLLER_US" "$WAVEBED_RT_NETEM_US")
+fi
+if ((${#budgets[@]})); then  # Docker's cgroup must still have a share to hand out
+    "$HERE/rt-budget.sh" --fill
+    log "real-time budget per $WAVEBED_RT_PERIOD_US µs, yours: robot ${budgets[0]}, controller ${budgets[1]}, netem ${budgets[2]} µs"
 else
     started="$("${COMPOSE[@]}" ps -q netem 2>/dev/null || true)"
     if [[ -n "$started" ]]; then  # a proxy started before (by hand): keep its budget, or

@@ -96,6 +96,61 @@ def test_the_budget_shares_what_no_container_holds_5_4_5_and_fills_dockers_share
     assert sh(str(DOCKER / "rt-budget.sh"), env=env).stdout.split() == ["0", "0", "0"]
 
 
+def test_fill_only_gives_dockers_cgroup_its_share_and_prints_nothing(tmp_path):
+    """`rt-budget.sh --fill` (run.sh, for budgets of the user's own): Docker's
+    group, at 0, gets what the root group allows less what another group holds."""
+    root = tmp_path / "cpu"
+    docker, elsewhere = root / "docker", root / "system.slice"
+    docker.mkdir(parents=True)
+    elsewhere.mkdir()
+    (root / "cpu.rt_runtime_us").write_text("950000\n")
+    (docker / "cpu.rt_runtime_us").write_text("0\n")
+    (docker / "cpu.rt_period_us").write_text("1000000\n")
+    (elsewhere / "cpu.rt_runtime_us").write_text("50000\n")
+    env = {**os.environ, "DOCKER_CPU_CGROUP": str(docker)}
+    done = sh(str(DOCKER / "rt-budget.sh"), "--fill", env=env)
+    assert done.stdout == ""
+    assert (docker / "cpu.rt_runtime_us").read_text().strip() == "900000"
+    env["DOCKER_CPU_CGROUP"] = str(tmp_path / "nowhere")  # nothing rationed: nothing to do
+    assert sh(str(DOCKER / "rt-budget.sh"), "--fill", env=env).stdout == ""
+
+
+def test_run_sh_refuses_an_incomplete_set_of_node_budgets_before_anything_starts(project):
+    project.variables |= {"WAVEBED_RT_ROBOT_US": "6000", "WAVEBED_RT_NETEM_US": "x"}
+    done = project.run(timeout=60)
+    assert done.returncode == 2
+    want = "run: WAVEBED_RT_CONTROLLER_US: give all three node budgets, in µs (0: none)"
+    assert done.stderr.strip().splitlines()[-1] == want
+    label = f"label=com.docker.compose.project={project.name}"
+    assert sh("docker", "ps", "-aq", "--filter", label).stdout.strip() == ""
+
+
+@pytest.mark.skipif(not RT_CGROUP.exists(), reason="the kernel does not ration FIFO by cgroup")
+def test_run_sh_gives_each_node_the_budget_the_user_names(project):
+    """All three WAVEBED_RT_*_US given: the containers run with exactly those
+    (read off the running containers) and say SCHED_FIFO."""
+    budgets = {"robot": 6100, "controller": 5300, "netem": 6200}
+    project.variables |= {f"WAVEBED_RT_{r.upper()}_US": str(us) for r, us in budgets.items()}
+    project.variables |= {"RERUN": "off", "WAVEBED_ARGS": "--set t_end=4"}
+    proc = project.start_run()
+    seen: dict[str, int] = {}
+    deadline = time.monotonic() + 120
+    while len(seen) < 3 and time.monotonic() < deadline and proc.poll() is None:
+        for role in NODES:
+            ids = project.compose("ps", "-q", role, check=False).stdout.split()
+            if ids and role not in seen:
+                inspect = sh("docker", "inspect", "-f", "{{.HostConfig.CpuRealtimeRuntime}}", *ids)
+                seen[role] = int(inspect.stdout.split()[0])
+        time.sleep(0.2)
+    output, _ = proc.communicate(timeout=180)
+    assert proc.returncode == 0, output[-3000:]
+    assert seen == budgets
+    want = "real-time budget per 20000 µs, yours: robot 6100, controller 5300, netem 6200 µs"
+    assert want in output
+    for role in NODES:
+        assert load_json(project.out / f"{role}.json")["scheduling"]["policy"] == "SCHED_FIFO"
+
+
 def test_a_node_container_gets_fifo_and_locked_memory_as_the_caller(image):
     """as-caller drops root at once, keeping only CAP_SYS_NICE and CAP_IPC_LOCK:
     the node's own fallback line must not appear, and it must not be root."""
