@@ -330,9 +330,9 @@ def docker_realtime(r: dict) -> list[Figure]:
             out.append(fig(name, same, "ratio", bound))
             bound = None  # the target is the same options' ratio
         out.append(fig(f"median p99 {kind} / host, {label}", s["p99_over_host"], "ratio", bound))
-        misses = s.get("misses_over_host_same_options")  # (not in results before 2026-12-24)
-        if "runs_held_back" in s:
+        if "runs_held_back" in s:  # (absent from results before 2026-12-23 21:47)
             name = f"deadline misses, all runs, {kind} / host with the same options, {label}"
+            misses = s["misses_over_host_same_options"]
             out.append(fig(name, misses, "ratio", f"<= {target['docker_over_host_p99']:g}"))
             name = f"runs with a node p99 over 0.5 ms (held back by its budget), {label}"
             out.append(fig(name, s["runs_held_back"], "", "== 0"))
