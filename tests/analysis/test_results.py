@@ -99,3 +99,24 @@ def test_human_summary_rounds_max_abs_q_to_four_significant_digits(run_scenario)
     assert line.endswith(f"max |q| = {summary['max_abs_q']:.4g} rad")
     none = human_summary({**summary, "max_abs_q": None})
     assert "max |q| = n/a" in none and "n/a rad" not in none
+
+
+def test_a_run_interrupted_before_its_first_tick_writes_its_summary_and_no_figure(
+    tmp_path, scenarios_dir, monkeypatch
+):
+    # Found by Ctrl-C within the first ~50 ms of `wavebed sim`: the figure of no
+    # signals raised KeyError and the command ended with a traceback and exit 1.
+    from wavebed import api
+    from wavebed.core.playout import PlayoutBuffer
+
+    def interrupted(self, tick):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(PlayoutBuffer, "take", interrupted)  # the loop's first call
+    scenario = load_scenario(scenarios_dir / "paper_fig9.toml")
+    raw = api.simulate(scenario, journal=tmp_path / "journal", engine="python")
+    result = api.finish(raw, tmp_path, figure=True)
+    assert result.summary["ended_by"] == "interrupted" and result.summary["steps"] == 0
+    assert json.loads((tmp_path / "summary.json").read_text())["steps"] == 0
+    assert not (tmp_path / "figure.png").exists()
+    assert "interrupted at t = 0.000 s" in human_summary(result.summary)

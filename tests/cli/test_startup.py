@@ -1,5 +1,5 @@
 """`wavebed run` start-up mechanisms (DESIGN §5 "Start-up"): phase marks, and the
-controller and the proxy resolving the scenario without loading the robot model."""
+nodes forked from the launcher after its imports, so they import no library again."""
 
 from __future__ import annotations
 
@@ -33,13 +33,15 @@ def traced_run(tmp_path_factory):
     return out / "run", log
 
 
-def test_the_controller_and_the_proxy_import_no_pinocchio(traced_run):
+def test_the_nodes_import_neither_numpy_nor_pinocchio_of_their_own(traced_run):
+    # Python's import trace (one line per module imported, on stderr = the node's
+    # log) shows what each forked node imported after the fork: the launcher had
+    # numpy and the robot model loaded before it forked them.
     out, _ = traced_run
-    imported = {
-        r: " pinocchio\n" in (out / f"{r}.log").read_text()
-        for r in ("robot", "controller", "netem")
-    }
-    assert imported == {"robot": True, "controller": False, "netem": False}
+    traces = {r: (out / f"{r}.log").read_text() for r in ("robot", "controller", "netem")}
+    assert all("import time:" in trace for trace in traces.values())  # the trace is on
+    imported = {r: [m for m in (" numpy\n", " pinocchio\n") if m in t] for r, t in traces.items()}
+    assert imported == {"robot": [], "controller": [], "netem": []}
 
 
 def test_every_process_marks_its_phases_in_order(traced_run):

@@ -117,8 +117,9 @@ def write_streamed(
 
 
 def _finish(out: Path, raw: RawRun, figure_sig: dict | None, summary: dict[str, Any]) -> None:
-    """figure.png (when asked for) and summary.json, the last file of a run."""
-    if figure_sig is not None:
+    """figure.png (when asked for, and a tick was run) and summary.json, the last file
+    of a run. A run stopped before its first chunk was streamed has no signals to draw."""
+    if figure_sig:
         from wavebed.analysis.figure import paper_figure
 
         atomic_write(out / "figure.png", paper_figure(raw.resolved, figure_sig, summary))

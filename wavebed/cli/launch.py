@@ -1,12 +1,12 @@
 """``wavebed run``: three processes, one result directory.
 
-``run_split`` starts the three as child processes on a
-free loopback port, watches every child, and merges their parts into the
-same files as ``wavebed sim`` (``summary.json``, ``signals.npz``,
-``figure.png``), plus each process's ``<role>.log``. The first child to
-fail ends the run at once: the others are stopped (they write what they
-have) and the failed child's last lines go to stderr. Ctrl-C or SIGTERM
-reach every child; none is left behind.
+``run_split`` starts the three as forks of itself where it may
+(:mod:`wavebed.cli.forked`) on a free loopback port, watches every child,
+and merges their parts into the same files as ``wavebed sim``
+(``summary.json``, ``signals.npz``, ``figure.png``), plus each process's
+``<role>.log``. The first child to fail ends the run at once: the others
+are stopped (they write what they have) and the failed child's last lines
+go to stderr. Ctrl-C or SIGTERM reach every child; none is left behind.
 
 Exit codes: 0 a complete run (whatever its status), 1 an error or a lost
 peer, 2 bad input (a child's 2 is passed on), 130 interrupted.
@@ -19,7 +19,6 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -28,6 +27,7 @@ from typing import IO
 
 from wavebed import recording
 from wavebed.cli import logs
+from wavebed.cli.forked import Process, start_node
 from wavebed.cli.single_node import EXIT_CODE
 from wavebed.core.run import EndedBy
 from wavebed.core.scenario import Scenario
@@ -73,7 +73,7 @@ def run_split(
     try:
         for role, cmd in _child_commands(scenario_path, overrides, options, cpus).items():
             log = open(out / f"{role}.log", "w")  # noqa: SIM115 (closed with the child)
-            children[role] = Child(subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), log)
+            children[role] = Child(start_node(cmd, log), log)
         mark_phase("run", "launched")
         if options.figure and options.mode == "virtual":
             _warm_figure()
@@ -111,7 +111,7 @@ def _warm_figure() -> None:
 class Child:
     """A child process of ``wavebed run`` and the log its output goes to."""
 
-    proc: subprocess.Popen
+    proc: Process
     log: IO[str]
 
 
@@ -121,7 +121,8 @@ def _child_commands(
     options: NodeOptions,
     cpus: dict[str, int] | None = None,
 ) -> dict[str, list[str]]:
-    """The three nodes' command lines: one loopback endpoint, no merging of their own."""
+    """The three nodes' command lines after ``wavebed``: one loopback endpoint, no
+    merging of their own (what ``python -m wavebed.cli`` would be given)."""
     out = options.out
     if options.transport == "udp":
         endpoint = f"udp/127.0.0.1:{free_port('udp')}"
@@ -148,7 +149,7 @@ def _child_commands(
     sinks = recording.child_sinks(options.rerun, out)
     commands = {}
     for role, extra in roles.items():
-        cmd = [sys.executable, "-m", "wavebed.cli", role, *common, *extra, *logs.passed_on()]
+        cmd = [role, *common, *extra, *logs.passed_on()]
         cmd += ["--no-merge", "--rerun", sinks[role], "--rerun-every", str(options.rerun_every)]
         if cpus:
             cmd += ["--cpu", str(cpus[role])]

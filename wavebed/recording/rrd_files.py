@@ -25,9 +25,9 @@ def child_sinks(sink: str, out: Path) -> dict[str, str]:
             (out / f"{part}.rrd").unlink(missing_ok=True)
         return {role: f"save={out / f'{role}.rrd'}" for role in PARTS[:3]}
     if kind == "spawn":  # one viewer for the three
-        from wavebed.recording.sinks import spawn
+        from wavebed.recording.sinks import spawn_apart
 
-        spawn()
+        spawn_apart()
         return dict.fromkeys(PARTS[:3], "connect")
     return dict.fromkeys(PARTS[:3], sink)
 

@@ -134,6 +134,16 @@ def spawn(rec: rr.RecordingStream | None = None) -> None:
     rr.spawn(connect=rec is not None, recording=rec, executable_path=viewer_path())
 
 
+def spawn_apart() -> None:
+    """Start the viewer (or find the one running) from a helper interpreter: this one
+    then never imports rerun-sdk, whose import starts threads, so ``wavebed run``
+    may still fork its nodes (:mod:`wavebed.cli.forked`)."""
+    import subprocess
+
+    code = "from wavebed.recording.sinks import spawn; spawn()"
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
 def send_scalars(rec, ticks: np.ndarray, dt: float, columns: dict[str, np.ndarray]) -> None:
     """Scalar series sharing the ticks ``ticks``, one record batch, one chunk per entity."""
     import pyarrow as pa
