@@ -128,10 +128,15 @@ def open_stream(sink: str, run: str, default_path: Path) -> rr.RecordingStream |
 
 
 def spawn(rec: rr.RecordingStream | None = None) -> None:
-    """Start this interpreter's viewer (or use the one running); ``rec``: stream to it."""
+    """Start this interpreter's viewer (or use the one running); ``rec``: stream to it.
+
+    Without ``rec`` a recording of no use is handed to ``rr.spawn``: it ignores
+    the call when no recording is enabled (found: ``wavebed run --rerun spawn``
+    started no viewer, and its nodes refused to start)."""
     import rerun as rr
 
-    rr.spawn(connect=rec is not None, recording=rec, executable_path=viewer_path())
+    enabled = rec if rec is not None else rr.RecordingStream(APP_ID)
+    rr.spawn(connect=rec is not None, recording=enabled, executable_path=viewer_path())
 
 
 def spawn_apart() -> None:
@@ -141,7 +146,8 @@ def spawn_apart() -> None:
     import subprocess
 
     code = "from wavebed.recording.sinks import spawn; spawn()"
-    subprocess.run([sys.executable, "-c", code], check=True)
+    quiet = subprocess.DEVNULL  # the viewer's own log lines would fill the run's terminal
+    subprocess.run([sys.executable, "-c", code], check=True, stdout=quiet, stderr=quiet)
 
 
 def send_scalars(rec, ticks: np.ndarray, dt: float, columns: dict[str, np.ndarray]) -> None:
