@@ -21,13 +21,14 @@ moment this script starts the command:
 
 - ``cli``: the `wavebed run` interpreter, its imports, the scenario loaded and
   checked (the robot model too), until it starts the three nodes;
-- ``nodes``: from there until the last node has its transport open
-  (interpreter, imports, scenario checks, robot model, Zenoh session or socket);
+- ``nodes``: from there until the last node has its transport open (forked
+  from `wavebed run`, so no interpreter nor imports of their own: what they
+  parse and check, their Zenoh session or socket);
 - ``join``: until the proxy has sent START to both sides;
 - ``simulation``: the sides' own loop time (the longer of the two; their
   reports' ``wall_time_s``): the compute, not start-up;
 - ``finish``: from the end of the sides' loops until every node has exited
-  (parts saved, the proxy's last forwarding, interpreter exit);
+  (parts saved, the proxy's last forwarding, the processes' exit);
 - ``merge``: the merge, figure.png included;
 - ``exit``: `wavebed run`'s own exit.
 
