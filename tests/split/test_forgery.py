@@ -107,8 +107,10 @@ def test_forged_modified_replayed_and_foreign_frames_never_reach_the_robot(tmp_p
 def test_forged_frames_on_a_sides_outbox_neither_crash_nor_hang_the_proxy(tmp_path):
     # The frames: send tick 2**62 (OverflowError in the delay model) and an END
     # from nobody; unsealed, under a wrong key, and under the run key from a robot that
-    # is not the session's member.
-    overrides = ("--set", "t_end=10")
+    # is not the session's member. 60 s of virtual time keep the proxy busy ~1 s on a
+    # fast VM: with 10 s it ended after ~150 rounds of attack, with 8 frames of a
+    # kind counted at times (found on a faster VM of the kind).
+    overrides = ("--set", "t_end=60")
     session = Session(tmp_path, "outbox", *overrides)
     proxy_at = session.endpoint
     route = outbox(session.run, "robot")
