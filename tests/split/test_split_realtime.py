@@ -34,3 +34,21 @@ def test_realtime_run_matches_virtual_time_wherever_no_packet_was_late(tmp_path)
     np.testing.assert_allclose(got["q"][:clean], expected["q"][:clean], rtol=0, atol=1e-9)
     # and bit for bit: the same samples at the same ticks give the same floats
     assert got["q"][:clean].tobytes() == expected["q"][:clean].tobytes()
+
+
+def test_each_sides_status_line_counts_its_deadline_misses_so_far(tmp_path):
+    # One line a second in real time; the misses let a user see when a run fell behind
+    # (found while looking for where Docker's few deadline misses fall in a run).
+    args = ("--mode", "realtime", "--out", str(tmp_path), "--set", "t_end=3")
+    done = run_cli("run", str(SCENARIO), *args)
+    assert done.returncode == 0, done.stdout + done.stderr
+    for role in ("robot", "controller"):
+        lines = [
+            line
+            for line in (tmp_path / f"{role}.log").read_text().splitlines()
+            if line.startswith(f"{role} t=")
+        ]
+        assert [line.split()[1:3] for line in lines[:2]] == [["t=", "1.00"], ["t=", "2.00"]]
+        misses = [int(line.rsplit("misses ", 1)[1]) for line in lines]
+        report = json.loads((tmp_path / f"{role}.json").read_text())["timing"]
+        assert misses == sorted(misses) and misses[-1] <= report["deadline_misses"], lines

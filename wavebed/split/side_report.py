@@ -94,10 +94,11 @@ def report(node, rows: int, final: bool = True, saved: int = 0) -> dict[str, Any
 
 
 def status_line(node, k: int) -> str:
-    """One line a second in real time: time, the block's status, delay, packets."""
+    """One line a second in real time: time, the block's status, delay, packets, and the
+    deadline misses so far (ticks begun after the next one was due)."""
     dt, send = node.scenario.dt, node.buffer.send_tick
     delay = "n/a" if send < 0 else f"{(k - send) * dt * 1e3:.0f} ms"
     return (
         f"{node.role} t={k * dt:6.2f} s {node.status()} delay in use {delay} "
-        f"rx {node.stats.received} late {node.stats.late}"
+        f"rx {node.stats.received} late {node.stats.late} misses {node.timing.misses}"
     )
