@@ -126,3 +126,17 @@ def test_with_a_thread_running_a_node_is_a_new_interpreter_and_no_fork_is_made(t
         release.set()
         thread.join()
     assert "Cor. 1" in (tmp_path / "node.log").read_text()
+
+
+def test_after_a_zenoh_session_a_node_is_a_new_interpreter(tmp_path):
+    # A Zenoh session leaves its runtime's threads behind after close (measured: 1 task
+    # before, 4 after): a fork would copy their locks, not their threads.
+    body = """
+import zenoh
+zenoh.open(zenoh.Config()).close()
+node = start_node(["check", sys.argv[2]], log)
+print(json.dumps({"forked": isinstance(node, ForkedNode), "code": node.wait(120)}))
+"""
+    result, log, _ = _driver(tmp_path, body)
+    assert result == {"forked": False, "code": 0}
+    assert "Cor. 1" in log

@@ -9,11 +9,12 @@ line it would have been given (``wavebed.cli.commands.main(argv)``), its
 stdout and stderr in its log. DESIGN §5 "Start-up".
 
 A fork is safe only before any thread with locks exists in the launcher:
-:func:`fork_is_safe` says whether one does (a Python thread, or rerun-sdk,
-whose import starts native threads); :meth:`ForkedNode.start` refuses
-otherwise, and :func:`start_node` then starts the node as before, as
-``python -m wavebed.cli ARGV`` (``wavebed run`` called from a program that
-has threads or has imported rerun, a test session). numpy's OpenBLAS pool is
+:func:`fork_is_safe` says whether one does (a Python thread, rerun-sdk,
+whose import starts native threads, or Zenoh, whose sessions leave
+threads); :meth:`ForkedNode.start` refuses otherwise, and
+:func:`start_node` then starts the node as before, as ``python -m
+wavebed.cli ARGV`` (``wavebed run`` called from a program that has threads
+or has imported rerun or Zenoh, a test session). numpy's OpenBLAS pool is
 the one thread allowed: OpenBLAS stops it around ``fork`` itself
 (``pthread_atfork``).
 
@@ -38,7 +39,9 @@ from typing import IO, Protocol
 
 _FORK = multiprocessing.get_context("fork")
 PR_SET_NAME = 15  # <linux/prctl.h>
-THREADED_MODULES = ("rerun", "rerun_bindings")  # their import starts native threads
+# rerun-sdk's import starts 3 native threads; a Zenoh session, once opened, leaves its
+# runtime's threads behind after close (both measured in /proc/self/task)
+THREADED_MODULES = ("rerun", "rerun_bindings", "zenoh")
 
 
 class Process(Protocol):
