@@ -74,6 +74,9 @@ def clean_prefix(split: dict, ticks: int) -> int:
         assert timing["lateness_p99_us"] <= timing["lateness_max_us"]
         assert 0 <= timing["deadline_misses"] <= ticks
         assert 0 < timing["within_0.5ms_fraction"] <= 1
+        # the loop thread's own CPU: some, and less than the one core it runs on
+        assert 0 < timing["loop_cpu_share"] < 1, timing
         if side["first_late_tick"] is not None:
             first_late.append(side["first_late_tick"])
+    assert 0 < split["netem"]["loop"]["loop_cpu_share"] < 1, split["netem"]
     return min(first_late, default=ticks)

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from wavebed.core.run import run_hex, run_id_from_name
+from wavebed.split import wire
 from wavebed.split.wire import (
     HEADER_SIZE,
     UNSTAMPED,
@@ -279,3 +280,14 @@ def test_batch_with_a_broken_header_keeps_the_frames_before_it(tail, reason):
     rejects = RejectCounter()
     assert decode_batch(encode_batch(frames) + tail, RUN, rejects=rejects) == frames
     assert rejects[reason] == 1 and rejects.total == 1
+
+
+@pytest.mark.parametrize("size", [0, 1, 6, wire.SMALL, wire.SMALL + 1, 400])
+def test_all_finite_agrees_with_numpy_for_a_bad_value_anywhere(size):
+    values = np.linspace(-1e300, 1e300, size)
+    assert wire.all_finite(values) and wire.all_finite(values.reshape(1, -1))
+    for bad in (np.nan, np.inf, -np.inf):
+        for where in range(size):
+            spoiled = values.copy()
+            spoiled[where] = bad
+            assert not wire.all_finite(spoiled), (bad, where)

@@ -50,6 +50,7 @@ from wavebed.split.session import (
     say,
     transport_id,
 )
+from wavebed.split.tick_timing import loop_cpu
 from wavebed.split.wire import Channel, Flag, Frame
 
 DELAY_OF = {"robot": "T1", "controller": "T2"}  # the delay a side's output suffers
@@ -142,6 +143,7 @@ class Proxy:
     epoch: float = 0.0
     ended_by: EndedBy = EndedBy.FINISHED
     scheduling: dict[str, Any] | None = None  # real time: what took effect (set by run_node)
+    forwarder: RealtimeForwarder | None = None  # real time, once the session has started
 
     def __post_init__(self) -> None:
         scenario, run = self.scenario, self.options.run
@@ -175,8 +177,9 @@ class Proxy:
         try:
             self.wait_for_sides(subscription)
             if self.options.mode == "realtime":
+                self.forwarder = RealtimeForwarder(self)
                 with no_gc_pauses():
-                    RealtimeForwarder(self).run(subscription)
+                    self.forwarder.run(subscription)
             else:
                 forward_virtual(self, subscription)
         except PeerTimeout:
@@ -294,6 +297,9 @@ class Proxy:
         }
         if self.options.mode == "realtime":
             report |= {"margin_s": self.options.margin, "scheduling": self.scheduling}
+            if self.forwarder is not None:  # its loop's CPU per wake (one a tick)
+                wakes, cpu = self.forwarder.wakes, self.forwarder.loop_cpu_s
+                report["loop"] = loop_cpu(cpu, wakes, self.scenario.dt)
         return report
 
     def save(self) -> dict[str, Any]:

@@ -108,9 +108,10 @@ class ProxyInbox:
         frames = wire.decode_batch(body, self.session, None, self.rejected)
         incoming = Incoming(role, frames=[f for f in frames if self._sane_sample(role, f)])
         for frame in frames:
-            if frame.channel == Channel.CONTROL and frame.flags:  # unflagged: _sane_sample's
+            flagged = int(frame.flags)  # an int test: an IntFlag's truth is a Python call
+            if frame.channel == Channel.CONTROL and flagged:  # unflagged: _sane_sample's
                 self._clock_request(role, frame)
-            elif frame.flags and self._sane_end(role, frame):
+            elif flagged and self._sane_end(role, frame):
                 incoming.end = frame
         return incoming if incoming.frames or incoming.end else None
 
@@ -147,7 +148,7 @@ class ProxyInbox:
             self.rejected.add(reason, int(bad.sum()))
 
     def _sane_sample(self, role: str, frame: Frame) -> bool:
-        if frame.flags:
+        if int(frame.flags):
             return False  # an END or a control frame: _sane_end looks at it
         reason = None
         if frame.channel != OUT_CHANNEL[role]:

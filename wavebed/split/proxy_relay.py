@@ -96,6 +96,9 @@ class RealtimeForwarder:
         self.due: list[tuple[float, int, str, bytes, Direction | None]] = []
         self.order = 0
         self.lost: set[str] = set()
+        self.wakes = 0
+        self.targets = {role: inbox(proxy.options.run, OTHER[role]) for role in ROLES}
+        self.loop_cpu_s: float | None = None  # the loop thread's CPU time, once it ends
 
     def run(self, subscription) -> None:
         """Wake once a tick, half a tick after its start: take what has arrived,
@@ -103,14 +106,25 @@ class RealtimeForwarder:
         receiver's buffer holds it to its release tick either way)."""
         proxy = self.proxy
         dt = proxy.scenario.dt
-        give_up = proxy.epoch + proxy.scenario.t_end + proxy.options.peer_timeout
         for role in ROLES:
             proxy.inbox.last_heard[role] = proxy.epoch  # silence counts from tick 0
         clock = TickClock(proxy.epoch + WAKE_PHASE * dt, dt, spin=0.0)
         loop_scheduling(proxy.options.realtime, raise_by=0)
-        next_beat = time.time()
         wake = max(0, math.ceil(clock.now_tick()))
+        cpu_began = time.thread_time()
+        try:
+            self._wake_loop(subscription, clock, wake)
+        finally:
+            self.loop_cpu_s = time.thread_time() - cpu_began
+
+    def _wake_loop(self, subscription, clock: TickClock, wake: int) -> None:
+        """The wakes of :meth:`run`, until both members have ended or been lost
+        and nothing is held."""
+        proxy, dt = self.proxy, self.proxy.scenario.dt
+        give_up = proxy.epoch + proxy.scenario.t_end + proxy.options.peer_timeout
+        next_beat = time.time()
         while (proxy.inbox.ended | self.lost) != set(ROLES) or self.due:
+            self.wakes += 1
             clock.wait(wake)
             self._take_arrived(subscription)
             now = time.time()
@@ -143,7 +157,7 @@ class RealtimeForwarder:
 
     def _hold(self, incoming: Incoming) -> None:
         proxy, role = self.proxy, incoming.role
-        target = inbox(proxy.options.run, OTHER[role])
+        target = self.targets[role]
         dt, margin, now = proxy.scenario.dt, proxy.options.margin, time.time()
         direction, channel = proxy.directions[role], FORWARD_CHANNEL[role]
         copies: list[tuple[int, bytes]] = [

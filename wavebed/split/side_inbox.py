@@ -50,6 +50,7 @@ from wavebed.split.wire import Channel, Flag, Frame
 
 SKEW_S = 0.05  # real time: s of clock difference between hosts tolerated on send ticks
 CONTROL_FLAGS = Flag.HORIZON | Flag.END_OF_RUN | Flag.HEARTBEAT | Flag.ABORTED
+CONTROL_BITS = int(CONTROL_FLAGS)  # tested as ints: an IntFlag's & builds a new flag (~0.4 µs)
 BLOCK_BYTES = 1024  # a body this long is a virtual-time batch: checked as one numpy block
 
 
@@ -137,11 +138,11 @@ class SideInbox:
         if parts is None:  # a few frames (real time), or not a clean block: frame by frame
             frames = wire.decode_batch(body, self.session, None, self.stats.rejected)
             for frame in frames:
-                if frame.flags & CONTROL_FLAGS:
+                if int(frame.flags) & CONTROL_BITS:
                     self._take_control(frame)
             limit = self._limit(now_tick)
             for frame in frames:
-                if not frame.flags & CONTROL_FLAGS:
+                if not int(frame.flags) & CONTROL_BITS:
                     self._take_sample(frame, tick, limit)
             return
         controls, block = parts
@@ -204,7 +205,7 @@ class SideInbox:
             reason = Reason.CHANNEL
         elif frame.payload.size != self.in_width:
             reason = Reason.LENGTH
-        elif frame.flags:
+        elif int(frame.flags):
             reason = Reason.FLAGS
         elif not 0 <= frame.send_tick <= limit:
             reason = Reason.TICK

@@ -74,12 +74,22 @@ def run_virtual(node, subscription, start: Start) -> None:
 
 
 def run_realtime(node, subscription, start: Start) -> None:
-    """Tick k at epoch + k·dt: drain the inbox, step, publish at once."""
+    """Tick k at epoch + k·dt: drain the inbox, step, publish at once; the loop
+    thread's CPU time goes to the final report (tick_timing.loop_cpu)."""
     dt = node.scenario.dt
     loop_scheduling(node.options.realtime, raise_by=1)
     clock = TickClock(start.epoch, dt, node.options.realtime.spin)
-    check_every = max(1, round(LIVENESS_CHECK_S / dt))
-    second = max(1, round(1.0 / dt))
+    cpu_began = time.thread_time()
+    try:
+        _tick_loop(node, subscription, start, clock)
+    finally:
+        node.timing.loop_cpu_s = time.thread_time() - cpu_began
+
+
+def _tick_loop(node, subscription, start: Start, clock: TickClock) -> None:
+    """The ticks of :func:`run_realtime`, until the side stops or the session ends."""
+    check_every = max(1, round(LIVENESS_CHECK_S / clock.dt))
+    second = max(1, round(1.0 / clock.dt))
     k = 0
     while k < node.stop_at:
         node.timing.add(clock.wait(k))

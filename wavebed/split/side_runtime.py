@@ -75,6 +75,7 @@ class SideNode:
         self.timing = TickTiming(scenario.dt)  # real time: each tick's lateness
         self.checkpoints = Checkpoints(chunks_folder(options.out, role), role)  # off the loop
         route = inbox(options.run, role)
+        self.out_route = outbox(options.run, role)
         self.inbox = SideInbox(
             key, route, self.in_channel, self.buffer, in_width, steps, scenario.dt
         )
@@ -127,7 +128,7 @@ class SideNode:
         """Send the samples of ticks first_tick, first_tick + 1, ... as blocks."""
         assert self.postman is not None and self.session is not None
         room = self.postman.room - wire.HEADER_SIZE  # the proxy puts a horizon in front
-        route = outbox(self.options.run, self.role)
+        route = self.out_route
         bodies = wire_block.encode_block(
             self.out_channel, self.session, first_tick, _rows(outs), room
         )
@@ -177,7 +178,7 @@ class SideNode:
             self.stop_at = min(self.stop_at, self.log.rows)
             # the transport may already be gone; the results still count
             with contextlib.suppress(Exception):
-                postman.send(outbox(self.options.run, self.role), wire.encode(self.end_frame()))
+                postman.send(self.out_route, wire.encode(self.end_frame()))
 
     def save(self, final: bool = True) -> dict[str, Any]:
         """Write ``<role>.npz`` and ``<role>.json`` (wavebed.split.side_report).

@@ -29,6 +29,7 @@ class TickTiming:
         self.counts = [0] * BINS  # a list: one int increment per tick, no numpy call
         self.ticks = self.within = self.misses = 0
         self.worst = -math.inf
+        self.loop_cpu_s: float | None = None  # the loop thread's CPU time (its loop sets it)
         self._scale = 1.0 / math.log(BIN_RATIO)
 
     def add(self, late: float) -> None:
@@ -73,7 +74,17 @@ class TickTiming:
             "lateness_max_us": self.worst * 1e6,
             "within_0.5ms_fraction": self.within / self.ticks,
             "deadline_misses": self.misses,
+            **loop_cpu(self.loop_cpu_s, self.ticks, self.dt),
         }
+
+
+def loop_cpu(cpu_s: float | None, ticks: int, dt: float) -> dict[str, float]:
+    """A loop thread's CPU time (``time.thread_time()`` over its ``ticks``) per
+    tick (µs) and as a share of one core: what the loop draws on a real-time
+    budget (Docker, DESIGN §7), its spin included; {} before it is known."""
+    if cpu_s is None or ticks <= 0:
+        return {}
+    return {"loop_cpu_us_per_tick": cpu_s / ticks * 1e6, "loop_cpu_share": cpu_s / (ticks * dt)}
 
 
 def timing_report(lateness: np.ndarray, dt: float) -> dict[str, Any]:

@@ -53,6 +53,7 @@ is rejected once with that reason.
 from __future__ import annotations
 
 import enum
+import math
 import struct
 from dataclasses import dataclass, field
 
@@ -105,6 +106,18 @@ class Flag(enum.IntFlag):
     ABORTED = 1 << 5
     PEER_LOST = 1 << 6
     CLOCK = 1 << 7
+
+
+SMALL = 32  # values up to which all_finite tests floats one by one
+
+
+def all_finite(values: np.ndarray) -> bool:
+    """Whether no value is NaN or ±inf. A sample's few values one by one in
+    Python floats (~0.25 µs for 6, a numpy reduction costs ~1.2 µs whatever
+    the size); larger arrays with numpy."""
+    if values.size <= SMALL:
+        return all(map(math.isfinite, values.ravel().tolist()))
+    return bool(np.isfinite(values).all())
 
 
 def _readonly_f64(values: object) -> np.ndarray:
@@ -162,7 +175,7 @@ def encode(frame: Frame) -> bytes:
     out-of-range integer field (the sender's bug, caught before the wire)."""
     _check_ranges(frame)
     payload = frame.payload
-    if not np.isfinite(payload).all():
+    if not all_finite(payload):
         raise ValueError("payload is not finite (NaN or inf)")
     header = HEADER.pack(
         MAGIC,
@@ -245,7 +258,7 @@ def _decode_at(
     if expected_channel is not None and channel != expected_channel:
         raise _Skipped(Reason.CHANNEL, f"{Channel(channel).name} != {expected_channel.name}", end)
     payload = np.ndarray((count,), _F64, view, offset + HEADER_SIZE).copy()
-    if not np.isfinite(payload).all():
+    if not all_finite(payload):
         raise _Skipped(Reason.NON_FINITE, "NaN or inf in payload", end)
     payload.setflags(write=False)
     frame = _trusted_frame(_CHANNELS[channel], _flag(flags), session, seq, send, release, payload)
@@ -274,16 +287,15 @@ def _trusted_frame(
 ) -> Frame:
     """A Frame from already-checked parts, skipping __post_init__ (decode's hot path)."""
     frame = object.__new__(Frame)
-    for name, value in (
-        ("channel", channel),
-        ("flags", flags),
-        ("session", session),
-        ("seq", seq),
-        ("send_tick", send),
-        ("release_tick", release),
-        ("payload", payload),
-    ):
-        object.__setattr__(frame, name, value)
+    frame.__dict__.update(  # a frozen dataclass forbids setattr, not its __dict__
+        channel=channel,
+        flags=flags,
+        session=session,
+        seq=seq,
+        send_tick=send,
+        release_tick=release,
+        payload=payload,
+    )
     return frame
 
 

@@ -51,7 +51,7 @@ def encode_block(
     """Samples sent at ticks first_tick, first_tick + 1, ... (one row each),
     seq = send tick, unstamped; split into bodies of at most ``max_bytes``."""
     rows, width = payloads.shape
-    if not np.isfinite(payloads).all():
+    if not wire.all_finite(payloads):
         raise ValueError("payload is not finite (NaN or inf)")
     if rows == 1:  # real time's one sample a tick: the same bytes, a tenth of the cost
         head = wire.HEADER.pack(
