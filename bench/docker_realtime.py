@@ -101,6 +101,11 @@ def summarise(rounds: list[dict[str, dict]]) -> dict[str, Any]:
             "misses_over_host_same_options": sum(r["deadline_misses"] for r in runs)
             / max(same_misses, 1),
             "runs_held_back": sum(r["node_lateness_p99_us"] > HELD_BACK_US for r in runs),
+            # what each loop needed of a core, against its cgroup's real-time budget
+            "median_loop_cpu_share": {
+                role: median(r["loop_cpu_share"][role] or 0.0 for r in runs) for role in NODES
+            },
+            "rt_budget_share": runs[-1]["rt_budget_share"],
         }
         if kind.startswith("docker"):
             over = summary[kind]["p99_over_host_same_options"] or 0
@@ -108,6 +113,10 @@ def summarise(rounds: list[dict[str, dict]]) -> dict[str, Any]:
             clean = summary[kind]["packets_late_all_runs"] == TARGETS["packets_late"]
             summary[kind]["meets_targets"] = close and clean
     return summary
+
+
+def _percent(share: float | None) -> str:
+    return "none" if share is None else f"{100 * share:.0f}%"
 
 
 def main() -> None:
@@ -160,7 +169,12 @@ def main() -> None:
             f"{s['p99_over_host']:.2f}x with its defaults), "
             f"deadline misses median {s['median_deadline_misses']:g}, "
             f"{s['packets_late_all_runs']} late packets, "
-            f"{s['runs_under_fifo']}/{args.runs} runs under SCHED_FIFO"
+            f"{s['runs_under_fifo']}/{args.runs} runs under SCHED_FIFO; loops "
+            + ", ".join(
+                f"{role} {100 * share:.0f}% of a core (budget {_percent(budget)})"
+                for role, share in s["median_loop_cpu_share"].items()
+                for budget in [s["rt_budget_share"].get(role)]
+            )
         )
     print(f"written to {args.out}")
 

@@ -91,6 +91,14 @@ def read_run(out: Path, reference: dict, options: list[str], load: float) -> dic
             for k in COMPARED
         ),
         "scheduling": {r: split[r]["scheduling"]["policy"] for r in (*SIDES, "netem")},
+        # each loop thread's CPU as a share of a core (what a real-time budget must hold)
+        "loop_cpu_share": {
+            **{r: split[r]["timing"].get("loop_cpu_share") for r in SIDES},
+            "netem": split["netem"].get("loop", {}).get("loop_cpu_share"),
+        },
+        "rt_budget_share": {
+            r: split[r]["scheduling"].get("rt_budget_share") for r in (*SIDES, "netem")
+        },
         "margin_s": split["netem"]["margin_s"],
     }
 
@@ -202,9 +210,13 @@ def main() -> None:
 
 def say_run(what: str, run: dict) -> None:
     """One line on stderr for a live run (the other real-time benchmarks call it too)."""
+    loops = " ".join(
+        f"{role} {100 * share:.0f}%" for role, share in run["loop_cpu_share"].items() if share
+    )
     print(
         f"{what}: node p99 {run['node_lateness_p99_us']:.0f} µs, late {run['packets_late']}, "
-        f"= virtual {run['equals_virtual_time']}, load {run['load_average_1min_at_start']:.1f}",
+        f"misses {run['deadline_misses']}, = virtual {run['equals_virtual_time']}, "
+        f"load {run['load_average_1min_at_start']:.1f}, loops {loops or 'n/a'}",
         file=sys.stderr,
         flush=True,
     )

@@ -148,7 +148,33 @@ def test_run_sh_gives_each_node_the_budget_the_user_names(project):
     want = "real-time budget per 20000 µs, yours: robot 6100, controller 5300, netem 6200 µs"
     assert want in output
     for role in NODES:
-        assert load_json(project.out / f"{role}.json")["scheduling"]["policy"] == "SCHED_FIFO"
+        scheduling = load_json(project.out / f"{role}.json")["scheduling"]
+        assert scheduling["policy"] == "SCHED_FIFO"
+        # the node reads its budget from inside its container (wavebed/split/rt_budget.py)
+        assert scheduling["rt_budget_share"] == budgets[role] / 20_000
+
+
+@pytest.mark.skipif(not RT_CGROUP.exists(), reason="the kernel does not ration FIFO by cgroup")
+def test_a_robot_whose_loop_outgrows_its_budget_says_so_with_both_figures(project):
+    """1200 µs per 20 ms (6 % of a core) is less than the robot's loop needs on this
+    machine class (10-30 %): it is held back, and says what it used of which budget."""
+    budgets = {"robot": 1200, "controller": 5300, "netem": 6200}
+    project.variables |= {f"WAVEBED_RT_{r.upper()}_US": str(us) for r, us in budgets.items()}
+    project.variables |= {"RERUN": "off", "WAVEBED_ARGS": "--set t_end=3"}
+    done = project.run(timeout=240)
+    output = done.stdout + done.stderr
+    assert done.returncode == 0, output[-3000:]
+    timing = load_json(project.out / "robot.json")["timing"]
+    assert timing["loop_cpu_share"] > 0.9 * 0.06, timing
+    line = re.search(
+        r"robot: its loop used (\d+) % of a core, nearly all of its real-time budget "
+        r"\(6 % per period\)",
+        output,
+    )
+    assert line is not None, output[-3000:]
+    assert int(line.group(1)) == round(100 * timing["loop_cpu_share"])
+    assert timing["deadline_misses"] > 0  # held back: its ticks started late
+    assert "controller: its loop used" not in output  # 26 % of a core is ample for it
 
 
 def test_a_node_container_gets_fifo_and_locked_memory_as_the_caller(image):

@@ -111,6 +111,7 @@ def _join_and_run(role: str, node, scenario: Scenario, options: NodeOptions, tra
     mark_phase(role, "ran")
     ignore_stops()  # e.g. the SIGINT of `wavebed run` after the proxy's ABORTED ended the run
     report = node.save()
+    _say_if_near_budget(role, report.get("timing", {}), node.scheduling)
     if node.recorder is not None:
         node.recorder.close(node)
     session = hex_id(start.session)
@@ -148,6 +149,16 @@ def merge_after_node(role: str, scenario: Scenario, options: NodeOptions, code: 
     return code
 
 
+def _say_if_near_budget(role: str, loop: dict, scheduling: dict | None) -> None:
+    """Real time: one line if the loop needed most of its cgroup's real-time budget."""
+    from wavebed.split.rt_budget import budget_warning
+
+    budget = (scheduling or {}).get("rt_budget_share")
+    warning = budget_warning(role, loop.get("loop_cpu_share"), budget)
+    if warning is not None:
+        say(warning)
+
+
 def _builder(role: str):
     if role == "robot":
         from robot_side.node import build
@@ -177,6 +188,7 @@ def _run_proxy(
         if recorder is not None:
             recorder.hand_over()  # the last packets, before the log saves and forgets them
         proxy.save()
+        _say_if_near_budget("netem", proxy.report().get("loop", {}), scheduling)
         mark_phase("netem", "saved")
         if recorder is not None:
             recorder.close()

@@ -63,6 +63,7 @@ from pathlib import Path
 from typing import Any
 
 from wavebed.split.clock import SPIN_S
+from wavebed.split.rt_budget import rt_budget_share
 
 POLICIES = ("auto", "off")
 SCOPES = ("process", "loop")
@@ -161,7 +162,8 @@ def loop_scheduling(options: RealtimeOptions, raise_by: int) -> None:
 
 
 def scheduling_state() -> dict[str, Any]:
-    """What this thread has now: policy, priority, memory lock, timer slack, CPUs."""
+    """What this thread has now: policy, priority, memory lock, timer slack, CPUs,
+    and its cgroup's real-time budget (None: none; wavebed.split.rt_budget)."""
     state: dict[str, Any] = {"policy": "unknown", "priority": 0}
     if hasattr(os, "sched_getscheduler"):
         names = {os.SCHED_OTHER: "SCHED_OTHER", os.SCHED_FIFO: "SCHED_FIFO"}
@@ -169,6 +171,7 @@ def scheduling_state() -> dict[str, Any]:
         state["policy"] = names.get(os.sched_getscheduler(0), "other")
         state["priority"] = os.sched_getparam(0).sched_priority
     state["memory_locked_kib"] = _status_kib("VmLck")
+    state["rt_budget_share"] = rt_budget_share()  # cgroup v1's FIFO time per period
     state["timer_slack_ns"] = _prctl(PR_GET_TIMERSLACK)
     if hasattr(os, "sched_getaffinity"):
         state["cpus"] = sorted(os.sched_getaffinity(0))
