@@ -277,3 +277,41 @@ def test_with_rt_scope_loop_the_loop_alone_keeps_fifo_and_every_other_thread_run
         "other": [0, 0],
         "main": [0, 0],
     }
+
+
+END_REALTIME = """
+import json, os, threading, time
+from wavebed.split.realtime import (RealtimeOptions, apply_scheduling, end_realtime,
+                                    loop_scheduling)
+options = RealtimeOptions(priority=20)
+apply_scheduling(options, "probe")
+writer_like = threading.Thread(target=time.sleep, args=(5,), daemon=True)
+writer_like.start()  # like the checkpoint writer: FIFO 20 by inheritance
+def policy(tid):  # proc(5) fields 40 and 41: rt_priority, policy
+    fields = open(f"/proc/self/task/{tid}/stat").read().rsplit(")", 1)[1].split()
+    return [int(fields[37]), int(fields[38])]
+loop_scheduling(options, raise_by=1)
+got = {"loop": policy(os.getpid()), "writer": policy(writer_like.native_id)}
+got["moved"] = end_realtime()
+got.update(after=policy(os.getpid()), writer_after=policy(writer_like.native_id))
+print(json.dumps(got))
+"""
+
+
+@ROOT_ONLY
+def test_when_a_sides_loop_ends_every_thread_of_it_runs_normal_again():
+    """The final save and the merge at normal priority: at FIFO 21 the two sides' saves
+    held the proxy off both cores, forwarding the last packets up to 16 ms late
+    (side_loops.run_realtime calls end_realtime). [priority, policy] per thread."""
+    done = subprocess.run(
+        [sys.executable, "-c", END_REALTIME], cwd=ROOT, capture_output=True, text=True, timeout=60
+    )
+    assert done.returncode == 0, done.stderr
+    got = json.loads(done.stdout.strip().splitlines()[-1])
+    assert got == {
+        "loop": [21, 1],
+        "writer": [20, 1],
+        "moved": 2,
+        "after": [0, 0],
+        "writer_after": [0, 0],
+    }

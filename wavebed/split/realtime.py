@@ -137,12 +137,27 @@ def raise_this_thread(step: int = 1) -> int | None:
 
 def keep_fifo_for_this_thread_only() -> int:
     """Every other thread of this process that runs SCHED_FIFO back to SCHED_OTHER
-    (``--rt-scope loop``); how many. A thread that ended meanwhile is skipped."""
-    me, moved = threading.get_native_id(), 0
+    (``--rt-scope loop``); how many."""
+    return _threads_to_normal(skip=threading.get_native_id())
+
+
+def end_realtime() -> int:
+    """Every thread of this process back to SCHED_OTHER, once a side's loop is over:
+    its final save and the merge must not hold the cores against what still runs in
+    real time (the proxy forwarding the packets in flight, or the other side's last
+    ticks). Measured before: the proxy forwarded the last packets up to 16 ms after
+    their due time, held off both cores by the two sides' saves at FIFO 21."""
+    return _threads_to_normal(skip=None)
+
+
+def _threads_to_normal(skip: int | None) -> int:
+    """Each SCHED_FIFO thread but ``skip`` to SCHED_OTHER; how many. A thread that
+    ended meanwhile is skipped."""
+    moved = 0
     for task in Path("/proc/self/task").iterdir():
         tid = int(task.name)
         try:
-            if tid != me and os.sched_getscheduler(tid) == os.SCHED_FIFO:
+            if tid != skip and os.sched_getscheduler(tid) == os.SCHED_FIFO:
                 os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
                 moved += 1
         except OSError:  # gone, or not ours to change

@@ -31,7 +31,7 @@ import numpy as np
 from wavebed.core.run import EndedBy
 from wavebed.split import side_report
 from wavebed.split.clock import TickClock
-from wavebed.split.realtime import loop_scheduling
+from wavebed.split.realtime import end_realtime, loop_scheduling
 from wavebed.split.session import peer_lost, say
 from wavebed.split.side_join import Start
 
@@ -84,6 +84,7 @@ def run_realtime(node, subscription, start: Start) -> None:
         _tick_loop(node, subscription, start, clock)
     finally:
         node.timing.loop_cpu_s = time.thread_time() - cpu_began
+        end_realtime()  # the save and the merge at normal priority
 
 
 def _tick_loop(node, subscription, start: Start, clock: TickClock) -> None:
