@@ -17,7 +17,6 @@ from wavebed.core.scenario_load import scenario_from_dict
 from wavebed.recording.live import LivePipe
 from wavebed.recording.netem_recorder import NetemRecorder
 from wavebed.split.proxy import DELAY_OF, Direction
-from wavebed.split.wire import Channel, Frame
 
 IMPAIRED = {"loss": 0.2, "duplicate": 0.05, "jitter": 0.003}
 PACKETS = 3000
@@ -32,11 +31,10 @@ def test_recorder_logs_every_stamped_packet_from_the_link_log(tmp_path, realtime
     path = tmp_path / "netem.rrd"
     spec = ("netem", scenario, f"save={path}", "recorder-test", path, 1)
     recorder = NetemRecorder(LivePipe(spec, realtime), directions, DELAY_OF)
-    assert not {"stamp", "stamp_block"} & set(vars(directions["robot"]))  # nothing patched
+    assert not {"releases", "stamp_block"} & set(vars(directions["robot"]))  # nothing patched
     for tick in range(PACKETS):
-        for role, channel in (("robot", Channel.ROBOT_OUT), ("controller", Channel.CONTROLLER_OUT)):
-            frame = Frame(channel=channel, session=1, seq=tick, send_tick=tick, payload=[0.0])
-            directions[role].stamp(frame, Channel.CONTROLLER_IN)
+        for role in ("robot", "controller"):
+            directions[role].releases(tick)
     assert recorder.close().dropped == 0
     got = read_rrd(path)
     for role, channel in DELAY_OF.items():

@@ -291,3 +291,12 @@ def test_all_finite_agrees_with_numpy_for_a_bad_value_anywhere(size):
             spoiled = values.copy()
             spoiled[where] = bad
             assert not wire.all_finite(spoiled), (bad, where)
+
+
+def test_encode_stamped_gives_the_bytes_of_the_stamped_frame():
+    frame = decode(encode(make_frame(channel=Channel.ROBOT_OUT, seq=7, send_tick=7)), RUN)
+    for release in (8, 2**62):
+        want = encode(frame.stamped(release, Channel.CONTROLLER_IN))
+        assert wire.encode_stamped(frame, release, Channel.CONTROLLER_IN) == want
+    with pytest.raises(ValueError, match="release_tick"):
+        wire.encode_stamped(frame, 2**63, Channel.CONTROLLER_IN)

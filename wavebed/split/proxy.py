@@ -104,11 +104,11 @@ class Direction:
         if lateness > FORWARD_SLACK_S:
             self.late_forward += 1
 
-    def stamp(self, frame: Frame, channel: Channel) -> list[Frame]:
-        """The delivered copies of a frame, release-stamped (none if lost)."""
-        releases = self.link.releases(frame.send_tick)
+    def releases(self, send_tick: int) -> list[int]:
+        """The release ticks of the delivered copies of a sample (none if lost)."""
+        releases = self.link.releases(send_tick)
         self._stamped()
-        return [frame.stamped(r, channel) for r in releases]
+        return releases
 
     def stamp_block(self, block: np.ndarray, channel: Channel) -> bytes:
         """The delivered copies of a block's samples, release-stamped."""

@@ -161,9 +161,9 @@ class RealtimeForwarder:
         dt, margin, now = proxy.scenario.dt, proxy.options.margin, time.time()
         direction, channel = proxy.directions[role], FORWARD_CHANNEL[role]
         copies: list[tuple[int, bytes]] = [
-            (copy.release_tick, wire.encode(copy))
+            (release, wire.encode_stamped(frame, release, channel))
             for frame in incoming.frames
-            for copy in direction.stamp(frame, channel)
+            for release in direction.releases(frame.send_tick)
         ]
         if incoming.block is not None and incoming.block.size:
             stamped = _stamped(proxy, role, incoming.block)
