@@ -19,8 +19,8 @@ controller, T2 for controller → robot) and send them to the other side.
   proxy sends each member a HEARTBEAT every HEARTBEAT_S (0.05 s, so a side
   hears from it at least every 100 ms even when the link drops everything),
   and a member silent since the epoch for longer than the liveness rule allows
-  (:func:`wavebed.split.session.peer_lost`: 0.45 s once its process is gone,
-  2 s if it is only stalled) is lost: the other side gets ABORTED + PEER_LOST
+  (:func:`wavebed.split.session.peer_lost`, checked every 20 ms as the sides
+  check it: 0.45 s once its process is gone, 2 s if it is only stalled) is lost: the other side gets ABORTED + PEER_LOST
   and ends at once.
 """
 
@@ -38,7 +38,7 @@ from wavebed.split import wire, wire_block
 from wavebed.split.clock import TickClock
 from wavebed.split.proxy_inbox import Incoming
 from wavebed.split.realtime import loop_scheduling
-from wavebed.split.session import ROLES, PeerTimeout, inbox, peer_lost, say
+from wavebed.split.session import LIVENESS_CHECK_S, ROLES, PeerTimeout, inbox, peer_lost, say
 from wavebed.split.wire import Channel, Flag, Frame
 
 if TYPE_CHECKING:
@@ -123,6 +123,7 @@ class RealtimeForwarder:
         proxy, dt = self.proxy, self.proxy.scenario.dt
         give_up = proxy.epoch + proxy.scenario.t_end + proxy.options.peer_timeout
         next_beat = time.time()
+        check_every = max(1, round(LIVENESS_CHECK_S / dt))
         while (proxy.inbox.ended | self.lost) != set(ROLES) or self.due:
             self.wakes += 1
             clock.wait(wake)
@@ -132,9 +133,10 @@ class RealtimeForwarder:
             if now >= next_beat:
                 proxy.tell_members(Flag.HEARTBEAT, skip=self.lost)
                 next_beat = now + HEARTBEAT_S
-            self._check_members(now)
-            if now > give_up:
-                raise PeerTimeout("the run did not end in time")
+            if self.wakes % check_every == 0:  # as the sides: silence every 20 ms
+                self._check_members(now)
+                if now > give_up:
+                    raise PeerTimeout("the run did not end in time")
             wake = max(wake + 1, math.floor(clock.now_tick()) + 1)  # a stall skips ticks
 
     def _take_arrived(self, subscription) -> None:

@@ -168,6 +168,7 @@ class Postman:
         return int(self.transport.max_message) - TRAILER_SIZE
 
 
+LIVENESS_CHECK_S = 0.02  # real time: how often a loop checks its peers' silence
 SILENCE_S = 0.45  # real time: a peer silent this long is lost if its process is gone...
 STALLED_S = 2.0  # ...and, still connected (stalled, or starved by a loaded machine), this long
 

@@ -32,11 +32,10 @@ from wavebed.core.run import EndedBy
 from wavebed.split import side_report
 from wavebed.split.clock import TickClock
 from wavebed.split.realtime import end_realtime, loop_scheduling
-from wavebed.split.session import peer_lost, say
+from wavebed.split.session import LIVENESS_CHECK_S, peer_lost, say
 from wavebed.split.side_join import Start
 
 MAX_BATCH = 1000  # ticks per batch in virtual time
-LIVENESS_CHECK_S = 0.02  # real time: how often the silence is checked
 
 
 class SessionOver(Exception):
