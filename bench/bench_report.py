@@ -321,6 +321,10 @@ def docker_realtime(r: dict) -> list[Figure]:
         misses = s.get("median_deadline_misses")  # (not in results before 2026-12-23)
         if misses is not None:
             out.append(fig(f"median deadline misses, both sides, {label}", misses, "ticks"))
+        for role, share in s.get("median_loop_cpu_share", {}).items():  # (from 2026-12-24)
+            budget = s["rt_budget_share"].get(role)
+            of = "" if budget is None else f" (its real-time budget {100 * budget:.0f} %)"
+            out.append(fig(f"median {role} loop CPU{of}, {label}", 100 * share, "% of a core"))
         if not kind.startswith("docker"):
             continue
         bound: str | None = f"<= {target['docker_over_host_p99']:g}"
