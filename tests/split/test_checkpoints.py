@@ -65,3 +65,23 @@ def test_a_side_whose_signals_cannot_all_be_saved_ends_in_error_saying_where(tmp
     assert first.rows() == 5000 and np.isfinite(first.column("uc")).all()
     robot = Journal(tmp_path / "robot.chunks")  # the robot's went as usual
     assert robot.rows() == 7000 and [f for f, _ in robot.paths()] == [0, 5000]
+
+
+def test_a_report_given_as_a_dict_is_encoded_by_the_writer_beside_its_chunk(tmp_path):
+    """The loop hands over the report dict (its JSON costs ~0.25 ms); the chunk's columns
+    are a dict too, and must still be written as a chunk, not as JSON."""
+    q = np.arange(12.0).reshape(4, 3)
+    checkpoints = Checkpoints(tmp_path / "robot.chunks", "robot")
+    checkpoints.put(0, {"q": q}, tmp_path / "robot.json", {"ticks": 4, "final": False})
+    checkpoints.close()
+    assert Journal(tmp_path / "robot.chunks").column("q").tobytes() == q.tobytes()
+    assert json.loads((tmp_path / "robot.json").read_text()) == {"ticks": 4, "final": False}
+    assert checkpoints.saved == 4
+
+
+def test_a_report_that_cannot_be_encoded_is_an_error_at_the_end_never_a_silent_success(tmp_path):
+    checkpoints = Checkpoints(tmp_path / "robot.chunks", "robot")
+    checkpoints.put(0, {"q": np.zeros((2, 3))}, tmp_path / "robot.json", {"q": np.zeros(3)})
+    with pytest.raises(OSError, match="not JSON serializable"):
+        checkpoints.close()
+    assert not (tmp_path / "robot.json").exists()

@@ -4,10 +4,11 @@ Every 5 s of real-time ticks a side leaves what a ``kill -9`` should not
 lose: the rows since its last checkpoint as one chunk of ``<role>.chunks/``
 (:class:`wavebed.core.chunks.Journal`) and its report ``<role>.json``
 (final: False). The loop only queues them: views of the new rows (rows a tick
-has written are never written again) and the report's bytes (~0.6 ms). One
-writer thread encodes the chunk (an ``.npz`` of ~0.9 MB for 5000 rows) and does
-the atomic writes and their fsyncs, in order, the chunk before the report that
-counts its rows. The thread is started with the node, so it has the node's
+has written are never written again) and the report as a fresh dict (building
+it ~0.2 ms). One writer thread encodes the chunk (an ``.npz`` of ~0.9 MB for
+5000 rows) and the report (JSON, ~0.25 ms, in the loop before 2026-12-24) and
+does the atomic writes and their fsyncs, in order, the chunk before the report
+that counts its rows. The thread is started with the node, so it has the node's
 scheduling (SCHED_FIFO 20 in real time), one step below the tick loop, which
 preempts it; zlib's CRC and the file writes release the GIL.
 
@@ -20,6 +21,7 @@ of it here, 0.8–1.0 ms and 0–1 in 16 s (DESIGN §4).
 
 from __future__ import annotations
 
+import json
 import queue
 import threading
 from collections.abc import Callable, Mapping, Sized
@@ -32,7 +34,8 @@ from wavebed.core.files import atomic_write
 
 class Checkpoints:
     """Ports: ``put(first, columns, report_path, report, make)`` queues one
-    checkpoint (rows [first, first + len) and the report's bytes; no report: the
+    checkpoint (rows [first, first + len) and the report: bytes, or a dict the
+    writer encodes as JSON, which the caller no longer changes; no report: the
     chunk alone; ``make``: turns ``columns`` into the chunk, in the writer
     thread); ``close()`` waits for every queued write and raises the first error
     any of them met; ``saved``: the rows on disk so far (the chunks written)."""
@@ -41,7 +44,7 @@ class Checkpoints:
         self.journal = Journal(folder)
         self.rows = 0  # rows queued so far
         self.saved = 0  # rows written so far (set by the writer thread)
-        self._queue: queue.Queue[tuple[Path, Any, int] | None] = queue.Queue()
+        self._queue: queue.Queue[tuple[Path, Callable[[], bytes], int] | None] = queue.Queue()
         self._error: OSError | None = None
         self._thread = threading.Thread(target=self._write, name=f"{role}-checkpoints")
         self._thread.daemon = True  # a write still queued at a crash is what a crash loses
@@ -52,17 +55,16 @@ class Checkpoints:
         first: int,
         columns: Mapping[str, Sized],
         report_path: Path | None = None,
-        report: bytes = b"",
+        report: bytes | dict[str, Any] = b"",
         make: Callable[[Any], Columns] | None = None,
     ) -> None:
         if self._error is not None:
             raise self._error
         self.rows = first + len(next(iter(columns.values()), ()))
-        if self.rows > first:
-            chunk = columns if make is None else (make, columns)
-            self._queue.put((self.journal.path(first), chunk, self.rows))  # views: rows done
+        if self.rows > first:  # views: rows a tick has written are never written again
+            self._queue.put((self.journal.path(first), _chunk_bytes(columns, make), self.rows))
         if report_path is not None:
-            self._queue.put((report_path, report, -1))
+            self._queue.put((report_path, _report_bytes(report), -1))
 
     def close(self) -> None:
         if self._thread.is_alive():
@@ -75,13 +77,24 @@ class Checkpoints:
         while (item := self._queue.get()) is not None:
             if self._error is not None:
                 continue
-            path, data, rows = item
+            path, encode, rows = item
             try:
                 path.parent.mkdir(parents=True, exist_ok=True)
-                if isinstance(data, tuple):  # (make, what it makes the chunk of)
-                    data = data[0](data[1])
-                atomic_write(path, data if isinstance(data, bytes) else Journal.encode(data))
-            except OSError as err:  # said at the next checkpoint or at the end
-                self._error = err
+                atomic_write(path, encode())
+            except Exception as err:  # said at the next checkpoint or at the end
+                # as an OSError whatever it was: the rows are not saved, the run is in error
+                self._error = err if isinstance(err, OSError) else OSError(f"{err!r}")
             else:
                 self.saved = max(self.saved, rows)
+
+
+def _chunk_bytes(columns: Any, make: Callable[[Any], Columns] | None) -> Callable[[], bytes]:
+    """What the writer thread calls to encode a chunk (``make`` first, if given)."""
+    return lambda: Journal.encode(columns if make is None else make(columns))
+
+
+def _report_bytes(report: bytes | dict[str, Any]) -> Callable[[], bytes]:
+    """What the writer thread calls to encode a report (a dict: as indented JSON)."""
+    if isinstance(report, bytes):
+        return lambda: report
+    return lambda: json.dumps(report, indent=2).encode()

@@ -20,8 +20,8 @@ controller, T2 for controller → robot) and send them to the other side.
   hears from it at least every 100 ms even when the link drops everything),
   and a member silent since the epoch for longer than the liveness rule allows
   (:func:`wavebed.split.session.peer_lost`, checked every 20 ms as the sides
-  check it: 0.45 s once its process is gone, 2 s if it is only stalled) is lost: the other side gets ABORTED + PEER_LOST
-  and ends at once.
+  check it: 0.45 s once its process is gone, 2 s if it is only stalled) is
+  lost: the other side gets ABORTED + PEER_LOST and ends at once.
 """
 
 from __future__ import annotations

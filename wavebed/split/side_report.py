@@ -14,6 +14,7 @@ once: the result would miss rows.
 
 from __future__ import annotations
 
+import functools
 import json
 from typing import Any
 
@@ -24,6 +25,13 @@ from wavebed.split.session import say
 
 CHECKPOINT_S = 5.0  # a chunk of signals (and a report) every 5 s of ticks
 USED = "used_send_tick"  # the send tick of the sample used each tick (a log column)
+
+
+@functools.lru_cache(maxsize=4)
+def scenario_dict(scenario) -> dict[str, Any]:
+    """The scenario as the reports hold it, made once (a frozen dataclass; the dict is
+    only read): ~0.07 ms less in the loop at each checkpoint."""
+    return scenario.to_dict()
 
 
 def checkpoint_rows(dt: float) -> int:
@@ -39,10 +47,9 @@ def save(node, final: bool = True) -> dict[str, Any]:
     rows = min(log.rows, node.stop_at)
     first = checkpoints.rows
     stop = rows if final else first + (rows - first) // log.size * log.size
-    if not final:
+    if not final:  # the writer thread encodes the report (a fresh dict: a snapshot)
         content = report(node, rows, final, saved=stop)
-        body = json.dumps(content, indent=2).encode()
-        checkpoints.put(first, log.between(first, stop), out / f"{node.role}.json", body)
+        checkpoints.put(first, log.between(first, stop), out / f"{node.role}.json", content)
         sent = rows if node.recorder is None else node.recorder.sent
         log.forget_before(min(stop, sent))
         return content
@@ -70,7 +77,7 @@ def report(node, rows: int, final: bool = True, saved: int = 0) -> dict[str, Any
         "run": node.options.run,
         "session": None if node.session is None else hex_id(node.session),
         "final": final,
-        "scenario": node.scenario.to_dict(),
+        "scenario": scenario_dict(node.scenario),
         "mode": node.options.mode,
         "ended_by": str(node.ended_by),
         "ticks": rows,
