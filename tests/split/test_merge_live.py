@@ -155,6 +155,11 @@ def test_a_child_failing_on_bad_input_ends_wavebed_run_at_once_with_its_error(tm
     assert not (out / "summary.json").exists()
 
 
+def _logs(out: Path) -> dict[str, str]:
+    """The last lines of each node's log (what a failed assertion shows)."""
+    return {p.name: p.read_text(errors="replace")[-1500:] for p in sorted(out.glob("*.log"))}
+
+
 def _children_of(pid: int) -> list[int]:
     try:
         with open(f"/proc/{pid}/task/{pid}/children") as f:
@@ -178,6 +183,8 @@ def test_an_interrupted_run_says_interrupted_before_any_status(tmp_path, stop):
     proc.send_signal(stop)  # Ctrl-C, or `kill` / `docker stop`
     stdout, stderr = proc.communicate(timeout=30)
     assert proc.returncode == 130, stderr
+    # (once in ~40 runs on 2026-12-24 stdout was empty here; not reproduced since)
+    assert stdout.strip(), (stderr.decode()[-3000:], _logs(out))
     first = stdout.decode().splitlines()[0]
     assert first.startswith("paper_fig8 [position_feedback]: interrupted at t = "), first
     assert "status so far: " in first
