@@ -150,7 +150,7 @@ def merge_after_node(role: str, scenario: Scenario, options: NodeOptions, code: 
 
 
 def _say_if_near_budget(role: str, loop: dict, scheduling: dict | None) -> None:
-    """Real time: one line if the loop needed most of its cgroup's real-time budget."""
+    """Real time: one line if the loop used nearly all of its cgroup's real-time budget."""
     from wavebed.split.rt_budget import budget_warning
 
     budget = (scheduling or {}).get("rt_budget_share")

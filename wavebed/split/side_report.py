@@ -14,7 +14,6 @@ once: the result would miss rows.
 
 from __future__ import annotations
 
-import functools
 import json
 from typing import Any
 
@@ -25,13 +24,6 @@ from wavebed.split.session import say
 
 CHECKPOINT_S = 5.0  # a chunk of signals (and a report) every 5 s of ticks
 USED = "used_send_tick"  # the send tick of the sample used each tick (a log column)
-
-
-@functools.lru_cache(maxsize=4)
-def scenario_dict(scenario) -> dict[str, Any]:
-    """The scenario as the reports hold it, made once (a frozen dataclass; the dict is
-    only read): ~0.07 ms less in the loop at each checkpoint."""
-    return scenario.to_dict()
 
 
 def checkpoint_rows(dt: float) -> int:
@@ -77,7 +69,7 @@ def report(node, rows: int, final: bool = True, saved: int = 0) -> dict[str, Any
         "run": node.options.run,
         "session": None if node.session is None else hex_id(node.session),
         "final": final,
-        "scenario": scenario_dict(node.scenario),
+        "scenario": node.scenario_dict,
         "mode": node.options.mode,
         "ended_by": str(node.ended_by),
         "ticks": rows,

@@ -62,6 +62,7 @@ class SideNode:
         key: MacKey,
     ):
         self.role, self.block, self.scenario, self.options = role, block, scenario, options
+        self.scenario_dict = scenario.to_dict()  # for every report: made once (~0.07 ms)
         self.status = status or (lambda: "")
         self.in_channel, self.out_channel = IN_CHANNEL[role], OUT_CHANNEL[role]
         ports = block.ports
