@@ -128,7 +128,10 @@ def test_killing_one_of_two_real_dask_workers_mid_sweep_still_writes_every_row_o
             client.wait_for_workers(2, timeout=60)
         out = tmp_path / "sweep"
         sweep = subprocess.Popen(
-            [sys.executable, "-m", "wavebed.cli", "sweep", str(FIG9), "--set=t_end=2",
+            # t_end 30 s: a run takes ~0.12 s at 250x real time, so w0 is killed in the
+            # middle of its next run (at t_end 2 s a run took 8 ms, shorter than the 20 ms
+            # poll below: w0 had sometimes finished another before the kill)
+            [sys.executable, "-m", "wavebed.cli", "sweep", str(FIG9), "--set=t_end=30",
              "--grid=controller.K2=0.1:0.3:3", "--grid=robot.damping=0.1,0.2,0.3",
              f"--executor=dask={address}", f"--out={out}"],
             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
