@@ -52,9 +52,19 @@ def test_this_machine_reports_what_its_cgroup_holds():
 
 
 def test_a_loop_over_nine_tenths_of_its_budget_is_named_with_both_figures():
-    assert budget_warning("robot", 0.30, 0.34) is None  # 88 % of it
-    line = budget_warning("robot", 0.32, 0.34)
+    fifo = {"policy": "SCHED_FIFO", "rt_budget_share": 0.34}
+    assert budget_warning("robot", 0.30, fifo) is None  # 88 % of it
+    line = budget_warning("robot", 0.32, fifo)
     assert line is not None and line.startswith("robot: its loop used 32 % of a core")
     assert "real-time budget (34 % per period)" in line and "WAVEBED_RT_ROBOT_US" in line
-    assert budget_warning("netem", None, 0.34) is None  # not a real-time run
-    assert budget_warning("netem", 0.9, None) is None  # no budget to compare with
+    assert budget_warning("netem", None, fifo) is None  # not a real-time run
+    no_budget = {"policy": "SCHED_FIFO", "rt_budget_share": None}
+    assert budget_warning("netem", 0.9, no_budget) is None  # no budget to compare with
+
+
+def test_a_loop_refused_fifo_draws_on_no_budget_and_is_not_named():
+    """In a container without capabilities (or a group with no FIFO time) the node
+    runs at normal priority: its group's 0 % budget does not hold it back."""
+    normal = {"policy": "SCHED_OTHER", "rt_budget_share": 0.0}
+    assert budget_warning("robot", 0.12, normal) is None
+    assert budget_warning("robot", 0.12, None) is None

@@ -153,8 +153,7 @@ def _say_if_near_budget(role: str, loop: dict, scheduling: dict | None) -> None:
     """Real time: one line if the loop used nearly all of its cgroup's real-time budget."""
     from wavebed.split.rt_budget import budget_warning
 
-    budget = (scheduling or {}).get("rt_budget_share")
-    warning = budget_warning(role, loop.get("loop_cpu_share"), budget)
+    warning = budget_warning(role, loop.get("loop_cpu_share"), scheduling)
     if warning is not None:
         say(warning)
 

@@ -18,6 +18,7 @@ scheduling, an unlimited runtime of −1) :func:`rt_budget_share` is None.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 CGROUP_ROOT = Path("/sys/fs/cgroup")
 NEAR_BUDGET = 0.9  # a loop that used more than this fraction of its budget is named
@@ -55,10 +56,18 @@ def _cpu_groups(proc_cgroup: Path, root: Path) -> list[Path]:
     return folders
 
 
-def budget_warning(role: str, loop_share: float | None, budget: float | None) -> str | None:
-    """One line when a loop used more than NEAR_BUDGET of its real-time budget (a
-    loop held back uses all of it: what it would have needed is not seen)."""
-    if loop_share is None or budget is None or loop_share <= NEAR_BUDGET * budget:
+def budget_warning(
+    role: str, loop_share: float | None, scheduling: dict[str, Any] | None
+) -> str | None:
+    """One line when a SCHED_FIFO loop used more than NEAR_BUDGET of its real-time
+    budget (a loop held back uses all of it: what it would have needed is not seen).
+    ``scheduling``: the node's (realtime.scheduling_state); a loop at normal priority
+    (FIFO not permitted) draws on no budget, whatever its group holds."""
+    scheduling = scheduling or {}
+    budget = scheduling.get("rt_budget_share")
+    if scheduling.get("policy") != "SCHED_FIFO" or loop_share is None or budget is None:
+        return None
+    if loop_share <= NEAR_BUDGET * budget:
         return None
     return (
         f"{role}: its loop used {100 * loop_share:.0f} % of a core, nearly all of its "
