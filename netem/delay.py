@@ -22,6 +22,7 @@ import numpy as np
 
 from wavebed.core.scenario import DelayConfig
 from wavebed.core.schema import ScenarioError
+from wavebed.core.text_files import DATA_MAX_BYTES, read_text
 
 
 class DelayModel(Protocol):
@@ -134,27 +135,35 @@ class TraceDelay:
         self.max_rate = math.inf if wraps_up else max([0.0, *slopes])
 
     @classmethod
-    def from_csv(cls, path: str | Path, loop: bool = False) -> TraceDelay:
-        """Read ``t,delay`` rows (seconds); a header row is skipped."""
+    def from_csv(cls, path: str | Path, loop: bool = False, key: str = "delay trace") -> TraceDelay:
+        """Read ``t,delay`` rows (seconds); a header row is skipped. ``key`` names the
+        file in messages (``delay.T1.file``); the file is read bounded
+        (:func:`wavebed.core.text_files.read_text`)."""
+        where = f"{key} {path}"
+        text = read_text(path, DATA_MAX_BYTES, where)
         try:
-            with open(path, newline="") as f:
-                rows = [r for r in csv.reader(f) if r and not r[0].lstrip().startswith("#")]
-        except OSError as err:
-            raise ScenarioError(f"delay trace {path}: {err.strerror}") from None
+            rows = [r for r in csv.reader(text.splitlines()) if r and not _comment(r[0])]
+        except csv.Error as err:  # e.g. a field beyond csv's size limit
+            raise ScenarioError(f"{where}: not a CSV of 't,delay' rows ({err})") from None
         if rows and not _is_number(rows[0][0]):
-            _check_header(path, rows[0])
+            _check_header(where, rows[0])
             rows = rows[1:]
+        if any(len(r) != 2 for r in rows):
+            raise ScenarioError(f"{where}: every row must be 't,delay'")
         try:
             times = [float(r[0]) for r in rows]
             delays = [float(r[1]) for r in rows]
-        except (ValueError, IndexError):
-            raise ScenarioError(f"delay trace {path}: every row must be 't,delay'") from None
+        except ValueError:
+            raise ScenarioError(f"{where}: every row must be 't,delay'") from None
         if delays and MAX_TRACE_DELAY < max(delays) < math.inf:
             raise ScenarioError(
-                f"delay trace {path}: a delay of {max(delays):g} s; the rows are 't,delay' in "
+                f"{where}: a delay of {max(delays):g} s; the rows are 't,delay' in "
                 "seconds: is this trace in milliseconds? (divide by 1000)"
             )
-        return cls(times, delays, loop)
+        try:
+            return cls(times, delays, loop)
+        except ScenarioError as err:  # name the file, not only "delay trace"
+            raise ScenarioError(str(err).replace("delay trace", where, 1)) from None
 
     def __call__(self, t: float) -> float:
         if self.loop:
@@ -177,7 +186,7 @@ OTHER_TIME_UNITS = {"ms", "msec", "msecs", "millis", "millisecond", "millisecond
 OTHER_TIME_UNITS |= {"usec", "microsecond", "microseconds", "ns", "min", "minute", "minutes", "h"}
 
 
-def _check_header(path: str | Path, header: list[str]) -> None:
+def _check_header(where: str, header: list[str]) -> None:
     """Refuse a header that names a time unit other than seconds for either column.
 
     A cell's unit is its bracketed part (``delay [ms]``, ``t(ms)``), else its last
@@ -188,7 +197,7 @@ def _check_header(path: str | Path, header: list[str]) -> None:
         unit, bracketed = _unit_in(cell)
         if unit in OTHER_TIME_UNITS or (bracketed and unit not in SECONDS):
             raise ScenarioError(
-                f"delay trace {path}: the header names {cell.strip()!r} ({unit}); the {column} "
+                f"{where}: the header names {cell.strip()!r} ({unit}); the {column} "
                 "column must be in seconds (convert the trace: rows are 't,delay' in s)"
             )
 
@@ -200,6 +209,10 @@ def _unit_in(cell: str) -> tuple[str, bool]:
     if bracket:
         return bracket.group(1), True
     return re.split(r"[_\-\s]+", text)[-1], False
+
+
+def _comment(cell: str) -> bool:
+    return cell.lstrip().startswith("#")
 
 
 def _is_number(text: str) -> bool:
@@ -283,7 +296,7 @@ def make_delay(config: DelayConfig, channel: str, seed: int = 0) -> DelayModel:
     if config.kind == "sinusoid":
         return SinusoidDelay(config.offset, config.amplitude, config.frequency, config.phase)
     if config.kind == "trace":
-        return TraceDelay.from_csv(config.file, config.loop)
+        return TraceDelay.from_csv(config.file, config.loop, f"delay.{channel}.file")
     if config.kind == "random":
         return RandomDelay(
             config.offset, config.amplitude, config.interval, config.rate, seed, channel

@@ -31,10 +31,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from robot_side.robot_defaults import joint_defaults
+from robot_side.urdf_checks import check_physical, quiet_build
 from wavebed.core.reference import extreme_points
 from wavebed.core.resolved import ResolvedScenario, joint_vector, resolve
 from wavebed.core.scenario import RobotConfig, Scenario
 from wavebed.core.schema import ScenarioError
+from wavebed.core.text_files import URDF_MAX_BYTES, read_text
 
 if TYPE_CHECKING:  # imported where a model is built: urdf_path needs no Pinocchio (start-up)
     import pinocchio as pin
@@ -106,15 +108,15 @@ def robot_model(robot: RobotConfig) -> pin.Model:
 def _read_cached(path: Path, mtime: float) -> pin.Model:
     import pinocchio as pin
 
+    text = read_text(path, URDF_MAX_BYTES, f"robot.urdf: cannot read {path}")
     try:
-        root = ET.parse(path).getroot()
-    except (ET.ParseError, OSError) as err:
+        root = ET.fromstring(text)
+    except (ET.ParseError, ValueError) as err:  # ValueError: an encoding declaration
         raise ScenarioError(f"robot.urdf: cannot read {path}: {err}") from None
+    check_physical(root, str(path))
     continuous = set(_continuous_to_revolute(root))
-    try:
-        model = pin.buildModelFromXML(ET.tostring(root, encoding="unicode"))
-    except (ValueError, RuntimeError) as err:
-        raise ScenarioError(f"robot.urdf: cannot read {path}: {err}") from None
+    xml = ET.tostring(root, encoding="unicode")
+    model = quiet_build(lambda: pin.buildModelFromXML(xml), f"robot.urdf {path}")
     if model.nq != model.nv or model.nv == 0:
         raise ScenarioError(
             f"robot.urdf: {path.name} has nq={model.nq}, nv={model.nv}; only revolute, "

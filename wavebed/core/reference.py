@@ -38,6 +38,7 @@ from wavebed.core.ports import Output, Ports, Sample
 from wavebed.core.resolved import ResolvedScenario, joint_vector
 from wavebed.core.scenario import ReferenceConfig
 from wavebed.core.schema import ScenarioError
+from wavebed.core.text_files import DATA_MAX_BYTES, read_text
 
 SIGNAL = "qd"  # the controller side's signal of q_d(t_k), rad per joint
 
@@ -139,10 +140,7 @@ def read_trajectory(path: Path, n: int) -> tuple[np.ndarray, np.ndarray]:
     must rise strictly. ScenarioError naming ``reference.file`` otherwise.
     """
     key = f"reference.file {path}"
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except OSError as err:
-        raise ScenarioError(f"{key}: cannot read the trajectory: {err.strerror}") from None
+    lines = read_text(path, DATA_MAX_BYTES, key).splitlines()
     rows = []
     for number, line in enumerate(lines, start=1):
         text = line.strip()

@@ -17,6 +17,7 @@ from typing import Any
 from wavebed.core.scenario import Scenario
 from wavebed.core.scenario_checks import validate
 from wavebed.core.schema import ScenarioError, dataclass_from_data, parse_override, set_path
+from wavebed.core.text_files import SCENARIO_MAX_BYTES, read_text
 
 PATH_KEYS = ("robot.urdf", "delay.T1.file", "delay.T2.file", "reference.file")
 # Per-joint lists a file writes for its own robot: an override of robot.urdf with
@@ -97,18 +98,22 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
 
 
 def _read_toml(path: Path) -> dict[str, Any]:
+    if path.is_dir():
+        raise ScenarioError(f"{path}: is a directory, not a scenario file")
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ScenarioError(f"{path}: no such scenario file") from None
-    except IsADirectoryError:
-        raise ScenarioError(f"{path}: is a directory, not a scenario file") from None
-    except OSError as err:
-        raise ScenarioError(f"{path}: cannot read the scenario file: {err.strerror}") from None
-    except UnicodeDecodeError:
-        raise ScenarioError(f"{path}: not valid TOML: not UTF-8 text") from None
+        text = read_text(path, SCENARIO_MAX_BYTES, f"{path}: not a usable scenario file")
+    except ScenarioError as err:
+        if not path.exists() and not path.is_symlink():
+            raise ScenarioError(f"{path}: no such scenario file") from None
+        if "UTF-8" in str(err):
+            raise ScenarioError(f"{path}: not valid TOML: not UTF-8 text") from None
+        raise
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{path}: not valid TOML: {err}") from None
+    except RecursionError:  # nesting deeper than the TOML reader follows
+        raise ScenarioError(f"{path}: not valid TOML: nested too deeply") from None
 
 
 def _drop_lists(data: dict[str, Any], keys: tuple[str, ...]) -> None:
