@@ -15,7 +15,9 @@ line checks both before a run starts (``wavebed.cli.checks.check_run``).
 
 from __future__ import annotations
 
+import dataclasses
 import re
+from typing import Any
 
 from wavebed.core.scenario import (
     ARCHITECTURES,
@@ -26,6 +28,7 @@ from wavebed.core.scenario import (
     REFERENCE_KINDS,
     DelayConfig,
     ImpairmentConfig,
+    Paper36Config,
     ReferenceConfig,
     Scenario,
 )
@@ -36,6 +39,25 @@ from wavebed.core.schema import ScenarioError
 NAME_FORBIDDEN = frozenset("/\\*$?#")
 # A block a user brings: "package.module:Class" (wavebed/core/user_blocks.py imports it).
 BLOCK_SPEC = re.compile(r"[A-Za-z_]\w*(\.[A-Za-z_]\w*)*:[A-Za-z_]\w*")
+# The keys each kind uses; any other key of the table left at its default, or refused
+# (a value the run would ignore). ``scenario_load`` drops a file's keys of the old kind
+# when an override changes the kind.
+DELAY_KEYS: dict[str, tuple[str, ...]] = {
+    "constant": ("value",),
+    "sinusoid": ("offset", "amplitude", "frequency", "phase"),
+    "trace": ("file", "loop"),
+    "random": ("offset", "amplitude", "rate", "interval"),
+    "paper37": (),
+    "paper38": (),
+}
+REFERENCE_KEYS: dict[str, tuple[str, ...]] = {
+    "constant": (),
+    "step": ("start", "amplitude"),
+    "ramp": ("start", "amplitude", "duration"),
+    "sinusoid": ("start", "amplitude", "frequency", "phase"),
+    "csv": ("file",),
+    "block": ("block",),
+}
 
 
 def validate(s: Scenario) -> Scenario:
@@ -50,6 +72,7 @@ def validate(s: Scenario) -> Scenario:
     _validate_robot(s)
     _validate_controller(s)
     _validate_reference(s.reference)
+    _unused_keys(s.reference, "reference", REFERENCE_KEYS)
     ev = s.evaluation
     _require(ev.converge_tol >= 0, "evaluation.converge_tol", ">= 0 rad")
     _require(ev.velocity_tol >= 0, "evaluation.velocity_tol", ">= 0 rad/s")
@@ -57,6 +80,7 @@ def validate(s: Scenario) -> Scenario:
     _require(ev.divergence_limit > 0, "evaluation.divergence_limit", "> 0 rad (inf: none)")
     for channel in ("T1", "T2"):
         _validate_delay(getattr(s.delay, channel), f"delay.{channel}")
+        _unused_keys(getattr(s.delay, channel), f"delay.{channel}", DELAY_KEYS)
         _validate_impairment(getattr(s.impairments, channel), f"impairments.{channel}", s.t_end)
     return s
 
@@ -78,6 +102,11 @@ def _validate_robot(s: Scenario) -> None:
     _require(r.loss_policy in LOSS_POLICIES, "robot.loss_policy", f"one of {LOSS_POLICIES}")
     _require(r.watchdog > 0, "robot.watchdog", "> 0 s")
     _validate_block_spec(r.block, "robot.block")
+    if r.gravity_compensation != "paper36" and r.paper36 != Paper36Config():
+        raise ScenarioError(
+            'robot.paper36: used by gravity_compensation = "paper36" only, not by '
+            f"{r.gravity_compensation!r} (it would be ignored)"
+        )
     push = r.external_torque
     _require(push.start >= 0, "robot.external_torque.start", ">= 0 s")
     _require(push.duration >= 0, "robot.external_torque.duration", ">= 0 s")
@@ -90,6 +119,7 @@ def _validate_controller(s: Scenario) -> None:
         gains = getattr(c, name)
         values = gains if isinstance(gains, tuple) else (gains,)
         _require(all(g > 0 for g in values), f"controller.{name}", "> 0")
+    _require(c.K1 != (), "controller.K1", "a number or one per joint, not []")
     for name in ("d1", "d2"):
         _require(0 < getattr(c, name) <= 1, f"controller.{name}", "in (0, 1]")
     _require(c.loss_policy in LOSS_POLICIES, "controller.loss_policy", f"one of {LOSS_POLICIES}")
@@ -100,6 +130,7 @@ def _validate_reference(r: ReferenceConfig) -> None:
     """The keys a reference kind uses; the joint counts are checked when it is resolved."""
     _require(r.kind in REFERENCE_KINDS, "reference.kind", f"one of {REFERENCE_KINDS}")
     _require(r.start >= 0, "reference.start", ">= 0 s")
+    _require(r.amplitude != (), "reference.amplitude", "a number or one per joint, not []")
     if r.kind == "ramp":
         _require(r.duration > 0, "reference.duration", "> 0 s (the ramp's length)")
     elif r.kind == "sinusoid":
@@ -112,6 +143,30 @@ def _validate_reference(r: ReferenceConfig) -> None:
         not r.block or r.kind == "block", "reference.block", 'used with reference.kind = "block"'
     )
     _validate_block_spec(r.block, "reference.block")
+
+
+def _unused_keys(config: Any, key: str, uses: dict[str, tuple[str, ...]]) -> None:
+    """Refuse a key of ``config`` that its kind does not use, set away from its default."""
+    used = uses.get(config.kind)
+    if used is None:  # an unknown kind: refused by its own check
+        return
+    default = type(config)()
+    unused = [
+        f.name
+        for f in dataclasses.fields(config)
+        if f.name != "kind"
+        and f.name not in used
+        and getattr(config, f.name) != getattr(default, f.name)
+    ]
+    if unused:
+        names = ", ".join(f"{key}.{name}" for name in unused)
+        keys = ", ".join(used) or "no other key"
+        users = [kind for kind, keys_of in uses.items() if set(unused) <= set(keys_of)]
+        other = f"; kind = {' or '.join(map(repr, users))} uses it" if users else ""
+        raise ScenarioError(
+            f"{names}: not used by {key}.kind = {config.kind!r}, which uses {keys}{other} "
+            "(a value the run would ignore)"
+        )
 
 
 def _validate_block_spec(spec: str, key: str) -> None:

@@ -15,11 +15,13 @@ from pathlib import Path
 from typing import Any
 
 from wavebed.core.scenario import Scenario
-from wavebed.core.scenario_checks import validate
+from wavebed.core.scenario_checks import DELAY_KEYS, REFERENCE_KEYS, validate
 from wavebed.core.schema import ScenarioError, dataclass_from_data, parse_override, set_path
 from wavebed.core.text_files import SCENARIO_MAX_BYTES, read_text
 
 PATH_KEYS = ("robot.urdf", "delay.T1.file", "delay.T2.file", "reference.file")
+# The tables with a kind, and the keys each kind uses (scenario_checks).
+KIND_TABLES = {"delay.T1": DELAY_KEYS, "delay.T2": DELAY_KEYS, "reference": REFERENCE_KEYS}
 # Per-joint lists a file writes for its own robot: an override of robot.urdf with
 # another robot drops them (unless overridden too), its defaults apply instead.
 ROBOT_SPECIFIC = (
@@ -84,6 +86,7 @@ def load_scenario(
     named = robots and not _looks_like_path(robots[-1])  # a path may be a variant of the same
     if named and robots[-1] != data.get("robot", {}).get("urdf", "omni"):
         _drop_lists(data, ROBOT_SPECIFIC)  # written for the file's robot, not this one
+    _drop_other_kinds(data, parsed)
     for key, value in parsed:
         if key in PATH_KEYS and isinstance(value, str):
             value = _resolved(value, Path.cwd())
@@ -114,6 +117,22 @@ def _read_toml(path: Path) -> dict[str, Any]:
         raise ScenarioError(f"{path}: not valid TOML: {err}") from None
     except RecursionError:  # nesting deeper than the TOML reader follows
         raise ScenarioError(f"{path}: not valid TOML: nested too deeply") from None
+
+
+def _drop_other_kinds(data: dict[str, Any], parsed: list[tuple[str, Any]]) -> None:
+    """An override that changes a table's kind (``delay.T1.kind``, ``reference.kind``) drops
+    the file's keys of that table that the new kind does not use: they were written for
+    the old kind (keys the overrides set are kept, and refused if the kind ignores them)."""
+    for table, uses in KIND_TABLES.items():
+        kinds = [v for k, v in parsed if k == f"{table}.kind" and isinstance(v, str)]
+        node: Any = data
+        for part in table.split("."):
+            node = node.get(part) if isinstance(node, dict) else None
+        if not kinds or not isinstance(node, dict) or kinds[-1] == node.get("kind", "constant"):
+            continue
+        keep = {"kind", *uses.get(kinds[-1], ())}
+        for name in [name for name in node if name not in keep]:
+            del node[name]
 
 
 def _drop_lists(data: dict[str, Any], keys: tuple[str, ...]) -> None:
