@@ -125,13 +125,13 @@ def _name_process(name: str) -> None:
 
 
 def _run_command(argv: list[str], log_fd: int) -> None:
-    """The forked child: its output into the log, SIGTERM's handler reset as ``exec``
-    resets it (SIGINT is left as inherited: Python's Ctrl-C handler, or ignored in a
-    shell's background job, as a new interpreter would find it), then the command
-    (its return value becomes the exit code through SystemExit)."""
+    """The forked child: its output into the log, then the command (its return value
+    becomes the exit code through SystemExit). SIGINT and SIGTERM keep the launcher's
+    handlers (wavebed.split.session.install_stop_handlers: remembered, raised once
+    where the node may stop), so a stop that comes before the node installs its own
+    is not lost, and never kills it without its results."""
     os.dup2(log_fd, sys.stdout.fileno())
     os.dup2(log_fd, sys.stderr.fileno())
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     _name_process(f"wavebed-{argv[0]}")
     sys.argv = [sys.argv[0], *argv]
     from wavebed.cli.commands import main

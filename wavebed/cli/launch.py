@@ -33,7 +33,7 @@ from wavebed.core.run import EndedBy
 from wavebed.core.scenario import Scenario
 from wavebed.core.scenario_load import load_scenario
 from wavebed.core.schema import ScenarioError
-from wavebed.split.halves import claim_out
+from wavebed.split.halves import claim_out, read_json
 from wavebed.split.keyfile import load_key, resolve_key_file
 from wavebed.split.merge import MergeError, merge_launched, proxy_wait_s
 from wavebed.split.session import (
@@ -42,10 +42,12 @@ from wavebed.split.session import (
     install_stop_handlers,
     mark_phase,
     say,
+    stops_raise,
 )
 from wavebed.transport.base import free_port
 
 STOP_GRACE_S = 3.0
+SETTLE_S = 2.0  # s the others get to end by themselves once a child failed
 POLL_S = 0.02  # s between looks at the children (a child's exit is seen this late at most)
 LAST_LINES = 8  # of a failed child's log, printed to stderr
 
@@ -67,10 +69,10 @@ def run_split(
     out = options.out
     claim_out(out, force)
     out.mkdir(parents=True, exist_ok=True)
-    install_stop_handlers()  # SIGTERM ends the run like Ctrl-C
+    install_stop_handlers()  # SIGINT and SIGTERM: the run stops, its results merged
     children: dict[str, Child] = {}
     failed, interrupted = None, False
-    try:
+    try:  # a stop raises only in the watch (session.stops_raise): no child is left unknown
         for role, cmd in _child_commands(scenario_path, overrides, options, cpus).items():
             log = open(out / f"{role}.log", "w")  # noqa: SIM115 (closed with the child)
             children[role] = Child(start_node(cmd, log), log)
@@ -78,13 +80,15 @@ def run_split(
         if options.figure and options.mode == "virtual":
             _warm_figure()
         scenario = load_scenario(scenario_path, overrides)
-        failed = watch_children(children, proxy_wait_s(scenario) + STOP_GRACE_S)
+        with stops_raise():
+            failed = watch_children(children, proxy_wait_s(scenario) + STOP_GRACE_S)
     except (KeyboardInterrupt, Stop):
         interrupted = True
         _stop_all(children)
     finally:
         for child in children.values():
             child.log.close()
+    # no stop raises from here on: every later Ctrl-C waits for the merge
     codes = {role: child.proc.returncode for role, child in children.items()}
     mark_phase("run", "children_done")
     summary = _merge_children(out, scenario_path, overrides, options)
@@ -168,18 +172,23 @@ def _joint_names(scenario_path: Path, overrides: list[str]) -> tuple[str, ...]:
 
 
 def watch_children(children: dict[str, Child], proxy_grace_s: float = 60.0) -> str | None:
-    """Wait for every child; the first to fail stops the others at once. Its role, or None.
+    """Wait for every child; the first to fail ends the run. The failed role, or None.
 
-    A proxy still running ``proxy_grace_s`` after both sides ended (it has
-    forwarded all it could by then) is stopped too and counts as failed.
+    The others first get :data:`SETTLE_S` to end by themselves (the session
+    is ending under them), so the one to blame is the one whose block failed,
+    not a peer it stopped (:func:`culprit`); then the rest are stopped. A proxy
+    still running ``proxy_grace_s`` after both sides ended (it has forwarded
+    all it could by then) is stopped too and counts as failed.
     """
     sides_done_at: float | None = None
     while True:
         codes = {role: child.proc.poll() for role, child in children.items()}  # every child
-        failed = next((role for role, code in codes.items() if code not in (None, 0)), None)
-        if failed is not None:
-            say(f"wavebed run: {failed} failed (exit {codes[failed]}); stopping the others")
-            _print_last_lines(Path(children[failed].log.name), failed)
+        if any(code not in (None, 0) for code in codes.values()):
+            codes = _settle(children, SETTLE_S)
+            failed = culprit(children, codes)
+            say(f"wavebed run: {failure_text(children[failed], failed, codes[failed])}")
+            if not _error_of(children[failed]):
+                _print_last_lines(Path(children[failed].log.name), failed)
             _stop_all(children)
             return failed
         if all(code is not None for code in codes.values()):
@@ -191,6 +200,49 @@ def watch_children(children: dict[str, Child], proxy_grace_s: float = 60.0) -> s
                 _stop_all(children)
                 return "netem"
         time.sleep(POLL_S)
+
+
+def _settle(children: dict[str, Child], wait_s: float) -> dict[str, int | None]:
+    """The children's exit codes once all have ended, or after ``wait_s`` s."""
+    deadline = time.monotonic() + wait_s
+    while True:
+        codes = {role: child.proc.poll() for role, child in children.items()}
+        if all(code is not None for code in codes.values()) or time.monotonic() > deadline:
+            return codes
+        time.sleep(POLL_S)
+
+
+def culprit(children: dict[str, Child], codes: dict[str, int | None]) -> str:
+    """The child that ended the run: a side whose report says what failed (its
+    block, or a save), else by its exit: refused (2), killed by a signal, an
+    error or a peer lost (1), stopped (130, a peer of the failed one) last."""
+
+    def rank(role: str) -> int:
+        code = codes[role]
+        if code in (None, 0):
+            return 9
+        if _error_of(children[role]):
+            return 0
+        return {2: 1, 1: 3, 130: 4}.get(code, 2)  # another code: killed by a signal
+
+    return min(codes, key=rank)
+
+
+def failure_text(child: Child, role: str, code: int | None) -> str:
+    """``the controller failed (exit 1): error at tick 501: ...; its traceback: LOG``."""
+    how = f"killed by {signal.Signals(-code).name}" if code is not None and code < 0 else None
+    head = f"the {role} failed ({how or f'exit {code}'})"
+    error = _error_of(child)
+    if error:
+        head += f": error {error}; its traceback: {child.log.name}"
+    return f"{head}; stopping the others"
+
+
+def _error_of(child: Child) -> str | None:
+    """What failed in a side, from its report (``error``, one line), if it says."""
+    report = read_json(Path(child.log.name).with_suffix(".json"))
+    error = report.get("error")
+    return error if isinstance(error, str) and error else None
 
 
 def _print_last_lines(log: Path, role: str) -> None:
@@ -205,10 +257,13 @@ def _print_last_lines(log: Path, role: str) -> None:
 
 
 def _stop_all(children: dict[str, Child]) -> None:
-    """SIGINT every child still running, then SIGKILL what is left after the grace."""
+    """SIGINT every child still running (and SIGCONT: a stopped one then acts on it),
+    then SIGKILL what is left after the grace."""
     for child in children.values():
         if child.proc.poll() is None:
             child.proc.send_signal(signal.SIGINT)
+            with contextlib.suppress(OSError):
+                child.proc.send_signal(signal.SIGCONT)
     deadline = time.monotonic() + STOP_GRACE_S
     for child in children.values():
         try:
@@ -248,7 +303,7 @@ def _exit_code(
 ) -> int:
     """0 a complete run, 1 an error or a lost peer, 2 a child's bad input, 130 interrupted."""
     if summary is None:
-        say(f"wavebed run: no results; see the logs in {out}/ ({_codes_text(codes)})")
+        say(f"wavebed run: {_no_result_text(out, interrupted)} ({_codes_text(codes)})")
     elif failed is not None or interrupted:
         say(f"wavebed run: stopped ({_codes_text(codes)}); partial results in {out}/")
     if interrupted:
@@ -259,6 +314,23 @@ def _exit_code(
     if summary is None:
         return 1
     return EXIT_CODE[EndedBy(str(summary["ended_by"]))]
+
+
+def _no_result_text(out: Path, interrupted: bool) -> str:
+    """Why there is no result: which side left nothing to merge (no tick run, or
+    killed before its first checkpoint), or that the merge failed."""
+    from wavebed.split.halves import SIDES, read_part
+
+    missing = [role for role in SIDES if read_part(out, role) is None]
+    if not missing:
+        return f"no results: the merge failed; see the logs in {out}/"
+    sides = " and ".join(f"the {role}" for role in missing)
+    if interrupted:
+        return f"interrupted before the first tick of {sides}: nothing merged"
+    return (
+        f"no results: {sides} left no part (no tick run, or killed before its first "
+        f"checkpoint); see the logs in {out}/"
+    )
 
 
 def _codes_text(codes: dict[str, int | None]) -> str:

@@ -20,10 +20,10 @@ from wavebed.split.session import (
     NodeOptions,
     PeerTimeout,
     Stop,
-    ignore_stops,
     install_stop_handlers,
     mark_phase,
     say,
+    stops_raise,
 )
 
 EXIT_CODE = {  # how a node's run ended → its exit code (README "Exit codes")
@@ -41,15 +41,27 @@ def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
     2 refused for a scenario that differs from the proxy's, 130 interrupted.
     A bad key file raises KeyFileError (bad input, exit 2)."""
     from wavebed.split.seal import MacKey
-    from wavebed.split.session import open_transport
 
     mark_phase(role, "node")  # imported, scenario loaded and checked
     key = MacKey(load_key(options.key_file))
     install_stop_handlers()
+    try:
+        return _run_node(role, scenario, options, key)
+    except (KeyboardInterrupt, Stop):  # only a stop before the session ran gets here
+        say(f"{role}: interrupted before the first tick: nothing written")
+        return EXIT_CODE[EndedBy.INTERRUPTED]
+
+
+def _run_node(role: str, scenario: Scenario, options: NodeOptions, key) -> int:
+    """:func:`run_node` once its stop handlers are in (session.install_stop_handlers):
+    a stop while it starts or joins raises here, one during the run ends the run."""
+    from wavebed.split.session import open_transport
+
     scheduling = None
-    if options.mode == "realtime":  # before Zenoh starts its threads, so they inherit it
-        scheduling = apply_scheduling(options.realtime, role, log=say)
-    resolved = _resolved(role, scenario, options)  # the controller gets only ``resolved``
+    with stops_raise():
+        if options.mode == "realtime":  # before Zenoh starts its threads, so they inherit it
+            scheduling = apply_scheduling(options.realtime, role, log=say)
+        resolved = _resolved(role, scenario, options)  # the controller gets only ``resolved``
     mark_phase(role, "model")
     if role == "netem":
         with open_transport(options, role) as transport:
@@ -60,11 +72,12 @@ def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
         mark_phase(role, "transport")
         from wavebed.split.side_runtime import SideNode
 
-        block, status = _builder(role)(resolved)
-        node = SideNode(role, block, scenario, options, status, key=key)
-        node.scheduling = scheduling
-        node.joint_names = resolved.joint_names
-        node.recorder = recording.side_recorder(role, resolved, options)
+        with stops_raise():
+            block, status = _builder(role)(resolved)
+            node = SideNode(role, block, scenario, options, status, key=key)
+            node.scheduling = scheduling
+            node.joint_names = resolved.joint_names
+            node.recorder = recording.side_recorder(role, resolved, options)
         refused = _join_and_run(role, node, scenario, options, transport)
         if refused is not None:
             return refused
@@ -97,19 +110,20 @@ def _join_and_run(role: str, node, scenario: Scenario, options: NodeOptions, tra
     postman = Postman.of(transport, node.inbox.key, SENDER_OF_ROLE[role], new_instance_id())
     canonical = canonical_scenario(scenario, options.mode)
     try:
-        start = join(role, canonical, postman, subscription, node.inbox, options, say)
+        with stops_raise():
+            start = join(role, canonical, postman, subscription, node.inbox, options, say)
     except Refused as err:
         say(str(err))
         return err.code
     except PeerTimeout as err:
         say(f"{role}: error: {err}")
         return 1
-    except (KeyboardInterrupt, Stop):  # Ctrl-C, or SIGTERM (docker stop)
-        return 130
     mark_phase(role, "joined")
-    node.run(postman, subscription, start)
+    node.run(postman, subscription, start)  # a stop ends the run; none raises after it
     mark_phase(role, "ran")
-    ignore_stops()  # e.g. the SIGINT of `wavebed run` after the proxy's ABORTED ended the run
+    if node.log.rows == 0:  # the session ended (or was stopped) before this side's tick 0
+        say(f"{role}: {node.ended_by} before the first tick: nothing written")
+        return EXIT_CODE[node.ended_by]
     report = node.save()
     _say_if_near_budget(role, report.get("timing", {}), node.scheduling)
     if node.recorder is not None:
@@ -127,13 +141,10 @@ def merge_after_node(role: str, scenario: Scenario, options: NodeOptions, code: 
     session = read_json(options.out / report_name(role)).get("session")
     if session is None:
         return code  # it never started a session: nothing to merge
-    try:
+    try:  # no stop raises here (session.stops_raise): the merge completes
         # the proxy saves after forwarding what is in flight; a lost peer's proxy may be gone
         wait = 0.0 if role == "netem" or code == 1 else proxy_wait_s(scenario)
         summary = merge_when_complete(options.out, session, wait, figure=options.figure)
-    except (KeyboardInterrupt, Stop):
-        say(f"{role}: merge interrupted; `wavebed merge {options.out} --force` completes it")
-        return 130
     except (MergeError, OSError, ValueError, KeyError) as err:
         say(f"{role}: error: the merge failed: {err}")
         return code or 1
@@ -181,14 +192,19 @@ def _run_proxy(
         say(f"netem: error: {err}")
         code = 1
     except (KeyboardInterrupt, Stop):  # Ctrl-C, or SIGTERM (docker stop)
-        code = 130
-    finally:
-        ignore_stops()
-        if recorder is not None:
-            recorder.hand_over()  # the last packets, before the log saves and forgets them
-        proxy.save()
-        _say_if_near_budget("netem", proxy.report().get("loop", {}), scheduling)
-        mark_phase("netem", "saved")
+        code = EXIT_CODE[EndedBy.INTERRUPTED]
+    # no stop raises from here on (session.stops_raise): the results get written
+    if not proxy.admission.started:  # no session: nothing to save
+        if code == EXIT_CODE[EndedBy.INTERRUPTED]:
+            say("netem: interrupted before the session started: nothing written")
         if recorder is not None:
             recorder.close()
+        return code
+    if recorder is not None:
+        recorder.hand_over()  # the last packets, before the log saves and forgets them
+    proxy.save()
+    _say_if_near_budget("netem", proxy.report().get("loop", {}), scheduling)
+    mark_phase("netem", "saved")
+    if recorder is not None:
+        recorder.close()
     return code

@@ -48,6 +48,7 @@ from wavebed.split.session import (
     mark_phase,
     new_instance_id,
     say,
+    stops_raise,
     transport_id,
 )
 from wavebed.split.tick_timing import loop_cpu
@@ -175,7 +176,8 @@ class Proxy:
         self.postman = Postman.of(transport, self.key, Sender.NETEM, self.session)
         subscription = transport.subscribe(all_outboxes(self.options.run), timed_waits=True)
         try:
-            self.wait_for_sides(subscription)
+            with stops_raise():  # a stop ends the wait for the sides at once
+                self.wait_for_sides(subscription)
             if self.options.mode == "realtime":
                 self.forwarder = RealtimeForwarder(self)
                 with no_gc_pauses():

@@ -38,7 +38,16 @@ from wavebed.split import wire, wire_block
 from wavebed.split.clock import TickClock
 from wavebed.split.proxy_inbox import Incoming
 from wavebed.split.realtime import loop_scheduling
-from wavebed.split.session import LIVENESS_CHECK_S, ROLES, PeerTimeout, inbox, peer_lost, say
+from wavebed.split.session import (
+    LIVENESS_CHECK_S,
+    ROLES,
+    PeerTimeout,
+    check_stop,
+    inbox,
+    peer_lost,
+    say,
+    stops_raise,
+)
 from wavebed.split.wire import Channel, Flag, Frame
 
 if TYPE_CHECKING:
@@ -59,7 +68,8 @@ def forward_virtual(proxy, subscription) -> None:
         left = max(heard.values()) + timeout - time.time()
         if left <= 0:
             raise PeerTimeout(f"no message from the sides for {timeout:g} s")
-        data = subscription.recv(timeout=left)
+        with stops_raise():  # a stop ends the wait at once
+            data = subscription.recv(timeout=left)
         incoming = None if data is None else proxy.take(data)
         if incoming is not None:
             for target, body in virtual_messages(proxy, incoming):
@@ -125,6 +135,7 @@ class RealtimeForwarder:
         next_beat = time.time()
         check_every = max(1, round(LIVENESS_CHECK_S / dt))
         while (proxy.inbox.ended | self.lost) != set(ROLES) or self.due:
+            check_stop()  # between wakes (a wait is at most a tick)
             self.wakes += 1
             clock.wait(wake)
             self._take_arrived(subscription)

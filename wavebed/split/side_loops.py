@@ -32,7 +32,7 @@ from wavebed.core.run import EndedBy
 from wavebed.split import side_report
 from wavebed.split.clock import TickClock
 from wavebed.split.realtime import end_realtime, loop_scheduling
-from wavebed.split.session import LIVENESS_CHECK_S, peer_lost, say
+from wavebed.split.session import LIVENESS_CHECK_S, check_stop, peer_lost, say, stops_raise
 from wavebed.split.side_join import Start
 
 MAX_BATCH = 1000  # ticks per batch in virtual time
@@ -53,7 +53,8 @@ def run_virtual(node, subscription, start: Start) -> None:
     while k < node.stop_at:
         while inbox.known_until < k and k < node.stop_at:
             left = inbox.last_heard + timeout - time.monotonic()
-            data = subscription.recv(timeout=max(left, 1e-3))
+            with stops_raise():  # a stop ends the wait at once
+                data = subscription.recv(timeout=max(left, 1e-3))
             if data is not None:
                 node.receive(data, k)
             elif time.monotonic() - inbox.last_heard >= timeout:
@@ -62,6 +63,7 @@ def run_virtual(node, subscription, start: Start) -> None:
                 )
         first, outs = k, list[np.ndarray]()
         while k <= min(inbox.known_until, node.stop_at - 1) and len(outs) < MAX_BATCH:
+            check_stop()  # between ticks: the ticks so far are whole, and kept
             outs.append(node.tick(k))
             k += 1
         if outs:
@@ -80,6 +82,8 @@ def run_realtime(node, subscription, start: Start) -> None:
     clock = TickClock(start.epoch, dt, node.options.realtime.spin)
     cpu_began = time.thread_time()
     try:
+        with stops_raise():  # up to --start-delay until the epoch: a stop ends it at once
+            clock.wait(0)
         _tick_loop(node, subscription, start, clock)
     finally:
         node.timing.loop_cpu_s = time.thread_time() - cpu_began
@@ -92,6 +96,7 @@ def _tick_loop(node, subscription, start: Start, clock: TickClock) -> None:
     second = max(1, round(1.0 / clock.dt))
     k = 0
     while k < node.stop_at:
+        check_stop()  # between ticks (a wait is at most a tick: no region needed)
         node.timing.add(clock.wait(k))
         now_tick = clock.now_tick()
         while (data := subscription.try_recv()) is not None:

@@ -72,6 +72,7 @@ def report(node, rows: int, final: bool = True, saved: int = 0) -> dict[str, Any
         "scenario": node.scenario_dict,
         "mode": node.options.mode,
         "ended_by": str(node.ended_by),
+        "error": getattr(node, "error", None),  # ended by an error: what failed, one line
         "ticks": rows,
         "ticks_saved": saved,
         "rows_in_memory": node.log.rows - node.log.first_resident,  # bounded: 2 chunks or so
@@ -79,6 +80,7 @@ def report(node, rows: int, final: bool = True, saved: int = 0) -> dict[str, Any
         "wall_time_s": node.wall_time_s,
         "ended_at": node.ended_at,
         "packets_received": stats.received,
+        "packets_unreleased": node.buffer.pending,  # received for ticks after its last
         "packets_late": stats.late,
         "first_late_tick": stats.first_late_tick,
         "packets_rejected": dict(stats.rejected),

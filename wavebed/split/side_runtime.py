@@ -13,6 +13,8 @@ is the same ``PlayoutBuffer``.
 from __future__ import annotations
 
 import contextlib
+import logging
+import sys
 import time
 import traceback
 from typing import Any
@@ -89,6 +91,7 @@ class SideNode:
         self.scheduling: dict[str, Any] | None = None  # real time: what took effect (run_node)
         self.postman: Postman | None = None
         self.joined_offset: dict[str, Any] | None = None  # measured at join (clock_offset.py)
+        self.error: str | None = None  # ended by an error: what failed, in one line
 
     @property
     def clock_offset(self) -> dict[str, Any] | None:
@@ -170,10 +173,11 @@ class SideNode:
             say_line(f"{self.role}: {over}")
         except (KeyboardInterrupt, Stop):
             self.ended_by = EndedBy.INTERRUPTED
-        except Exception:  # keep what was computed, say how it ended, then fail
+        except Exception as err:  # keep what was computed, say how it ended, then fail
             self.ended_by = EndedBy.ERROR
-            say_line(f"{self.role}: error:\n{traceback.format_exc()}")
-        finally:
+            self.error = error_line(err, self.log.rows)
+            say_error(self.role, self.error)
+        finally:  # no stop raises here (session.stops_raise): the results get written
             self.wall_time_s = time.perf_counter() - began
             self.ended_at = time.time()
             self.stop_at = min(self.stop_at, self.log.rows)
@@ -188,6 +192,24 @@ class SideNode:
         when its process is known to be gone (split/merge.py).
         """
         return side_report.save(self, final)
+
+
+def error_line(err: BaseException, tick: int) -> str:
+    """What failed, in one line: ``at tick N: Type: message`` (the message's lines joined)."""
+    message = " ".join(str(err).split())
+    return f"at tick {tick}: {type(err).__name__}" + (f": {message}" if message else "")
+
+
+def say_error(role: str, line: str) -> None:
+    """A side's error: the traceback where it is kept (stderr when it is a log
+    file, as under ``wavebed run``: ``<out>/<role>.log``; a terminal gets it with
+    ``--log-level debug``), then the one line, last (the launcher shows it)."""
+    if not sys.stderr.isatty() or logging.getLogger().isEnabledFor(logging.DEBUG):
+        say_line(traceback.format_exc().rstrip())
+        where = ""
+    else:
+        where = " (--log-level debug shows the traceback)"
+    say_line(f"{role}: error {line}{where}")
 
 
 def _rows(outs: list[np.ndarray]) -> np.ndarray:
