@@ -21,6 +21,7 @@ from wavebed.cli import checks
 log = logging.getLogger(__name__)
 
 COMMANDS = ("sweep", "compare", "bench")
+JOBS_PER_CPU = 4
 ROOT = Path(__file__).resolve().parents[2]  # the source checkout
 
 
@@ -99,7 +100,21 @@ def add_commands(sub, scenario_args: Callable[[argparse.ArgumentParser], None]) 
     )
 
 
+def check_jobs(jobs: int) -> None:
+    """``--jobs``: at most :data:`JOBS_PER_CPU` worker processes per CPU of this machine
+    (each imports the engine, ~150 MB; more only queue for the same cores)."""
+    cpus = os.cpu_count() or 1
+    bound = max(4, JOBS_PER_CPU * cpus)
+    if jobs > bound:
+        raise checks.BadOption(
+            f"--jobs {jobs}: above {bound} worker processes ({JOBS_PER_CPU} per CPU of this "
+            f"machine's {cpus}); a Dask cluster's workers: --executor dask=ADDRESS"
+        )
+
+
 def main(args: argparse.Namespace) -> int:
+    if hasattr(args, "jobs") and getattr(args, "executor", "local").partition("=")[2] == "":
+        check_jobs(args.jobs)
     if args.command == "sweep":
         return _sweep(args)
     if args.command == "compare":
@@ -110,7 +125,7 @@ def main(args: argparse.Namespace) -> int:
 def _sweep(args: argparse.Namespace) -> int:
     from wavebed.core.scenario_load import load_scenario, scenario_file
     from wavebed.research.executors import parse_executor
-    from wavebed.research.sweep import parse_grid, run_sweep
+    from wavebed.research.sweep import check_size, parse_grid, run_sweep
     from wavebed.research.sweep_map import check_map_axes
 
     grids = [parse_grid(g) for g in args.grid]
@@ -120,6 +135,7 @@ def _sweep(args: argparse.Namespace) -> int:
     out = args.out or checks.check_output_dir(
         Path("results") / f"{scenario.name}_sweep", "--out (default)"
     )
+    check_size(grids, args.seeds, scenario.steps * scenario.robot.substeps)
     checks.check_run(scenario)
     axes = tuple(a.strip() for a in args.map.split(",") if a.strip())
     check_map_axes(axes, [g.key for g in grids])  # before the sweep, not after it
@@ -134,6 +150,7 @@ def _sweep(args: argparse.Namespace) -> int:
             executor=executor,
             map_axes=axes,
             progress=not args.quiet,
+            check_longest=checks.check_run,
         )
     except KeyboardInterrupt:
         log.warning("\nsweep interrupted: finished rows are kept; rerun to resume")

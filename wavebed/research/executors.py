@@ -34,6 +34,7 @@ from wavebed.research.sweep_task import Task, run_point, run_task
 Record = Callable[[dict[str, Any]], None]
 EXECUTORS = ("local", "dask")
 CONNECT_TIMEOUT_S = 10
+DASK_LOGGERS = ("distributed", "dask", "tornado", "bokeh")
 
 
 @dataclass(frozen=True)
@@ -93,6 +94,19 @@ def _run_pool(todo: Sequence[Task], jobs: int, record: Record) -> None:
         pool.join()
 
 
+def quiet_dask() -> int:
+    """Dask's (distributed's) log level: ERROR (its start, shutdown and connection chatter
+    hidden, the ``CommClosedError`` of a normal shutdown included) unless this process
+    logs at DEBUG (``--log-level debug``), then DEBUG. distributed sets its own level
+    (INFO) and handler when imported, so this runs after the import. Returns the level."""
+    level = (
+        logging.DEBUG if logging.getLogger().getEffectiveLevel() <= logging.DEBUG else logging.ERROR
+    )
+    for name in DASK_LOGGERS:
+        logging.getLogger(name).setLevel(level)
+    return level
+
+
 def _run_dask(todo: Sequence[Task], address: str | None, jobs: int, record: Record) -> None:
     try:
         from distributed import Client, LocalCluster, as_completed
@@ -100,6 +114,7 @@ def _run_dask(todo: Sequence[Task], address: str | None, jobs: int, record: Reco
         raise ScenarioError(
             "--executor dask needs Dask distributed: pip install 'wavebed[dask]'"
         ) from None
+    level = quiet_dask()
     cluster = None
     try:
         if address is None:
@@ -108,7 +123,7 @@ def _run_dask(todo: Sequence[Task], address: str | None, jobs: int, record: Reco
                 threads_per_worker=1,
                 processes=True,
                 dashboard_address=None,
-                silence_logs=logging.ERROR,
+                silence_logs=level,
             )
             client = Client(cluster)
         else:

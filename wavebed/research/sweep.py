@@ -27,8 +27,10 @@ import csv
 import hashlib
 import itertools
 import json
+import logging
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -37,11 +39,20 @@ import numpy as np
 
 from netem.delay import scenario_delay
 from wavebed.analysis.metrics import STATUS_RANK
+from wavebed.core.scenario import Scenario
 from wavebed.core.scenario_load import load_scenario
 from wavebed.core.schema import ScenarioError, parse_override
 from wavebed.research.executors import LOCAL, Executor, run_tasks
 from wavebed.research.progress import Progress
 from wavebed.research.sweep_task import RESULT_COLUMNS, Task
+
+log = logging.getLogger(__name__)
+
+# The bounds of a sweep, checked before it starts (README "Research workflow"): runs
+# (points x seeds) and ticks in all (each run's steps x robot.substeps; 10^9 is hours of
+# one core at the compiled engine's ~15 µs per tick of paper_fig9).
+MAX_SWEEP_RUNS = 10_000
+MAX_SWEEP_TICKS = 10**9
 
 
 @dataclass(frozen=True)
@@ -71,6 +82,10 @@ def parse_grid(spec: str) -> Grid:
         ) from None
     if count < 1 or not (math.isfinite(start) and math.isfinite(stop)):
         raise ScenarioError(f"--grid {spec!r}: count must be >= 1, start and stop finite")
+    if count > MAX_SWEEP_RUNS:
+        raise ScenarioError(
+            f"--grid {spec!r}: {count:,} values, above a sweep's bound of {MAX_SWEEP_RUNS:,} runs"
+        )
     whole = all("." not in p and "e" not in p.lower() for p in parts[:2])
     values = np.linspace(start, stop, count)
     if whole and all(float(v).is_integer() for v in values):
@@ -78,22 +93,67 @@ def parse_grid(spec: str) -> Grid:
     return Grid(key, tuple(f"{v:.12g}" for v in values))
 
 
-def plan(scenario: Path, overrides: list[str], grids: list[Grid], seeds: int) -> list[Task]:
-    """Every (point, seed) of the sweep; each point is checked up front."""
+def check_size(grids: list[Grid], seeds: int, ticks_per_run: int) -> int:
+    """The number of runs of a sweep; ScenarioError naming the option above the bounds
+    (:data:`MAX_SWEEP_RUNS` runs, :data:`MAX_SWEEP_TICKS` ticks from the base scenario's
+    ``ticks_per_run``: steps x substeps)."""
+    points = math.prod(len(g.values) for g in grids)
+    runs = points * seeds
+    shape = " x ".join(str(len(g.values)) for g in grids)
+    if runs > MAX_SWEEP_RUNS:
+        raise ScenarioError(
+            f"--grid/--seeds: {shape} points x {seeds} seed(s) = {runs:,} runs, above a "
+            f"sweep's bound of {MAX_SWEEP_RUNS:,}; fewer values or seeds"
+        )
+    if runs * ticks_per_run > MAX_SWEEP_TICKS:
+        raise ScenarioError(
+            f"--grid/--seeds: {runs:,} runs of {ticks_per_run:,} ticks (t_end/dt x "
+            f"robot.substeps) = {runs * ticks_per_run:,} ticks, above a sweep's bound of "
+            f"{MAX_SWEEP_TICKS:,}; fewer runs or shorter ones"
+        )
+    return runs
+
+
+def plan(
+    scenario: Path,
+    overrides: list[str],
+    grids: list[Grid],
+    seeds: int,
+    check_longest: Callable[[Scenario], None] | None = None,
+) -> list[Task]:
+    """Every (point, seed) of the sweep; each point is checked up front (and the ticks
+    of all of them against :data:`MAX_SWEEP_TICKS`); ``check_longest``: a check of the
+    run's memory and blocks (``wavebed.cli.checks.check_run``), made on the point of the
+    most ticks."""
     keys = tuple(g.key for g in grids)
     if len(set(keys)) != len(keys):
         raise ScenarioError("--grid: a key is swept twice")
+    check_size(grids, seeds, 0)
     for g in grids:
         for value in g.values:
             parse_override(f"{g.key}={value}")
-    tasks = []
+    tasks, ticks, longest = [], 0, None
+    runs = math.prod(len(g.values) for g in grids) * seeds
+    if runs >= 200:  # ~1 s of checks or more: say why nothing runs yet
+        log.info("sweep: %d runs; checking each before the first starts", runs)
     for point in itertools.product(*(g.values for g in grids)):
         for seed in range(seeds):
             task = Task(str(scenario.resolve()), tuple(overrides), keys, point, seed)
             point_scenario = load_scenario(task.scenario, task.all_overrides())  # fails now,
             for channel in ("T1", "T2"):  # not mid-sweep; so does a delay reaching t_end
                 scenario_delay(point_scenario, channel)
+            ticks += point_scenario.steps * point_scenario.robot.substeps
+            if longest is None or point_scenario.steps > longest.steps:
+                longest = point_scenario
             tasks.append(task)
+    if ticks > MAX_SWEEP_TICKS:
+        raise ScenarioError(
+            f"--grid/--seeds: {runs:,} runs of {ticks:,} ticks in all (t_end/dt x "
+            f"robot.substeps), above a sweep's bound of {MAX_SWEEP_TICKS:,}; fewer runs or "
+            "shorter ones"
+        )
+    if check_longest is not None and longest is not None:
+        check_longest(longest)
     return tasks
 
 
@@ -136,10 +196,11 @@ def run_sweep(
     executor: Executor = LOCAL,
     map_axes: tuple[str, ...] = (),
     progress: bool = True,
+    check_longest: Callable[[Scenario], None] | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) a sweep into ``out``; returns counts. KeyboardInterrupt propagates
-    after the finished rows are safely on disk."""
-    tasks = plan(scenario, overrides, grids, seeds)
+    after the finished rows are safely on disk. ``check_longest``: as :func:`plan`'s."""
+    tasks = plan(scenario, overrides, grids, seeds, check_longest)
     columns = [*(g.key for g in grids), *RESULT_COLUMNS]
     out.mkdir(parents=True, exist_ok=True)
     meta_path, csv_path = out / "sweep.json", out / "sweep.csv"
