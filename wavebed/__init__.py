@@ -4,7 +4,8 @@ After Liu & Chopra, "Control of Robotic Manipulators under Input/Output
 Communication Delays: Theory and Experiments".
 
 The Python API (docs/api.md) is re-exported here: ``wavebed.load``,
-``wavebed.run``, ``wavebed.check``, ``wavebed.prepare`` and ``wavebed.Result``
+``wavebed.run``, ``wavebed.check``, ``wavebed.prepare``, ``wavebed.Result`` and
+``wavebed.BlockError``
 (from :mod:`wavebed.api`, imported on first use, so ``import wavebed.core``
 stays light).
 """
@@ -15,11 +16,20 @@ from typing import TYPE_CHECKING, Any
 
 from wavebed._version import __version__
 
-__all__ = ["Result", "__version__", "check", "load", "prepare", "run", "scenario_path"]
+__all__ = [
+    "BlockError",
+    "Result",
+    "__version__",
+    "check",
+    "load",
+    "prepare",
+    "run",
+    "scenario_path",
+]
 API = frozenset(__all__) - {"__version__"}
 
 if TYPE_CHECKING:
-    from wavebed.api import Result, check, load, prepare, run, scenario_path
+    from wavebed.api import BlockError, Result, check, load, prepare, run, scenario_path
 
 
 def __getattr__(name: str) -> Any:

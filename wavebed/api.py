@@ -32,6 +32,7 @@ from wavebed.core.resolved import ResolvedScenario
 from wavebed.core.run import EndedBy, RawRun
 from wavebed.core.scenario import Scenario
 from wavebed.core.schema import ScenarioError
+from wavebed.core.stops import Stops
 
 MODES = ("inprocess", "split")
 
@@ -63,7 +64,8 @@ def prepare(
 ) -> ResolvedScenario:
     """Every check a run needs before it starts (ScenarioError); the resolved scenario.
 
-    The robot model and joint counts, your own blocks under the block contract
+    The robot model and joint counts, the work of a tick and of the run
+    (robot.substeps, wavebed/core/work.py), your own blocks under the block contract
     (wavebed/core/user_blocks.py), the sides' widths against each other, the
     delays against t_end and the memory of the run (``streamed_to``: a run
     streamed to this folder, DESIGN §3: a few chunks of memory, and its
@@ -75,6 +77,7 @@ def prepare(
     from robot_side import node as robot_node
     from robot_side.robots import load_resolved
     from wavebed.core.memory import check_run_disk, check_run_memory, resident_ticks
+    from wavebed.core.work import check_work
 
     if scenario.open_ended and not realtime:
         raise ScenarioError(
@@ -82,6 +85,8 @@ def prepare(
             "stopped with Ctrl-C); give sim and virtual time a number of seconds"
         )
     model, resolved = load_resolved(scenario)  # also checks the joint counts
+    ticks = None if scenario.open_ended else scenario.steps
+    check_work(scenario.robot.substeps, resolved.n, ticks)  # Ctrl-C within 1 s, a sane run
     robot_node.check_block(resolved, model)
     controller_node.check_block(resolved)
     robot, controller = robot_node.make_block(resolved, model), controller_node.make_block(resolved)
@@ -203,12 +208,34 @@ def run(
         return _run_split(scenario, resolved, out, figure, split_options)
     from wavebed.core.chunks import JOURNAL
 
-    raw = simulate(scenario, progress, None if folder is None else folder / JOURNAL)
-    return finish(raw, folder, figure)
+    with Stops() as stops:  # Ctrl-C: the ticks so far; during the save, after it
+        raw = simulate(
+            scenario, progress, None if folder is None else folder / JOURNAL, stops=stops
+        )
+        result = finish(raw, folder, figure)
+    if stops.held and result.exit_code == 0:
+        result.exit_code = 130
+    if raw.failure is not None:
+        raise BlockError(raw.failure.line(), result) from raw.failure.error
+    return result
+
+
+class BlockError(RuntimeError):
+    """A block raised mid-run (in process): the run ended there, its ticks so far
+    analysed (and written to ``out`` when given) in ``result`` (exit_code 1,
+    ``summary["ended_by"] == "error"``, ``summary["error"]``); the block's own
+    exception is ``__cause__``; the message names the block, the tick and the error."""
+
+    def __init__(self, message: str, result: Result):
+        super().__init__(message)
+        self.result = result
 
 
 def finish(raw: RawRun, out: Path | None, figure: bool = True) -> Result:
-    """Analyse an in-process run into a Result; its folder written when ``out`` is given."""
+    """Analyse an in-process run into a Result; its folder written when ``out`` is given.
+
+    ``exit_code``: 0 a complete run, 130 interrupted, 1 a block's error (README
+    "Exit codes")."""
     from wavebed.analysis.results import _clean, complete_signals, summarize, write_run
 
     signals = None  # written: read back from signals.npz when asked for
@@ -217,8 +244,11 @@ def finish(raw: RawRun, out: Path | None, figure: bool = True) -> Result:
     else:
         signals = complete_signals(raw)
         summary = json.loads(json.dumps(_clean(summarize(raw, signals))))
-    code = 130 if raw.ended_by == EndedBy.INTERRUPTED else 0
+    code = EXIT_CODES.get(raw.ended_by, 0)
     return Result(raw.resolved.scenario, raw.resolved, summary, signals, out, code)
+
+
+EXIT_CODES = {EndedBy.INTERRUPTED: 130, EndedBy.ERROR: 1}
 
 
 def simulate(
@@ -226,13 +256,17 @@ def simulate(
     progress: Callable[[int, int], None] | None = None,
     journal: Path | None = None,
     engine: str = "auto",
+    stops: Stops | None = None,
 ) -> RawRun:
     """The raw in-process run (before analysis: :func:`finish`), ``progress(tick, steps)``;
     ``journal``: its signals streamed to chunk files in that folder (DESIGN §3);
-    ``engine``: auto, compiled or python (wavebed.core.run.ENGINES)."""
+    ``engine``: auto, compiled or python (wavebed.core.run.ENGINES); ``stops``: Ctrl-C
+    and SIGTERM by phase (wavebed.core.stops: entered by the caller)."""
     from wavebed import inprocess
 
-    return inprocess.simulate(scenario, progress=progress, journal=journal, engine=engine)
+    return inprocess.simulate(
+        scenario, progress=progress, journal=journal, engine=engine, stops=stops
+    )
 
 
 def _run_split(

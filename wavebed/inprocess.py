@@ -5,7 +5,9 @@ the scenario and stepped by the core loop (:mod:`wavebed.core.loop`) over
 in-process channels: the same blocks and the same link as the split
 processes, so every mode gives the same bits. The shipped blocks' ticks run
 compiled when the kernel is built (:mod:`wavebed.native`, the same bits ~10x
-faster, DESIGN §8 "The compiled tick"); ``engine`` chooses.
+faster, DESIGN §8 "The compiled tick"); ``engine`` chooses. A block that
+raises mid-run ends it by an error, its ticks so far kept and the block named
+by its scenario key (:func:`name_block`).
 """
 
 from __future__ import annotations
@@ -20,10 +22,12 @@ from netem.packet_log import TickLog
 from robot_side.node import make_block as make_robot
 from robot_side.robots import load_resolved
 from wavebed.core.chunks import ChunkJoin, Columns, Journal
+from wavebed.core.failure import BlockFailure
 from wavebed.core.loop import run_loop
 from wavebed.core.ports import SideBlock
 from wavebed.core.run import EndedBy, RawRun, effective_delays
 from wavebed.core.scenario import Scenario
+from wavebed.core.stops import Stops
 from wavebed.native.kernel import Unavailable
 from wavebed.native.loop import run_compiled, unsupported
 
@@ -33,13 +37,14 @@ def simulate(
     progress: Callable[[int, int], None] | None = None,
     journal: Path | None = None,
     engine: str = "auto",
+    stops: Stops | None = None,
 ) -> RawRun:
     """Run the scenario to t_end (or divergence) in one process.
 
     ``journal``: stream the signals to chunk files in this folder as the run
     goes (:class:`wavebed.core.chunks.Journal`: the run's ``journal``, its
     ``signals`` empty; the memory stays flat, DESIGN §3); else every row
-    stays in memory."""
+    stays in memory. ``stops``: Ctrl-C and SIGTERM by phase (wavebed.core.stops)."""
     model, resolved = load_resolved(scenario)
     robot, controller = make_robot(resolved, model), make_controller(resolved)
     steps = scenario.steps
@@ -51,8 +56,9 @@ def simulate(
         store.remove()  # what a killed run of the same folder left
     chunks = None if store is None else ChunkJoin(3, store.write, _extras(channels, scenario.dt))
     loop_args = (robot, controller, uplink, downlink, steps, scenario.dt)
-    rest = (scenario.evaluation.divergence_limit, progress, chunks)
+    rest = (scenario.evaluation.divergence_limit, progress, chunks, stops)
     why = "asked for" if engine == "python" else unsupported(robot, controller, (uplink, downlink))
+    result = None
     try:
         if why:
             raise Unavailable(why)
@@ -60,7 +66,9 @@ def simulate(
     except Unavailable as reason:
         if engine == "compiled":
             raise
-        result, ran = run_loop(*loop_args, *rest), f"python ({reason})"
+        why = str(reason)
+    if result is None:  # outside the handler: a block's error is not "during" it
+        result, ran = run_loop(*loop_args, *rest), f"python ({why})"
     for _, ch in channels:
         ch.settle()
     network = {
@@ -71,6 +79,8 @@ def simulate(
     for name, ch in channels if store is None else ():
         signals |= TickLog.of(ch.link.log, result.rows).signals(name)
     diverged = result.ended_by == EndedBy.DIVERGED
+    if result.failure is not None:
+        result.failure.block = name_block(result.failure, scenario)
     return RawRun(
         signals,
         result.rows,
@@ -81,7 +91,26 @@ def simulate(
         network,
         journal=store,
         engine=ran,
+        failure=result.failure,
     )
+
+
+def name_block(failure: BlockFailure, scenario: Scenario) -> str:
+    """The failed block as the scenario names it: ``controller.block examples.x:Y``
+    (the key whose module is the innermost in the traceback, else the failed
+    side's), or ``the shipped robot side`` for a block of wavebed's own."""
+    keys = {
+        "robot.block": scenario.robot.block,
+        "controller.block": scenario.controller.block,
+        "reference.block": scenario.reference.block,
+    }
+    modules = {spec.partition(":")[0]: key for key, spec in keys.items() if spec}
+    for module in reversed(failure.modules()):
+        if module in modules:
+            key = modules[module]
+            return f"{key} {keys[key]}"
+    own = keys[f"{failure.side}.block"]
+    return f"{failure.side}.block {own}" if own else f"the shipped {failure.side} side"
 
 
 def _extras(channels, dt: float) -> Callable[[int, Columns], Columns]:

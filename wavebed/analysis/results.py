@@ -54,6 +54,7 @@ def summary_of(
         "wall_time_s": raw.wall_time_s,
         "real_time_factor": raw.steps * scenario.dt / raw.wall_time_s if raw.wall_time_s else None,
         **({"engine": raw.engine} if raw.engine else {}),  # in process: what ran the ticks
+        **({"error": raw.failure.report()} if raw.failure else {}),  # the block that failed
         "robot_joints": raw.resolved.n,
         "joint_names": list(raw.resolved.joint_names),
         "effort": effort_report(scenario.robot, peak_torque),

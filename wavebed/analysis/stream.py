@@ -11,8 +11,6 @@ bits whatever the chunk size. :class:`Totals` keeps the summary's numbers,
 
 from __future__ import annotations
 
-import os
-import secrets
 import zipfile
 from pathlib import Path
 
@@ -21,6 +19,7 @@ import numpy as np
 from wavebed.analysis import metrics
 from wavebed.analysis.running import InFlight, Minima, RunningSum, SafeMode, verdict_of
 from wavebed.core.chunks import Columns, Journal
+from wavebed.core.files import replacing
 from wavebed.core.resolved import ResolvedScenario
 
 FIGURE_ROWS = 20_000  # rows the figure keeps: a 20 s run at dt = 1 ms whole
@@ -115,8 +114,7 @@ def write_npz(path: Path, journal: Journal) -> None:
     with np.load(paths[0]) as data:
         names = list(data.files)
     rows = journal.rows()
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_STORED, allowZip64=True) as archive:
+    with replacing(path) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_STORED, True) as archive:
         for name in names:
             with archive.open(f"{name}.npy", "w", force_zip64=True) as member:
                 header_written = False
@@ -129,6 +127,3 @@ def write_npz(path: Path, journal: Journal) -> None:
                         np.lib.format.write_array_header_1_0(member, header)
                         header_written = True
                     member.write(part.tobytes())
-    with open(tmp, "rb+") as f:
-        os.fsync(f.fileno())
-    os.replace(tmp, path)

@@ -6,10 +6,16 @@ use and sends its downlink (both are :class:`~wavebed.core.ports.SideBlock`).
 Every channel delays by at least one tick, so the order of the two within
 a tick does not matter, and the result is a pure function of the blocks and
 channels: the same scenario gives the same bits (DESIGN §4, mode 1).
+
+Ctrl-C and SIGTERM (:class:`wavebed.core.stops.Stops`) end the loop at a
+tick's edge, or at once inside a block; an exception of a block ends it with
+``ended_by = error`` and a :class:`~wavebed.core.failure.BlockFailure`: in
+both cases the logs hold every tick before, whole.
 """
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -18,10 +24,12 @@ from typing import Protocol
 import numpy as np
 
 from wavebed.core.chunks import ChunkJoin
+from wavebed.core.failure import BlockFailure, check_sent
 from wavebed.core.playout import PlayoutBuffer
 from wavebed.core.ports import SideBlock
 from wavebed.core.run import SEND_TICKS, EndedBy, effective_delays
 from wavebed.core.signals import SignalLog
+from wavebed.core.stops import Stops
 
 DIVERGENCE_CHECK_TICKS = 10  # every mode checks |q| this often (ticks)
 PROGRESS_TICKS = 1000
@@ -38,12 +46,14 @@ class Channel(Protocol):
 
 @dataclass
 class LoopResult:
-    """The loop's output: signals of both sides, effective delays, how it ended."""
+    """The loop's output: signals of both sides, effective delays, how it ended
+    (``failure``: the block's exception when it ended by an error)."""
 
     signals: dict[str, np.ndarray]
     rows: int
     ended_by: EndedBy
     wall_time_s: float
+    failure: BlockFailure | None = None
 
 
 def run_loop(
@@ -56,36 +66,95 @@ def run_loop(
     divergence_limit: float,
     progress: Callable[[int, int], None] | None = None,
     chunks: ChunkJoin | None = None,
+    stops: Stops | None = None,
 ) -> LoopResult:
     """Step both blocks over their channels for ``steps`` ticks (or to divergence).
 
     ``chunks``: stream the logs to it (their chunks in order, DESIGN §3), and
-    return no signals; else every row stays in memory."""
-    robot_log, controller_log, used = logs = open_logs(robot, controller, steps, chunks)
-    ended_by = EndedBy.FINISHED
-    start = time.perf_counter()
-    up_buffer, down_buffer = uplink.buffer, downlink.buffer
+    return no signals; else every row stays in memory. ``stops``: the run's
+    signal handling (module doc; None: Ctrl-C raised anywhere ends it too)."""
+    logs = open_logs(robot, controller, steps, chunks)
+    stops = stops if stops is not None else Stops()  # not entered: flags only
+    ended_by, failure, start = EndedBy.FINISHED, None, time.perf_counter()
+    state = [ROBOT, 0]  # the side stepping (a failure is its), the tick
     try:
-        for k in range(steps):
-            down = down_buffer.take(k)
-            robot_out = robot.step(k, down)
-            uplink.send(k, robot_out.sent)
-            up = up_buffer.take(k)
-            controller_out = controller.step(k, up)
-            downlink.send(k, controller_out.sent)
-            robot_log.write(k, *robot_out.signals)
-            controller_log.write(k, *controller_out.signals)
-            used.write(k, up.send_tick, down.send_tick)
-            if k % DIVERGENCE_CHECK_TICKS == 0 and (
-                robot.diverged(divergence_limit) or controller.diverged(divergence_limit)
-            ):
-                ended_by = EndedBy.DIVERGED
-                break
-            if progress is not None and k % PROGRESS_TICKS == 0:
-                progress(k, steps)
+        stops.loop_started()
+        ended_by = _ticks(
+            robot,
+            controller,
+            uplink,
+            downlink,
+            steps,
+            divergence_limit,
+            progress,
+            logs,
+            stops,
+            state,
+        )
     except KeyboardInterrupt:
         ended_by = EndedBy.INTERRUPTED
-    return loop_result(logs, chunks, ended_by, time.perf_counter() - start, dt)
+    except Exception as err:
+        ended_by = EndedBy.ERROR
+        failure = BlockFailure(SIDES[state[0]], state[1], err, dt)
+    finally:
+        stops.loop_ended()
+    if failure is not None:
+        _keep_whole_rows(logs)
+    result = loop_result(logs, chunks, ended_by, time.perf_counter() - start, dt)
+    result.failure = failure
+    return result
+
+
+ROBOT, CONTROLLER = 0, 1
+SIDES = ("robot", "controller")
+
+
+def _ticks(robot, controller, uplink, downlink, steps, limit, progress, logs, stops, state):
+    """The ticks themselves; ``state``: [the side stepping, the tick] for a failure."""
+    robot_log, controller_log, used = logs
+    up_buffer, down_buffer = uplink.buffer, downlink.buffer
+    robot_sent, controller_sent = robot.ports.sent, controller.ports.sent
+    for k in range(steps):
+        if stops.requested:
+            return EndedBy.INTERRUPTED
+        state[:] = ROBOT, k
+        stops.inside = True
+        down = down_buffer.take(k)
+        robot_out = robot.step(k, down)
+        if robot_out.sent.shape != (robot_sent,):
+            check_sent(robot_out.sent, robot_sent)
+        uplink.send(k, robot_out.sent)
+        state[0] = CONTROLLER
+        up = up_buffer.take(k)
+        controller_out = controller.step(k, up)
+        if controller_out.sent.shape != (controller_sent,):
+            check_sent(controller_out.sent, controller_sent)
+        downlink.send(k, controller_out.sent)
+        stops.inside = False
+        state[0] = ROBOT
+        robot_log.write(k, *robot_out.signals)
+        state[0] = CONTROLLER
+        controller_log.write(k, *controller_out.signals)
+        used.write(k, up.send_tick, down.send_tick)
+        if k % DIVERGENCE_CHECK_TICKS == 0:
+            stops.inside, state[0] = True, ROBOT
+            diverged = robot.diverged(limit)
+            state[0] = CONTROLLER
+            diverged = diverged or controller.diverged(limit)
+            stops.inside = False
+            if diverged:
+                return EndedBy.DIVERGED
+        if progress is not None and k % PROGRESS_TICKS == 0:
+            progress(k, steps)
+    return EndedBy.FINISHED
+
+
+def _keep_whole_rows(logs: tuple[SignalLog, ...]) -> None:
+    """After a failure: each log's pending rows flushed, or dropped when a block's
+    signals no longer fit (the result keeps the rows every log holds)."""
+    for log in logs:
+        with contextlib.suppress(Exception):  # the failure is reported; these rows lost
+            log.flush()
 
 
 def open_logs(
@@ -110,6 +179,7 @@ def loop_result(
             log.close()
         chunks.finish()
         return LoopResult({}, chunks.rows, ended_by, wall)
-    rows = min(log.rows for log in logs)
-    signals = {name: v[:rows] for log in logs for name, v in log.arrays().items()}
+    arrays = [log.arrays() for log in logs]  # flushed first
+    rows = min(log.flushed for log in logs)
+    signals = {name: v[:rows] for columns in arrays for name, v in columns.items()}
     return LoopResult(effective_delays(signals, dt), rows, ended_by, wall)

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from wavebed.core.chunks import Journal
+from wavebed.core.failure import BlockFailure
 from wavebed.core.resolved import ResolvedScenario
 
 
@@ -37,6 +38,7 @@ class RawRun:
     link counters and the receiver's late and stale counts. ``journal``: a
     streamed run's signals (``signals`` is then empty, DESIGN §3). ``engine``:
     what stepped an in-process run's ticks (``compiled``, or ``python (why)``).
+    ``failure``: the block's exception that ended an in-process run by an error.
     """
 
     signals: dict[str, np.ndarray]
@@ -48,6 +50,7 @@ class RawRun:
     network: dict = field(default_factory=dict)
     journal: Journal | None = None
     engine: str = ""
+    failure: BlockFailure | None = None
 
 
 def effective_delay(sent: np.ndarray, dt: float, first_tick: int = 0) -> np.ndarray:

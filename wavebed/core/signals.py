@@ -74,6 +74,11 @@ class SignalLog:
         make = np.empty if self.segmented else lambda shape: np.full(shape, np.nan)
         return [make((self.size, w) if w else self.size) for w in self.widths]
 
+    @property
+    def flushed(self) -> int:
+        """Rows copied into the columns (a flush that failed copied none of its rows)."""
+        return self._flushed
+
     def write(self, k: int, *values) -> None:
         """Record the values of tick k (ticks are written in order from 0)."""
         pending = self._pending

@@ -2,12 +2,15 @@
 
 :func:`run_compiled` is :func:`wavebed.core.loop.run_loop` for the shipped
 blocks over planned loopback channels, with the ticks run by the kernel
-(``tick_kernel.cpp``) :data:`SEGMENT` at a time: between two calls the
-signals go into the same logs (whole or streamed), the channels' sends are
-counted, progress is shown and Ctrl-C is taken. The kernel is built from the
-blocks themselves (their gains, limits and state as constructed), so it runs
-exactly what the Python loop would; :func:`unsupported` names what it does
-not run (then ``wavebed sim`` steps the Python blocks).
+(``tick_kernel.cpp``) at most :data:`SEGMENT` at a time, each call sized by
+the wall time the last one took to return within about :data:`SEGMENT_S`
+(one tick a call when a tick costs more): between two calls the signals go
+into the same logs (whole or streamed), the channels' sends are counted,
+progress is shown and Ctrl-C or SIGTERM is taken (:mod:`wavebed.core.stops`).
+The kernel is built from the blocks themselves (their gains, limits and
+state as constructed), so it runs exactly what the Python loop would;
+:func:`unsupported` names what it does not run (then ``wavebed sim`` steps
+the Python blocks).
 """
 
 from __future__ import annotations
@@ -26,13 +29,16 @@ from robot_side.plant import Plant
 from robot_side.rk4_scalar import vector_joints
 from robot_side.side import RobotSide
 from wavebed.core.chunks import ChunkJoin
+from wavebed.core.failure import BlockFailure
 from wavebed.core.loop import DIVERGENCE_CHECK_TICKS, PROGRESS_TICKS, LoopResult, loop_result
 from wavebed.core.loop import open_logs as open_loop_logs
 from wavebed.core.reference import ReferenceFeed
 from wavebed.core.run import EndedBy
+from wavebed.core.stops import Stops
 from wavebed.native.kernel import ADDRESS, KernelConfig, Unavailable, load, pointer
 
-SEGMENT = 1000  # ticks a kernel call (~1 ms of wall time): progress and Ctrl-C between
+SEGMENT = 1000  # ticks a kernel call at most (~7 ms of wall time at 1 substep, the Omni)
+SEGMENT_S = 0.05  # s a kernel call aims at: a signal waits at most about this long
 ARCHITECTURES = {"direct": 0, "scattering": 1, "scattering_gains": 2, "position_feedback": 3}
 LOSS_POLICIES = {"zero": 0, "hold": 1, "passive_hold": 2}
 GRAVITY = {NoCompensation: 0, ExactGravity: 1, Paper36Gravity: 2}
@@ -136,6 +142,7 @@ def run_compiled(
     divergence_limit: float,
     progress: Callable[[int, int], None] | None = None,
     chunks: ChunkJoin | None = None,
+    stops: Stops | None = None,
 ) -> LoopResult:
     """:func:`wavebed.core.loop.run_loop`, the ticks compiled (Unavailable if the kernel
     is not built or does not reproduce this model's dynamics)."""
@@ -152,16 +159,23 @@ def run_compiled(
     segment = [[np.empty((SEGMENT, w) if w else SEGMENT) for w in log.widths] for log in logs]
     columns = (ADDRESS * sum(map(len, segment)))(*(pointer(c) for cs in segment for c in cs))
     diverged, ended_by, start = ctypes.c_int32(0), EndedBy.FINISHED, time.perf_counter()
+    stops = stops if stops is not None else Stops()  # not entered: flags only
+    failure, k, size = None, 0, 1
     try:
-        k = 0
+        stops.loop_started()
         while k < steps:
-            up, down = uplink.planned(k, k + SEGMENT), downlink.planned(k, k + SEGMENT)
+            if stops.requested:
+                ended_by = EndedBy.INTERRUPTED
+                break
+            up, down = uplink.planned(k, k + size), downlink.planned(k, k + size)
             count = min(len(up[0]), len(down[0])) - 1
             plans = (pointer(p) for p in (*up, *down))
             if follows:  # q_d(k·dt) of each tick, as ReferenceFeed.step sets it
-                at, step = controller.reference.at, controller.dt  # type: ignore[union-attr]
-                segment[1][-1][:count] = [at(tick * step) for tick in range(k, k + count)]
-            rows = lib.wb_kernel_run(handle, k, count, *plans, columns, ctypes.byref(diverged))
+                count, failure = _reference(controller, segment[1][-1], k, count)  # type: ignore[arg-type]
+            called, rows = time.perf_counter(), 0
+            if count:
+                rows = lib.wb_kernel_run(handle, k, count, *plans, columns, ctypes.byref(diverged))
+            size = next_size(rows, time.perf_counter() - called)
             for ch in (uplink, downlink):  # before the logs: a full chunk settles the links
                 ch.made(k + rows)
             _write(logs, segment, k, rows)
@@ -172,13 +186,40 @@ def run_compiled(
             if diverged.value:
                 ended_by = EndedBy.DIVERGED
                 break
+            if failure is not None:
+                ended_by = EndedBy.ERROR
+                break
     except KeyboardInterrupt:
         ended_by = EndedBy.INTERRUPTED
     finally:
+        stops.loop_ended()
         _hand_back(lib, handle, robot, controller, (uplink, downlink))
         lib.wb_kernel_free(handle)
         del keep
-    return loop_result(logs, chunks, ended_by, time.perf_counter() - start, dt)
+    result = loop_result(logs, chunks, ended_by, time.perf_counter() - start, dt)
+    result.failure = failure
+    return result
+
+
+def next_size(rows: int, elapsed: float) -> int:
+    """Ticks for the next kernel call: what returns in about SEGMENT_S at the pace of
+    the last call (``rows`` ticks in ``elapsed`` s), at most 4x more, 1 to SEGMENT."""
+    if rows <= 0:
+        return 1
+    aim = rows * SEGMENT_S / elapsed if elapsed > 0 else SEGMENT
+    return max(1, min(SEGMENT, 4 * rows, int(aim)))
+
+
+def _reference(feed: ReferenceFeed, qd: np.ndarray, first: int, count: int):
+    """q_d of ticks first … first + count − 1 into ``qd``; (ticks computed, None), or up
+    to the tick whose reference raised and its BlockFailure (the controller side's)."""
+    at, step = feed.reference.at, feed.dt
+    for i in range(count):
+        try:
+            qd[i] = at((first + i) * step)
+        except Exception as err:
+            return i, BlockFailure("controller", first + i, err, step)
+    return count, None
 
 
 def _write(logs, segment: list[list[np.ndarray]], first: int, rows: int) -> None:
