@@ -78,10 +78,11 @@ def test_a_stale_out_is_refused_and_force_replaces_it_whole(tmp_path):
     robot = start_node("robot", SCENARIO, "stale", out, *SHORT, "--connect", "tcp/127.0.0.1:1")
     code, text = robot.finish(timeout=60)
     assert code == 2, text
-    assert f"--out {out} holds the results of another session ({old['session']}" in text
+    assert f"--out {out} holds a split (nodes') result of 20" in text
+    assert f"session {old['session']}): add --force to replace it" in text
     assert "--force" in text and "Traceback" not in text
     done = run_cli("run", str(SCENARIO), "--out", str(out), *SHORT)
-    assert done.returncode == 2 and "another session" in done.stderr, done.stderr
+    assert done.returncode == 2 and "holds a split (nodes') result" in done.stderr, done.stderr
     assert file_contents(out) == before  # nothing touched
     # --force: the old session's files go, the new session's come, none mixed
     new = check_one_complete_result(
@@ -205,9 +206,10 @@ def test_a_finished_real_time_run_exits_0_and_says_whether_it_equals_virtual_tim
     realtime = summary["realtime"]
     late = sum(summary["split"][r]["packets_late"] for r in ("robot", "controller"))
     assert realtime["late_packets"] == late
-    assert realtime["equals_virtual_time"] == (late == 0)
-    said = "yes" if late == 0 else "no"
+    same = late == 0 and realtime["missing_packets"] == 0
+    assert realtime["equals_virtual_time"] == same
+    said = "yes" if same else "no"
     assert lines[1].startswith(f"  real time: equals virtual time: {said} ({late} late packets")
-    if late == 0:  # then by design it is the virtual-time run, bit for bit (DESIGN §3)
+    if same:  # then by design it is the virtual-time run, bit for bit (DESIGN §3)
         expected = sim(SCENARIO, tmp_path / "virtual", ["--set", "t_end=0.3"])
         assert load_signals(out)["q"].tobytes() == expected["q"].tobytes()

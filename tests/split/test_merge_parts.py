@@ -30,6 +30,7 @@ from wavebed.split.halves import (
     Part,
     chunks_folder,
     claim_out,
+    describe,
     foreign_files,
     read_json,
 )
@@ -242,18 +243,27 @@ def test_the_run_ended_as_the_most_telling_final_report_says(robot, controller, 
     assert merged_ended_by(session) == expected
 
 
-def test_late_packets_decide_whether_real_time_equals_virtual_time():
+def test_late_and_missing_packets_decide_whether_real_time_equals_virtual_time():
     on_time = [{"packets_late": 0, "first_late_tick": None, "timing": {"deadline_misses": 3}}] * 2
-    assert realtime_fields(on_time) == {
+    all_came = {"robot": {"due": 90, "received": 90}, "controller": {"due": 80, "received": 80}}
+    assert realtime_fields(on_time, all_came) == {
         "late_packets": 0,
         "first_late_tick": None,
         "deadline_misses": 6,
+        "missing_packets": 0,
+        "arrivals": all_came,
         "equals_virtual_time": True,
     }
     late = [on_time[0], {"packets_late": 7, "first_late_tick": 120, "timing": {}}]
-    fields = realtime_fields(late)
+    fields = realtime_fields(late, all_came)
     assert fields["late_packets"] == 7 and fields["first_late_tick"] == 120
     assert fields["equals_virtual_time"] is False
+    # nothing late, but nothing came either (a starved loop, a stalled proxy): not equal
+    none_came = {"robot": {"due": 90, "received": 0}, "controller": {"due": 80, "received": 80}}
+    fields = realtime_fields(on_time, none_came)
+    assert fields["missing_packets"] == 90 and fields["equals_virtual_time"] is False
+    # without the proxy's packet log it cannot be told
+    assert realtime_fields(on_time)["equals_virtual_time"] is None
 
 
 # -- the --out of a node ---------------------------------------------------
@@ -269,15 +279,41 @@ def test_an_out_with_another_session_is_refused_naming_it_and_force(parts, tmp_p
     assert file_contents(folder) == before  # nothing touched
 
 
-def test_force_deletes_every_result_file_and_nothing_else(parts, tmp_path):
+def test_force_deletes_every_file_of_the_old_result_and_nothing_else(parts, tmp_path):
     folder = copy_parts(parts, tmp_path / "old")
     for name in ("summary.json", "signals.npz", "figure.png", LOCK):
         shutil.copy2(parts / name, folder / name)
     (folder / "notes.txt").write_text("mine")
-    (folder / "robot.log").write_text("the launcher's")
+    for name in ("robot.log", "netem.log", "run.rrd", "controller.rrd"):  # the old run's too
+        (folder / name).write_text("the old run's")
     claim_out(folder, force=True)
-    assert sorted(p.name for p in folder.iterdir()) == ["notes.txt", "robot.log"]
+    assert sorted(p.name for p in folder.iterdir()) == ["notes.txt"]
     assert set(RESULT_FILES) >= {"summary.json", "figure.png", "netem.chunks", LOCK}
+
+
+def test_a_refusal_says_what_the_files_are(parts, tmp_path):
+    split = copy_parts(parts, tmp_path / "split", names=(*PARTS, "summary.json"))
+    status = json.loads((split / "summary.json").read_text())["status"]
+    found = foreign_files(split)
+    described = describe(split, found)
+    assert described.startswith("a split (nodes') result of 20") and " UTC (" in described
+    assert described.endswith(f", {status}, session {session_of(parts)})")
+    (split / "netem.log").write_text("the launcher's")
+    assert describe(split, found).startswith("a `wavebed run` result of 20")
+    unmerged = copy_parts(parts, tmp_path / "unmerged")
+    text = describe(unmerged, foreign_files(unmerged))
+    assert text.startswith(f"the unmerged parts of split session {session_of(parts)} of 20")
+    assert text.endswith("(robot, controller, netem)")
+    sim = tmp_path / "sim"
+    sim.mkdir()
+    (sim / "summary.json").write_text(json.dumps({"status": "converged", "config": {"name": "x"}}))
+    (sim / "figure.png").write_bytes(b"png")
+    assert describe(sim, foreign_files(sim)).startswith("a `wavebed sim` result of 20")
+    assert describe(sim, foreign_files(sim)).endswith(" UTC (x, converged)")
+    (sim / "summary.json").write_text("not json")
+    assert describe(sim, foreign_files(sim)) == (
+        "result files of no known session (summary.json, figure.png)"
+    )
 
 
 def test_nodes_forcing_one_out_at_once_do_not_trip_over_each_other(tmp_path):

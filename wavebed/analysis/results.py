@@ -222,11 +222,30 @@ def headline(summary: dict[str, Any]) -> str:
     requested = summary["t_end_requested"]
     of = "(t_end = inf: until stopped)" if requested in ("inf", math.inf) else f"of {requested:g} s"
     at = f"at t = {summary['t_end']:.3f} s {of}"
+    missing = (summary.get("realtime") or {}).get("missing_packets")
+    if ended == "finished" and missing:  # every tick ran, but not on what the links delivered
+        return f"{name}: ran to t_end, {missing} packets missing (not valid); status: {status}"
     if ended == "finished":
         return f"{name}: finished, {status.upper()}"
     if ended == "diverged":
         return f"{name}: diverged {at}, DIVERGED"
     return f"{name}: {ended} {at}; status so far: {status}"
+
+
+def _missing_text(realtime: dict[str, Any]) -> str:
+    """``, 957 never came: the robot received 0 of 957``, or why they cannot be counted."""
+    if "missing_packets" not in realtime:  # a summary written before they were counted
+        return ""
+    if realtime["missing_packets"] is None:
+        return ", no packet log from the proxy to count the missing"
+    if not realtime["missing_packets"]:
+        return ""
+    sides = ", ".join(
+        f"the {role} received {a['received']} of {a['due']}"
+        for role, a in realtime["arrivals"].items()
+        if a["received"] < a["due"]
+    )
+    return f", {realtime['missing_packets']} never came: {sides}"
 
 
 def split_lines(summary: dict[str, Any]) -> list[str]:
@@ -237,10 +256,10 @@ def split_lines(summary: dict[str, Any]) -> list[str]:
         late = realtime["late_packets"]
         first = realtime.get("first_late_tick")
         since = "" if first is None else f", the first at t = {first * summary['dt']:.3f} s"
-        same = "yes" if realtime["equals_virtual_time"] else "no"
+        same = {True: "yes", False: "no", None: "unknown"}[realtime["equals_virtual_time"]]
         lines.append(
-            f"  real time: equals virtual time: {same} ({late} late packets{since}); "
-            f"{realtime['deadline_misses']} deadline misses"
+            f"  real time: equals virtual time: {same} ({late} late packets{since}"
+            f"{_missing_text(realtime)}); {realtime['deadline_misses']} deadline misses"
         )
     merge = summary.get("merge", {})
     if merge and not merge.get("netem_report"):

@@ -248,25 +248,66 @@ def summary_fields(session: Session, scenario: Scenario) -> dict[str, Any]:
         },
     }
     if mode == "realtime":
-        fields["realtime"] = realtime_fields([p.report for p in session.sides])
+        reports = {p.role: p.report for p in session.sides}
+        packets = None if session.netem is None else packets_folder(session.netem.folder)
+        fields["realtime"] = realtime_fields(list(reports.values()), arrivals(reports, packets))
     return fields
 
 
-def realtime_fields(reports: list[dict[str, Any]]) -> dict[str, Any]:
-    """Late packets, deadline misses, and whether the run equals virtual time.
+RECEIVES = {"robot": "T2", "controller": "T1"}  # the channel a side receives on
+
+
+def arrivals(
+    reports: dict[str, dict[str, Any]], packets: Path | None
+) -> dict[str, dict[str, int]] | None:
+    """Per side: the copies the proxy's links released for its ticks (``due``, from
+    the packet log) and those it received for them (``received``: all it received
+    but those still held for later ticks at its end). None without the packet log."""
+    if packets is None or not packets.is_dir():
+        return None
+    found = {}
+    for role, channel in RECEIVES.items():
+        ticks = int(reports[role].get("ticks") or 0)
+        due = sum(
+            int((columns["released"] < ticks).sum())
+            for _, columns in packet_journal(packets, channel).chunks()
+        )
+        report = reports[role]
+        received = int(report.get("packets_received") or 0)
+        received -= int(report.get("packets_unreleased") or 0)
+        found[role] = {"due": due, "received": received}
+    return found
+
+
+def realtime_fields(
+    reports: list[dict[str, Any]], arrived: dict[str, dict[str, int]] | None = None
+) -> dict[str, Any]:
+    """Late packets, packets that never came, deadline misses, and whether the run
+    equals virtual time.
 
     A sample that reached its receiver before its release tick is used at
-    exactly the tick virtual time uses it (DESIGN §3), so zero late packets
-    means the result equals the virtual-time run bit for bit.
+    exactly the tick virtual time uses it (DESIGN §3), so the run equals the
+    virtual-time run bit for bit when no packet was late and every copy the
+    links released for a side's ticks reached it (``arrived``, see
+    :func:`arrivals`; a starved loop or a stalled proxy forwards too late or
+    never, and the side then counts nothing late). Without the proxy's packet
+    log that cannot be told: ``equals_virtual_time`` is None.
     """
     late = sum(int(r.get("packets_late") or 0) for r in reports)
     firsts = [r["first_late_tick"] for r in reports if r.get("first_late_tick") is not None]
     misses = sum(int(r.get("timing", {}).get("deadline_misses") or 0) for r in reports)
-    return {
+    fields: dict[str, Any] = {
         "late_packets": late,
         "first_late_tick": min(firsts, default=None),
         "deadline_misses": misses,
-        "equals_virtual_time": late == 0,
+    }
+    if arrived is None:
+        return fields | {"missing_packets": None, "arrivals": None, "equals_virtual_time": None}
+    missing = sum(max(0, a["due"] - a["received"]) for a in arrived.values())
+    return fields | {
+        "missing_packets": missing,
+        "arrivals": arrived,
+        "equals_virtual_time": late == 0 and missing == 0,
     }
 
 
