@@ -186,6 +186,7 @@ def run(
     figure: bool = True,
     progress: Callable[[int, int], None] | None = None,
     split_options: tuple[str, ...] = (),
+    force: bool = False,
 ) -> Result:
     """Run a scenario (a Scenario, or a name or path loaded with ``overrides``) to its end.
 
@@ -194,6 +195,9 @@ def run(
     Zenoh on loopback, virtual time unless ``split_options`` says
     ``("--mode", "realtime")``; without ``out`` it writes to a temporary folder,
     removed once its result is loaded: ``Result.out`` is None, the signals in memory).
+    An ``out`` that holds another run's result is refused (OutInUse, a ValueError
+    saying what it is) unless ``force``: then every file of that result is
+    deleted first, as ``--force`` does (wavebed/split/halves.py).
     """
     if not isinstance(scenario, Scenario):
         scenario = load(scenario, overrides)
@@ -204,8 +208,13 @@ def run(
     folder = None if out is None else Path(out)
     realtime = mode == "split" and "realtime" in split_options  # ("--mode", "realtime")
     resolved = prepare(scenario, folder, realtime)  # both modes stream to disk (DESIGN §3)
+    if folder is not None:
+        from wavebed.split.halves import claim_out
+
+        claim_out(folder, force)  # before anything starts
     if mode == "split":
-        return _run_split(scenario, resolved, out, figure, split_options)
+        options = (*split_options, "--force") if force else split_options
+        return _run_split(scenario, resolved, out, figure, options)
     from wavebed.core.chunks import JOURNAL
 
     with Stops() as stops:  # Ctrl-C: the ticks so far; during the save, after it

@@ -94,16 +94,39 @@ def _dispatch(args: argparse.Namespace) -> int:
 def _load_run(args: argparse.Namespace) -> tuple[Scenario, Path]:
     """The scenario and result folder of a run, every check passed, nothing started.
 
-    A node started by ``wavebed run`` (hidden ``--joint-names``) skips the run
-    checks: its launcher made them on the same scenario (start-up, DESIGN §5)."""
+    Without ``--out`` a run gets a new folder under ``results/<scenario>/``
+    (wavebed/split/run_folders.py): ``sim`` and ``run`` one made here, a node
+    started by hand its session's, once it joined (``args.out_root``: the
+    folder returned is then ``results/<scenario>``). ``sim`` refuses an
+    ``--out`` with another result (replaced with ``--force``); ``run`` and the
+    nodes claim theirs as they start. A node started by ``wavebed run``
+    (hidden ``--joint-names``) skips the run checks: its launcher made them on
+    the same scenario (start-up, DESIGN §5)."""
     from wavebed.api import load
+    from wavebed.split.halves import claim_out
+    from wavebed.split.run_folders import reserve
 
     scenario = load(args.scenario, sets=tuple(args.overrides))
-    out = args.out or checks.check_output_dir(Path("results") / scenario.name, "--out (default)")
+    root = Path("results") / scenario.name
+    out = args.out or checks.check_output_dir(root, "--out (default)")
+    args.out_root = args.out is None and args.command in NODE_HELP
     if not getattr(args, "joint_names", None):
         realtime = getattr(args, "mode", "virtual") == "realtime"
         checks.check_run(scenario, streamed_to=out, realtime=realtime)  # every run streams
+    if args.out is None and not args.out_root:
+        out = reserve(root, args.command)  # sim, run: a new folder, never another's
+    elif args.command == "sim":
+        claim_out(out, args.force)
     return scenario, out
+
+
+def _link_latest(args: argparse.Namespace, out: Path, code: int) -> int:
+    """A complete run in a folder of its own (no ``--out``): ``latest`` links to it."""
+    from wavebed.split.run_folders import link_latest
+
+    if args.out is None and code == exits.COMPLETE and (out / "summary.json").is_file():
+        link_latest(out)
+    return code
 
 
 def _sim(args: argparse.Namespace) -> int:
@@ -130,7 +153,8 @@ def _sim(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(human_summary(result.summary))
         print(f"  results in {out}/")
-    return exits.INTERRUPTED if result.exit_code == exits.INTERRUPTED else exits.COMPLETE
+    code = exits.INTERRUPTED if result.exit_code == exits.INTERRUPTED else exits.COMPLETE
+    return _link_latest(args, out, code)
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -140,7 +164,8 @@ def _run(args: argparse.Namespace) -> int:
     scenario, out = _load_run(args)
     options = node_options(args, scenario, out, default_run_name(scenario))
     path = scenario_path(args.scenario)
-    return run_split(path, args.overrides, options, force=args.force, cpus=args.cpus)
+    code = run_split(path, args.overrides, options, force=args.force, cpus=args.cpus)
+    return _link_latest(args, out, code)
 
 
 def _node(args: argparse.Namespace) -> int:
@@ -149,7 +174,8 @@ def _node(args: argparse.Namespace) -> int:
 
     scenario, out = _load_run(args)
     options = node_options(args, scenario, out, scenario.name)
-    claim_out(options.out, args.force)  # before it joins: no part of its session exists yet
+    if options.out_root is None:  # else: its session's own folder, made once it joined
+        claim_out(options.out, args.force)  # before it joins: no part of its session exists
     return run_node(args.command, scenario, options)
 
 

@@ -42,7 +42,11 @@ def add_node_args(parser: argparse.ArgumentParser, endpoints: bool) -> None:
         + ")",
     )
     parser.add_argument(
-        "--out", type=checks.output_dir, help="result directory (default: results/<scenario name>)"
+        "--out",
+        type=checks.output_dir,
+        help="result directory (default: a new folder under results/<scenario name>/: "
+        + ("its session's, <UTC time>-<session>" if endpoints else "<UTC time>-run")
+        + ")",
     )
     parser.add_argument(
         "--transport",
@@ -75,7 +79,8 @@ def add_node_args(parser: argparse.ArgumentParser, endpoints: bool) -> None:
     parser.add_argument(
         "--force",
         action="store_true",
-        help="delete the results of another session in --out first (else: refused, exit 2)",
+        help="replace the result of another session in --out: every file of it is deleted "
+        "first (else: refused, exit 2)",
     )
     parser.add_argument("--no-figure", action="store_true", help="the merge skips figure.png")
     if endpoints:
@@ -161,6 +166,7 @@ def node_options(args: argparse.Namespace, scenario: Scenario, out: Path, defaul
         clock_drift=_clock_offset(args, "clock_drift_ppm") / 1e6,
         key_file=args.key_file,
         out=out,
+        out_root=out if getattr(args, "out_root", False) else None,
         peer_timeout=args.peer_timeout,
         margin=default_margin(scenario) if args.margin is None else args.margin,
         status=not args.quiet,

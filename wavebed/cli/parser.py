@@ -49,7 +49,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _scenario_args(sim)
     sim.add_argument(
-        "--out", type=checks.output_dir, help="result directory (default: results/<scenario name>)"
+        "--out",
+        type=checks.output_dir,
+        help="result directory (default: a new results/<scenario name>/<UTC time>-sim)",
+    )
+    sim.add_argument(
+        "--force",
+        action="store_true",
+        help="replace an earlier result in --out (else: refused, exit 2)",
     )
     sim.add_argument("--no-figure", action="store_true", help="skip figure.png")
     sim.add_argument(

@@ -66,7 +66,7 @@ def _run_node(role: str, scenario: Scenario, options: NodeOptions, key) -> int:
     if role == "netem":
         with open_transport(options, role) as transport:
             mark_phase(role, "transport")
-            code = _run_proxy(scenario, options, transport, key, resolved.n, scheduling)
+            code, options = _run_proxy(scenario, options, transport, key, resolved.n, scheduling)
         return merge_after_node(role, scenario, options, code) if options.merge else code
     with open_transport(options, role) as transport:
         mark_phase(role, "transport")
@@ -81,7 +81,7 @@ def _run_node(role: str, scenario: Scenario, options: NodeOptions, key) -> int:
         refused = _join_and_run(role, node, scenario, options, transport)
         if refused is not None:
             return refused
-    code = EXIT_CODE[node.ended_by]
+    code, options = EXIT_CODE[node.ended_by], node.options  # its session's folder
     return merge_after_node(role, scenario, options, code) if options.merge else code
 
 
@@ -119,6 +119,7 @@ def _join_and_run(role: str, node, scenario: Scenario, options: NodeOptions, tra
         say(f"{role}: error: {err}")
         return 1
     mark_phase(role, "joined")
+    _into_session_folder(node, hex_id(start.session))
     node.run(postman, subscription, start)  # a stop ends the run; none raises after it
     mark_phase(role, "ran")
     if node.log.rows == 0:  # the session ended (or was stopped) before this side's tick 0
@@ -132,6 +133,18 @@ def _join_and_run(role: str, node, scenario: Scenario, options: NodeOptions, tra
     mark_phase(role, "saved")
     say(f"{role}: {report['ended_by']} after {report['ticks']} ticks (session {session})")
     return None
+
+
+def _into_session_folder(node, session: str) -> None:
+    """No ``--out``: the side's folder is its session's (split/run_folders.py)."""
+    from wavebed.split.checkpoints import Checkpoints
+    from wavebed.split.halves import chunks_folder
+    from wavebed.split.run_folders import at_session
+
+    if node.options.out_root is not None:
+        node.checkpoints.close()  # nothing queued yet: before the first tick
+        node.options = at_session(node.options, session)
+        node.checkpoints = Checkpoints(chunks_folder(node.options.out, node.role), node.role)
 
 
 def merge_after_node(role: str, scenario: Scenario, options: NodeOptions, code: int) -> int:
@@ -156,6 +169,10 @@ def merge_after_node(role: str, scenario: Scenario, options: NodeOptions, code: 
 
     print(human_summary(summary))
     print(f"  results in {options.out}/")
+    if options.out_root is not None and code == 0:
+        from wavebed.split.run_folders import link_latest
+
+        link_latest(options.out)
     recording.log_analysis(options.rerun, options.run, scenario, options.out, options.rerun_every)
     return code
 
@@ -179,10 +196,12 @@ def _builder(role: str):
 
 def _run_proxy(
     scenario: Scenario, options: NodeOptions, transport, key, n_joints: int, scheduling=None
-) -> int:
+) -> tuple[int, NodeOptions]:
+    """The proxy's run: its exit code, and its options (``out``: its session's folder)."""
     from wavebed.split.proxy import DELAY_OF, Proxy
 
     proxy = Proxy(scenario, options, key, n_joints, scheduling=scheduling)
+    options = proxy.options  # no --out: its session's folder
     recorder = recording.proxy_recorder(proxy, scenario, options, DELAY_OF)
     code = 0
     try:
@@ -199,7 +218,7 @@ def _run_proxy(
             say("netem: interrupted before the session started: nothing written")
         if recorder is not None:
             recorder.close()
-        return code
+        return code, options
     if recorder is not None:
         recorder.hand_over()  # the last packets, before the log saves and forgets them
     proxy.save()
@@ -207,4 +226,4 @@ def _run_proxy(
     mark_phase("netem", "saved")
     if recorder is not None:
         recorder.close()
-    return code
+    return code, options

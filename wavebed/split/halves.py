@@ -10,14 +10,19 @@ its own unknown session and never matches another. A side's report also
 says whether it is ``final`` (the node's last word) or a checkpoint
 (rewritten every 5 s of real time, so ``kill -9`` leaves one).
 
-**One folder, one session.** A node or ``wavebed run`` refuses an
-``--out`` that already holds result files (:data:`RESULT_FILES`) of another
-session, exit 2, unless ``--force``, which deletes those files first. So a
-merge can never mix halves of two sessions, and no old ``figure.png`` or
-node file stays beside a new summary. Logs (``<role>.log``) and Rerun
-recordings (``*.rrd``) are not checked (the launcher and the Docker Rerun
-collector write them while the nodes start); each run that writes one
-replaces it.
+**One folder, one session.** A node, ``wavebed run``, ``wavebed sim`` and
+``wavebed merge`` refuse an ``--out`` that already holds result files
+(:data:`RESULT_FILES`) of another session, exit 2, saying what they are (a
+``wavebed sim`` or split result of which time, scenario and status, or a
+session's unmerged parts: :func:`describe`), unless ``--force``, which
+deletes every file of the old result first (its result files, and its
+nodes' logs and Rerun recordings, :data:`OLD_RESULT_EXTRAS`). So a merge
+can never mix halves of two sessions, and no old ``figure.png`` or node
+file stays beside a new summary. Nothing is deleted without ``--force``.
+
+**A folder per run** (without ``--out``, :mod:`wavebed.split.run_folders`):
+each run gets a new folder under ``results/<scenario>/``, and
+``results/<scenario>/latest`` links to the newest complete one.
 
 **Exactly one merger.** Whoever merges first creates :data:`LOCK` with
 ``O_EXCL`` (it names the session); every other process sees it and leaves
@@ -52,6 +57,11 @@ SESSION_NAMED_BY = {
     LOCK: LOCK,
 }
 RESULT_FILES = tuple(SESSION_NAMED_BY)
+# what else an old result holds: the launcher's logs, the Rerun recordings (--force deletes them)
+OLD_RESULT_EXTRAS = (
+    *(f"{name}.{ext}" for name in ("robot", "controller", "netem") for ext in ("log", "rrd")),
+    "run.rrd",
+)
 
 
 class OutInUse(ValueError):
@@ -131,31 +141,70 @@ def foreign_files(folder: Path, session: str | None = None) -> dict[str, str | N
 
 
 def claim_out(folder: Path, force: bool, session: str | None = None) -> None:
-    """Make ``folder`` fit for ``session``: refuse others' files, or delete them (``force``).
+    """Make ``folder`` fit for ``session``: refuse others' results, or delete them (``force``).
 
     A node calls it before it joins (its session has no files yet, so every
     result file there is another session's); ``wavebed merge`` with the
-    session it merges. Raises :class:`OutInUse`.
+    session it merges. With ``force`` every file of the old result goes
+    (:data:`OLD_RESULT_EXTRAS` too), so nothing of it stays mixed with the
+    new one. Raises :class:`OutInUse`, whose text says what the files are.
     """
     if folder.exists() and not folder.is_dir():
         raise OutInUse(f"--out {folder}: not a directory")
     found = foreign_files(folder, session) if folder.is_dir() else {}
     if not found:
         return
-    if force:
-        for name in found:
-            if (folder / name).is_dir():  # a side's or the proxy's chunks
-                shutil.rmtree(folder / name, onerror=_gone_is_fine)
-            else:
-                (folder / name).unlink(missing_ok=True)
-        return
-    sessions = ", ".join(sorted({s or "unknown" for s in found.values()}))
+    if not force:
+        raise OutInUse(
+            f"--out {folder} holds {describe(folder, found)}: add --force to replace it, "
+            "or choose another --out"
+        )
+    for name in (*found, *OLD_RESULT_EXTRAS):
+        if (folder / name).is_dir():  # a side's or the proxy's chunks
+            shutil.rmtree(folder / name, onerror=_gone_is_fine)
+        else:
+            (folder / name).unlink(missing_ok=True)
+
+
+def describe(folder: Path, found: dict[str, str | None]) -> str:
+    """What the result files ``found`` in ``folder`` are, for a refusal: ``a `wavebed
+    sim` result of 2026-12-24 23:40 UTC (paper_fig9, converged)``, a split result of a
+    session, a session's unmerged parts, or files of no known session."""
+    if "summary.json" in found:
+        summary = read_json(folder / "summary.json")
+        if summary:
+            return _described_summary(folder, summary)
+    reports = [n for n in ("robot.json", "controller.json", "netem.json") if n in found]
+    sessions = sorted({s for n in reports if (s := found[n]) is not None})
+    if sessions:
+        when = _written_at(*(folder / n for n in reports))
+        roles = ", ".join(n.removesuffix(".json") for n in reports)
+        return f"the unmerged parts of split session {', '.join(sessions)} of {when} ({roles})"
     names = list(found)
     shown = ", ".join(names[:3]) + (f" and {len(names) - 3} more" if len(names) > 3 else "")
-    raise OutInUse(
-        f"--out {folder} holds the results of another session ({sessions}: {shown}); "
-        "add --force to delete them, or choose another --out"
-    )
+    return f"result files of no known session ({shown})"
+
+
+def _described_summary(folder: Path, summary: dict[str, Any]) -> str:
+    config = summary.get("config")
+    name = config.get("name") if isinstance(config, dict) else None
+    what = ", ".join(str(x) for x in (name, summary.get("status")) if x)
+    when = _written_at(folder / "summary.json")
+    if "split" in summary or summary.get("session"):
+        session = summary.get("session") or "unknown"
+        who = "`wavebed run`" if (folder / "netem.log").exists() else "split (nodes')"
+        return f"a {who} result of {when} ({what}, session {session})"
+    return f"a `wavebed sim` result of {when} ({what})"
+
+
+def _written_at(*paths: Path) -> str:
+    """When the newest of ``paths`` was written, in UTC to the minute."""
+    import time
+
+    stamps = [p.stat().st_mtime for p in paths if p.exists()]
+    if not stamps:
+        return "unknown time"
+    return time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime(max(stamps)))
 
 
 def _gone_is_fine(function, path, exc_info) -> None:

@@ -36,6 +36,7 @@ from wavebed.split.proxy_inbox import Incoming, ProxyInbox
 from wavebed.split.proxy_join import Admission
 from wavebed.split.proxy_relay import OTHER, RealtimeForwarder, forward_virtual
 from wavebed.split.rejects import FrameRejected, Reason
+from wavebed.split.run_folders import at_session, new_session_id
 from wavebed.split.seal import Kind, MacKey, Opened, Sender
 from wavebed.split.session import (
     ROLES,
@@ -46,7 +47,6 @@ from wavebed.split.session import (
     all_outboxes,
     inbox,
     mark_phase,
-    new_instance_id,
     say,
     stops_raise,
     transport_id,
@@ -147,6 +147,8 @@ class Proxy:
     forwarder: RealtimeForwarder | None = None  # real time, once the session has started
 
     def __post_init__(self) -> None:
+        self.session = new_session_id()  # its start time first: the session's folder
+        self.options = at_session(self.options, hex_id(self.session))  # no --out: its own
         scenario, run = self.scenario, self.options.run
         self.directions = {
             role: Direction(
@@ -155,7 +157,6 @@ class Proxy:
             )
             for role, ch in DELAY_OF.items()
         }
-        self.session = new_instance_id()
         canonical = canonical_scenario(scenario, self.options.mode)
         self.admission = Admission(run, canonical, self.session, say)
         widths = {
