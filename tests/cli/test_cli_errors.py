@@ -121,14 +121,15 @@ def test_torque_limit_urdf_on_a_urdf_without_effort_limits_names_the_joint(capsy
 
 def test_a_run_held_in_memory_too_big_for_it_is_refused_with_the_numbers():
     # t_end = 1e9 s failed allocating 21.8 TiB (one column) after the start; a run
-    # without a folder (the API's) holds every tick in memory
+    # without a folder (the API's) holds every tick in memory. 3e6 s: within the bound
+    # of a run's work (wavebed/core/work.py), refused for its memory
     from wavebed import api
     from wavebed.core.schema import ScenarioError
 
     with pytest.raises(ScenarioError) as refused_:
-        api.prepare(api.load(FIG6, {"t_end": 1e9}))
+        api.prepare(api.load(FIG6, {"t_end": 3e6}))
     text = str(refused_.value)
-    assert text.startswith("t_end: a run of 1,000,000,000,000 ticks (dt = 0.001 s) needs about")
+    assert text.startswith("t_end: a run of 3,000,000,000 ticks (dt = 0.001 s) needs about")
     assert "TiB of memory" in text and "above the limit of" in text
     assert "half of this machine's" in text
 
@@ -136,8 +137,9 @@ def test_a_run_held_in_memory_too_big_for_it_is_refused_with_the_numbers():
 @pytest.mark.parametrize("command", ["sim", "run"])
 def test_a_streamed_run_too_big_for_the_disk_is_refused_with_the_numbers(command, capsys, tmp_path):
     # every command streams its signals to disk (DESIGN §3): memory is bounded, disk not
-    text = refused(capsys, command, FIG6, "--out", str(tmp_path / "o"), "--set", "t_end=1e9")
-    assert text.startswith("t_end: a run of 1,000,000,000,000 ticks (dt = 0.001 s) writes about")
+    # 3e6 s: within the bound of a run's work (wavebed/core/work.py), 1.6 TiB of signals
+    text = refused(capsys, command, FIG6, "--out", str(tmp_path / "o"), "--set", "t_end=3e6")
+    assert text.startswith("t_end: a run of 3,000,000,000 ticks (dt = 0.001 s) writes about")
     assert "of signals (" in text and "B per tick), more than the" in text
     assert f"free in {tmp_path}" in text
 

@@ -93,14 +93,10 @@ def output_dir(text: str) -> Path:
 
 @_typed
 def existing_file(text: str) -> str:
-    """A readable file (``--zenoh-config``)."""
-    path = Path(text)
-    if not path.exists():
-        raise BadOption(f"{text}: no such file")
-    if not path.is_file():
-        raise BadOption(f"{text}: not a file")
-    if not os.access(path, os.R_OK):
-        raise BadOption(f"{text}: not readable")
+    """A readable text file of at most SCENARIO_MAX_BYTES (``--zenoh-config``)."""
+    from wavebed.core.text_files import SCENARIO_MAX_BYTES, read_text
+
+    read_text(text, SCENARIO_MAX_BYTES, text, BadOption)
     return text
 
 
@@ -177,3 +173,95 @@ def check_run(scenario: Scenario, streamed_to: Path | None = None, realtime: boo
     from wavebed.api import prepare
 
     prepare(scenario, streamed_to, realtime)
+
+
+# The option values a run cannot use with its scenario (check_options; README "Exit codes").
+SPIN_FRACTION = 0.25  # --spin at most dt/4: the loop and the receiving threads need the rest
+MAX_WAIT_S = 86_400.0  # --peer-timeout at most a day
+MAX_CLOCK_OFFSET_MS = 3_600_000.0  # --clock-offset-ms within an hour
+MAX_CLOCK_DRIFT_PPM = 100_000.0  # --clock-drift-ppm within 10 %
+MIN_REALTIME_DT = 2e-4  # s: a real-time tick at least 200 µs (4 x the default --spin)
+
+
+def check_options(args: argparse.Namespace, scenario: Scenario) -> None:
+    """Each option value against the scenario it runs (BadOption naming both)."""
+    realtime = getattr(args, "mode", "virtual") == "realtime"
+    dt = scenario.dt
+    if realtime and dt < MIN_REALTIME_DT:
+        raise BadOption(
+            f"--mode realtime: the scenario's dt = {dt:g} s is below the {MIN_REALTIME_DT:g} s "
+            "a real-time tick loop keeps (virtual time runs any dt)"
+        )
+    spin = getattr(args, "spin", None)
+    if realtime and spin is not None and spin > SPIN_FRACTION * dt:
+        raise BadOption(
+            f"--spin {spin:g}: above a quarter of the scenario's dt ({dt:g} s): a tick loop "
+            f"that spins most of each tick starves the threads that receive its packets "
+            f"(at most {SPIN_FRACTION * dt:g} s; 0: sleep only)"
+        )
+    _check_margin(getattr(args, "margin", None), scenario)
+    _check_rerun_every(args, scenario)
+    timeout = getattr(args, "peer_timeout", None)
+    if timeout is not None and timeout > MAX_WAIT_S:
+        raise BadOption(f"--peer-timeout {timeout:g}: above {MAX_WAIT_S:g} s (a day)")
+    for name, bound in (
+        ("clock_offset_ms", MAX_CLOCK_OFFSET_MS),
+        ("clock_drift_ppm", MAX_CLOCK_DRIFT_PPM),
+    ):
+        value = getattr(args, name, None)
+        if value is not None and not (math.isfinite(value) and abs(value) <= bound):
+            option = "--" + name.replace("_", "-")
+            raise BadOption(f"{option} {value:g}: a finite number within ±{bound:g}")
+    _check_cpus(args)
+    key_file = getattr(args, "key_file", None)
+    if key_file is not None and (key_file.exists() or key_file.is_symlink()):
+        from wavebed.core.text_files import KEY_MAX_BYTES, read_text
+
+        read_text(key_file, KEY_MAX_BYTES, f"--key-file {key_file}", BadOption)
+
+
+def _check_margin(margin: float | None, scenario: Scenario) -> None:
+    """``--margin`` at most the scenario's smallest delay minus a tick (or one tick):
+    the proxy cannot forward a sample before the tick after it was sent."""
+    if margin is None:
+        return
+    from netem.delay import scenario_delay
+
+    smallest = min(scenario_delay(scenario, c).min_delay for c in ("T1", "T2"))
+    bound = max(scenario.dt, smallest - scenario.dt)
+    if margin > bound + 1e-12:
+        raise BadOption(
+            f"--margin {margin:g}: above the scenario's smallest delay minus one tick "
+            f"({smallest:g} - {scenario.dt:g} s; at most {bound:g} s): the proxy would have "
+            "to forward samples before they are sent"
+        )
+
+
+def _check_rerun_every(args: argparse.Namespace, scenario: Scenario) -> None:
+    every = getattr(args, "rerun_every", 1)
+    if every == 1:
+        return
+    if getattr(args, "rerun", "off") == "off":
+        raise BadOption(f"--rerun-every {every}: has no effect without --rerun")
+    if not scenario.open_ended and every > scenario.steps:
+        raise BadOption(
+            f"--rerun-every {every}: above the run's {scenario.steps:,} ticks "
+            f"(t_end / dt): its plots would keep tick 0 only"
+        )
+
+
+def _check_cpus(args: argparse.Namespace) -> None:
+    """``--cpus`` and ``--cpu``: CPUs this process may run on."""
+    wanted = dict(getattr(args, "cpus", None) or {})
+    if getattr(args, "cpu", None) is not None:
+        wanted["--cpu"] = args.cpu
+    if not wanted or not hasattr(os, "sched_getaffinity"):
+        return
+    allowed = sorted(os.sched_getaffinity(0))
+    for role, cpu in wanted.items():
+        if cpu not in allowed:
+            option = "--cpu" if role == "--cpu" else f"--cpus ({role})"
+            raise BadOption(
+                f"{option}: CPU {cpu} is not one this process may use "
+                f"({', '.join(map(str, allowed))})"
+            )
