@@ -107,6 +107,7 @@ def _load_run(args: argparse.Namespace) -> tuple[Scenario, Path]:
     from wavebed.split.run_folders import reserve
 
     scenario = load(args.scenario, sets=tuple(args.overrides))
+    checks.check_options(args, scenario)  # each option against the scenario
     root = Path("results") / scenario.name
     out = args.out or checks.check_output_dir(root, "--out (default)")
     args.out_root = args.out is None and args.command in NODE_HELP
