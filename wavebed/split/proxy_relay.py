@@ -41,6 +41,7 @@ from wavebed.split.realtime import loop_scheduling
 from wavebed.split.session import (
     LIVENESS_CHECK_S,
     ROLES,
+    SILENCE_S,
     PeerTimeout,
     check_stop,
     inbox,
@@ -109,6 +110,7 @@ class RealtimeForwarder:
         self.wakes = 0
         self.targets = {role: inbox(proxy.options.run, OTHER[role]) for role in ROLES}
         self.loop_cpu_s: float | None = None  # the loop thread's CPU time, once it ends
+        self.checked_at = math.inf  # wall s of the last look at the members' silence
 
     def run(self, subscription) -> None:
         """Wake once a tick, half a tick after its start: take what has arrived,
@@ -196,8 +198,14 @@ class RealtimeForwarder:
         heapq.heappush(self.due, (at, self.order, target, body, direction))
 
     def _check_members(self, now: float) -> None:
-        """A member that went silent is lost (session.peer_lost): the other one is told."""
+        """A member that went silent is lost (session.peer_lost): the other one is told.
+        After a stall of the proxy itself (SIGSTOP, a starved machine) the silence
+        was its own: each member's counts afresh, so what it sent meanwhile is read."""
         proxy = self.proxy
+        if now - self.checked_at > SILENCE_S:
+            for role in ROLES:
+                proxy.inbox.last_heard[role] = max(proxy.inbox.last_heard[role], now)
+        self.checked_at = now
         for role in ROLES:
             if role in proxy.inbox.ended or role in self.lost:
                 continue

@@ -32,7 +32,14 @@ from wavebed.core.run import EndedBy
 from wavebed.split import side_report
 from wavebed.split.clock import TickClock
 from wavebed.split.realtime import end_realtime, loop_scheduling
-from wavebed.split.session import LIVENESS_CHECK_S, check_stop, peer_lost, say, stops_raise
+from wavebed.split.session import (
+    LIVENESS_CHECK_S,
+    SILENCE_S,
+    check_stop,
+    peer_lost,
+    say,
+    stops_raise,
+)
 from wavebed.split.side_join import Start
 
 MAX_BATCH = 1000  # ticks per batch in virtual time
@@ -114,7 +121,13 @@ def _tick_loop(node, subscription, start: Start, clock: TickClock) -> None:
 
 
 def _check_proxy_alive(node, start: Start) -> None:
-    silent = time.monotonic() - node.inbox.last_heard
+    """The proxy lost by the liveness rule: SessionOver. After a stall of this side
+    itself (SIGSTOP, a starved machine) the silence was its own: it counts afresh."""
+    now = time.monotonic()
+    if now - node.checked_at > SILENCE_S:
+        node.inbox.last_heard = max(node.inbox.last_heard, now)
+    node.checked_at = now
+    silent = now - node.inbox.last_heard
     if peer_lost(silent, node.postman.transport, start.zid):
         raise SessionOver(EndedBy.PEER_LOST, f"no message from the netem proxy for {silent:.2f} s")
 

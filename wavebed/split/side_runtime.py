@@ -92,6 +92,7 @@ class SideNode:
         self.postman: Postman | None = None
         self.joined_offset: dict[str, Any] | None = None  # measured at join (clock_offset.py)
         self.error: str | None = None  # ended by an error: what failed, in one line
+        self.checked_at = float("inf")  # real time: monotonic s of the last liveness check
 
     @property
     def clock_offset(self) -> dict[str, Any] | None:
