@@ -39,6 +39,9 @@ from wavebed.core.schema import ScenarioError
 NAME_FORBIDDEN = frozenset("/\\*$?#")
 # A block a user brings: "package.module:Class" (wavebed/core/user_blocks.py imports it).
 BLOCK_SPEC = re.compile(r"[A-Za-z_]\w*(\.[A-Za-z_]\w*)*:[A-Za-z_]\w*")
+# The ticks of a finite run at most: more than a run's work bound lets run
+# (wavebed/core/work.py: 10^10 joint-steps), and t_end / dt stays a number.
+MAX_STEPS = 10**10
 # The keys each kind uses; any other key of the table left at its default, or refused
 # (a value the run would ignore). ``scenario_load`` drops a file's keys of the old kind
 # when an override changes the kind.
@@ -69,6 +72,11 @@ def validate(s: Scenario) -> Scenario:
     _require(s.dt > 0, "dt", "a finite number > 0 s")
     _require(s.t_end > 0, "t_end", "a number > 0 s (inf: until stopped, in real time)")
     _require(s.t_end >= s.dt, "t_end", f">= dt ({s.dt:g} s): a run has at least one tick")
+    if not s.open_ended and s.t_end / s.dt > MAX_STEPS:
+        raise ScenarioError(
+            f"t_end, dt: t_end / dt = {s.t_end / s.dt:.3g} ticks, above the {MAX_STEPS:.0e} "
+            "of any run (shorten t_end or lengthen dt)"
+        )
     _validate_robot(s)
     _validate_controller(s)
     _validate_reference(s.reference)
