@@ -235,7 +235,9 @@ def _part(role: str, ended_by: str, final: bool = True) -> Part:
         (("interrupted", True), ("error", True), EndedBy.ERROR),  # an error stops the peer too
         (("interrupted", True), ("interrupted", True), EndedBy.INTERRUPTED),
         (("peer lost", True), ("finished", False), EndedBy.PEER_LOST),  # peer killed
-        (("finished", True), ("finished", False), EndedBy.ERROR),  # a checkpoint is no end
+        (("finished", True), ("finished", False), EndedBy.PEER_LOST),  # a checkpoint: died
+        (("interrupted", True), ("finished", False), EndedBy.PEER_LOST),  # the survivor stopped
+        (("error", True), ("finished", False), EndedBy.ERROR),
     ],
 )
 def test_the_run_ended_as_the_most_telling_final_report_says(robot, controller, expected):

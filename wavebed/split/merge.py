@@ -228,12 +228,16 @@ def merged_chunk(
 
 
 def merged_ended_by(session: Session) -> EndedBy:
-    """How the run ended, from what the sides said; a checkpoint's word does not count."""
+    """How the run ended, from what the sides said; a checkpoint's word does not count:
+    a side known only by its checkpoint died (killed), so unless the other side
+    failed on its own, the run lost a peer, whatever the stopped survivor says."""
     said = {_ended_by(p.report) for p in session.sides if p.final}
+    if EndedBy.ERROR not in said and not all(p.final for p in session.sides):
+        return EndedBy.PEER_LOST
     for ended in ENDED_BY_ORDER:
         if ended in said:
             return ended
-    return EndedBy.FINISHED if all(p.final for p in session.sides) else EndedBy.ERROR
+    return EndedBy.FINISHED
 
 
 def summary_fields(session: Session, scenario: Scenario) -> dict[str, Any]:

@@ -10,7 +10,8 @@ controller, T2 for controller → robot) and send them to the other side.
   clamped to the run's last tick. A batch too large for one message (more
   copies than samples: duplicates) is cut only between send ticks, each piece
   with its own horizon. No message from a member for ``--peer-timeout`` s
-  ends the session (``peer lost``).
+  ends the session (``peer lost``), nor for 0.45 s from one whose process is
+  gone (Zenoh: its session closed; :func:`_check_gone`).
 - Real time: each sample is held until ``margin`` s before its release tick,
   then forwarded alone; the receiver's buffer releases it at the tick. The
   proxy wakes once a tick (WAKE_PHASE into it), takes what has arrived and
@@ -57,6 +58,7 @@ if TYPE_CHECKING:
 OTHER = {"robot": "controller", "controller": "robot"}
 FORWARD_CHANNEL = {"robot": Channel.CONTROLLER_IN, "controller": Channel.ROBOT_IN}
 HEARTBEAT_S = 0.05  # real time: a HEARTBEAT to each member this often
+GONE_CHECK_S = 0.1  # virtual time: how often a wait looks for a member whose process is gone
 WAKE_PHASE = 0.5  # real time: the proxy wakes this far (ticks) into each tick, after the sides send
 
 
@@ -70,11 +72,29 @@ def forward_virtual(proxy, subscription) -> None:
         if left <= 0:
             raise PeerTimeout(f"no message from the sides for {timeout:g} s")
         with stops_raise():  # a stop ends the wait at once
-            data = subscription.recv(timeout=left)
+            data = subscription.recv(timeout=min(left, GONE_CHECK_S))
+        if data is None:
+            _check_gone(proxy)
         incoming = None if data is None else proxy.take(data)
         if incoming is not None:
             for target, body in virtual_messages(proxy, incoming):
                 proxy.postman.send(target, body)
+
+
+def _check_gone(proxy) -> None:
+    """Virtual time: a member silent for SILENCE_S whose process is gone (its Zenoh
+    session closed: killed) ends the session at once (PeerTimeout), not after
+    ``--peer-timeout``; a silent member still connected may just be slow (a
+    costly tick), and UDP cannot tell: those get the timeout."""
+    connected = getattr(proxy.postman.transport, "connected", None)
+    if connected is None:
+        return
+    now = time.time()
+    for role in ROLES:
+        zid = proxy.admission.zids.get(role, "")
+        silent = now - proxy.inbox.last_heard[role]
+        if role not in proxy.inbox.ended and zid and silent > SILENCE_S and not connected(zid):
+            raise PeerTimeout(f"the {role}'s process is gone (silent {silent:.2f} s)")
 
 
 def virtual_messages(proxy, incoming: Incoming) -> list[tuple[str, bytes]]:
@@ -136,7 +156,9 @@ class RealtimeForwarder:
         give_up = proxy.epoch + proxy.scenario.t_end + proxy.options.peer_timeout
         next_beat = time.time()
         check_every = max(1, round(LIVENESS_CHECK_S / dt))
-        while (proxy.inbox.ended | self.lost) != set(ROLES) or self.due:
+        # what is held keeps it going only while the session is whole (a lost member's
+        # session is over: its peer was told to end, nothing held reaches a use)
+        while (proxy.inbox.ended | self.lost) != set(ROLES) or (self.due and not self.lost):
             check_stop()  # between wakes (a wait is at most a tick)
             self.wakes += 1
             clock.wait(wake)

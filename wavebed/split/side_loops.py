@@ -4,7 +4,8 @@ Virtual time (conservative synchronisation): the proxy sends a HORIZON h with
 every batch (no frame released at or before h will come later), so the side
 computes every tick k ≤ h at once and publishes the batch of its outputs. A
 proxy that sends nothing authentic for ``--peer-timeout`` s ends the side
-with ``peer lost`` (forged traffic does not keep it waiting).
+with ``peer lost`` (forged traffic does not keep it waiting), and so does one
+silent for 0.45 s whose process is gone (Zenoh: its session closed).
 
 Real time: tick k starts at epoch + k·dt, the loop's thread one SCHED_FIFO
 step above the node's other threads and the proxy (realtime.raise_this_thread,
@@ -43,6 +44,7 @@ from wavebed.split.session import (
 from wavebed.split.side_join import Start
 
 MAX_BATCH = 1000  # ticks per batch in virtual time
+GONE_CHECK_S = 0.1  # virtual time: how often a wait looks whether the proxy's process is gone
 
 
 class SessionOver(Exception):
@@ -61,13 +63,15 @@ def run_virtual(node, subscription, start: Start) -> None:
         while inbox.known_until < k and k < node.stop_at:
             left = inbox.last_heard + timeout - time.monotonic()
             with stops_raise():  # a stop ends the wait at once
-                data = subscription.recv(timeout=max(left, 1e-3))
+                data = subscription.recv(timeout=min(max(left, 1e-3), GONE_CHECK_S))
             if data is not None:
                 node.receive(data, k)
             elif time.monotonic() - inbox.last_heard >= timeout:
                 raise SessionOver(
                     EndedBy.PEER_LOST, f"no message from the netem proxy for {timeout:g} s"
                 )
+            else:
+                _check_proxy_gone(node, start)
         first, outs = k, list[np.ndarray]()
         while k <= min(inbox.known_until, node.stop_at - 1) and len(outs) < MAX_BATCH:
             check_stop()  # between ticks: the ticks so far are whole, and kept
@@ -79,6 +83,16 @@ def run_virtual(node, subscription, start: Start) -> None:
                 node.recorder.poll(node)
             if k - node.checkpoints.rows >= node.log.size:
                 node.save(final=False)  # a chunk of signals to disk, the log forgets it
+
+
+def _check_proxy_gone(node, start: Start) -> None:
+    """Virtual time: a proxy silent for SILENCE_S whose process is gone (its Zenoh
+    session closed) ends the side at once; one still connected may be slow, and
+    UDP cannot tell: those get ``--peer-timeout``."""
+    connected = getattr(node.postman.transport, "connected", None)
+    silent = time.monotonic() - node.inbox.last_heard
+    if connected is not None and start.zid and silent > SILENCE_S and not connected(start.zid):
+        raise SessionOver(EndedBy.PEER_LOST, f"the netem proxy's process is gone ({silent:.2f} s)")
 
 
 def run_realtime(node, subscription, start: Start) -> None:
