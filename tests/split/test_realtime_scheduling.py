@@ -104,6 +104,11 @@ def test_unprivileged_falls_back_with_one_line_and_reports_what_took_effect():
     assert len(said) == 1, said
     assert said[0].startswith("probe: real-time scheduling: not permitted: SCHED_FIFO")
     assert "mlockall" in said[0]
+    # complete: what it does and what it needs (it ended "; running on", as if cut off)
+    assert said[0].endswith(
+        "; running at normal priority (it needs CAP_SYS_NICE or an RLIMIT_RTPRIO "
+        "(ulimit -r) >= 1 and CAP_IPC_LOCK or an unlimited RLIMIT_MEMLOCK (ulimit -l))"
+    )
     assert report["policy"] == "SCHED_OTHER" and report["memory_locked_kib"] == 0
     assert report["timer_slack_ns"] == 1000  # needs no privilege: took effect
     assert [why.split(":")[0] for why in report["not_permitted"]] == ["SCHED_FIFO", "mlockall"]

@@ -175,8 +175,16 @@ def _node(args: argparse.Namespace) -> int:
 
     scenario, out = _load_run(args)
     options = node_options(args, scenario, out, scenario.name)
+    if options.out_root is not None and options.rerun == "save":  # before its session: a
+        import dataclasses  # file of its own beside the session folders, never replaced
+
+        from wavebed.split.run_folders import stamp
+
+        path = options.out_root / f"{args.command}-{stamp()}.rrd"
+        options = dataclasses.replace(options, rerun=f"save={path}")
     if options.out_root is None:  # else: its session's own folder, made once it joined
-        claim_out(options.out, args.force)  # before it joins: no part of its session exists
+        # before it joins: no part of its session exists; run.rrd: the collector's, new
+        claim_out(options.out, args.force, keep=("run.rrd",))
     return run_node(args.command, scenario, options)
 
 

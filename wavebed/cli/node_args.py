@@ -7,6 +7,7 @@ Split from :mod:`wavebed.cli.parser`, which adds them to those commands.
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 
 from wavebed.cli import checks
@@ -14,6 +15,8 @@ from wavebed.cli import realtime as realtime_cli
 from wavebed.core.scenario import Scenario
 from wavebed.split.session import DEFAULT_ENDPOINT, DEFAULT_ENDPOINTS, TRANSPORTS
 
+# a node's --out when none is given (docker/compose.yaml passes it: docker/run.sh's folder)
+OUT_VARIABLE = "WAVEBED_OUT"
 NODE_HELP = {
     "robot": "run the robot side alone (connects to the netem proxy)",
     "controller": "run the controller side alone (connects to the netem proxy)",
@@ -44,7 +47,10 @@ def add_node_args(parser: argparse.ArgumentParser, endpoints: bool) -> None:
     parser.add_argument(
         "--out",
         type=checks.output_dir,
-        help="result directory (default: a new folder under results/<scenario name>/: "
+        default=(os.environ.get(OUT_VARIABLE) or None) if endpoints else None,
+        help="result directory (default: "
+        + (f"${OUT_VARIABLE} if set, else " if endpoints else "")
+        + "a new folder under results/<scenario name>/: "
         + ("its session's, <UTC time>-<session>" if endpoints else "<UTC time>-run")
         + ")",
     )

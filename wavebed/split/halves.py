@@ -140,14 +140,18 @@ def foreign_files(folder: Path, session: str | None = None) -> dict[str, str | N
     return found
 
 
-def claim_out(folder: Path, force: bool, session: str | None = None) -> None:
+def claim_out(
+    folder: Path, force: bool, session: str | None = None, keep: tuple[str, ...] = ()
+) -> None:
     """Make ``folder`` fit for ``session``: refuse others' results, or delete them (``force``).
 
     A node calls it before it joins (its session has no files yet, so every
     result file there is another session's); ``wavebed merge`` with the
     session it merges. With ``force`` every file of the old result goes
     (:data:`OLD_RESULT_EXTRAS` too), so nothing of it stays mixed with the
-    new one. Raises :class:`OutInUse`, whose text says what the files are.
+    new one, but ``keep`` (a node keeps ``run.rrd``: Docker's Rerun collector is
+    writing it as the nodes start; docker/run.sh replaces the old one). Raises
+    :class:`OutInUse`, whose text says what the files are.
     """
     if folder.exists() and not folder.is_dir():
         raise OutInUse(f"--out {folder}: not a directory")
@@ -159,7 +163,7 @@ def claim_out(folder: Path, force: bool, session: str | None = None) -> None:
             f"--out {folder} holds {describe(folder, found)}: add --force to replace it, "
             "or choose another --out"
         )
-    for name in (*found, *OLD_RESULT_EXTRAS):
+    for name in (*found, *(n for n in OLD_RESULT_EXTRAS if n not in keep)):
         if (folder / name).is_dir():  # a side's or the proxy's chunks
             shutil.rmtree(folder / name, onerror=_gone_is_fine)
         else:

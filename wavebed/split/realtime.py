@@ -106,7 +106,10 @@ def apply_scheduling(options: RealtimeOptions, who: str, log=print) -> dict[str,
     if options.cpu is not None and (why := _pin_cpu(options.cpu)) is not None:
         failures.append(why)
     if failures:
-        log(f"{who}: real-time scheduling: not permitted: {'; '.join(failures)}; running on")
+        log(
+            f"{who}: real-time scheduling: not permitted: {'; '.join(failures)}; running at "
+            f"normal priority ({what_it_needs(who, failures)})"
+        )
     return {
         "requested": _requested(options),
         **scheduling_state(),
@@ -114,6 +117,27 @@ def apply_scheduling(options: RealtimeOptions, who: str, log=print) -> dict[str,
         "scope": options.scope,
         "not_permitted": failures,
     }
+
+
+def what_it_needs(who: str, failures: list[str]) -> str:
+    """How to get what ``failures`` lists, for the end of the one "not permitted" line:
+    a cgroup without a real-time budget (Docker: cgroup v1, cpu_rt_runtime 0) needs
+    one; else the capabilities or limits (README "Real time", DESIGN §7)."""
+    from wavebed.split.rt_budget import rt_budget_share
+
+    fifo = any(f.startswith("SCHED_FIFO") for f in failures)
+    if fifo and _has_capability(CAP_SYS_NICE) and rt_budget_share() == 0:
+        role = who.upper() if who in ("robot", "controller", "netem") else "<ROLE>"
+        return (
+            "its cgroup has no real-time budget, cpu.rt_runtime_us = 0: in Docker start it "
+            f"with docker/run.sh, or give WAVEBED_RT_{role}_US as docker/rt-budget.sh prints"
+        )
+    needs = []
+    if fifo:
+        needs.append("CAP_SYS_NICE or an RLIMIT_RTPRIO (ulimit -r) >= 1")
+    if any(f.startswith("mlockall") for f in failures):
+        needs.append("CAP_IPC_LOCK or an unlimited RLIMIT_MEMLOCK (ulimit -l)")
+    return "it needs " + " and ".join(needs) if needs else 'see README "Real time"'
 
 
 def raise_this_thread(step: int = 1) -> int | None:
