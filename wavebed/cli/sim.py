@@ -14,7 +14,8 @@ Ctrl-C and SIGTERM (:class:`wavebed.core.stops.Stops`, README "Exit codes"):
 A block that raises mid-run (or sends a vector of another width): its ticks
 so far are written (``ended_by``: error, ``error`` in summary.json), one line
 names the block, the tick and its error; exit 1 (``--log-level debug``
-prints the traceback). $WAVEBED_PHASE_LOG gets the phases ``sim loaded``,
+prints the traceback). $WAVEBED_PHASE_LOG gets the phases ``sim start``
+(signals handled so), ``sim loaded``,
 ``sim loop`` (the first tick ran), ``sim saving`` and ``sim saved``.
 """
 
@@ -47,6 +48,7 @@ def sim(args: argparse.Namespace, load_run: LoadRun) -> tuple[int, Path | None]:
     out: Path | None = None
     try:
         with stops:
+            mark_phase("sim", "start")
             scenario, out = load_run(args)
             mark_phase("sim", "loaded")
             raw = _loop(args, scenario, out, stops)
