@@ -131,31 +131,12 @@ def _link_latest(args: argparse.Namespace, out: Path, code: int) -> int:
 
 
 def _sim(args: argparse.Namespace) -> int:
-    from wavebed import api
-    from wavebed.analysis.results import human_summary
-    from wavebed.core.chunks import JOURNAL
-    from wavebed.native.kernel import Unavailable
+    """``wavebed sim`` (wavebed/cli/sim.py: every signal and a block's error end it
+    as documented)."""
+    from wavebed.cli.sim import sim
 
-    scenario, out = _load_run(args)
-    show = sys.stderr.isatty() and not args.quiet and log.isEnabledFor(logging.INFO)
-    progress = _progress if show else None
-    try:
-        raw = api.simulate(scenario, progress, out / JOURNAL, engine=args.engine)
-    except Unavailable as why:  # --engine compiled only: auto takes the Python blocks
-        raise BadOption(f"--engine compiled: {why} (auto steps the Python blocks)") from None
-    if show:
-        print(file=sys.stderr)
-    result = api.finish(raw, out, figure=not args.no_figure)
-    if args.rerun != "off":
-        from wavebed.cli.launch import default_run_name
-        from wavebed.recording import log_sim
-
-        log_sim(args.rerun, default_run_name(scenario), raw.resolved, out, args.rerun_every)
-    if not args.quiet:
-        print(human_summary(result.summary))
-        print(f"  results in {out}/")
-    code = exits.INTERRUPTED if result.exit_code == exits.INTERRUPTED else exits.COMPLETE
-    return _link_latest(args, out, code)
+    code, out = sim(args, _load_run)
+    return code if out is None else _link_latest(args, out, code)
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -228,10 +209,6 @@ def _list_scenarios() -> int:
         description = tomllib.loads(path.read_text(encoding="utf-8")).get("description", "")
         print(f"{name:20s} {description}")
     return exits.COMPLETE
-
-
-def _progress(tick: int, steps: int) -> None:
-    print(f"\r  simulating: {100 * tick / steps:5.1f} %", end="", file=sys.stderr, flush=True)
 
 
 def _check(args: argparse.Namespace) -> int:
