@@ -18,7 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.split.helpers import ROOT, load_signals, run_cli
+from tests.split.helpers import ROOT, load_signals, run_cli, sim
+from tests.split.nodes import Session
 
 FIG6 = ROOT / "scenarios" / "paper_fig6.toml"
 FIG9 = ROOT / "scenarios" / "paper_fig9.toml"
@@ -194,3 +195,30 @@ def test_a_real_time_run_whose_proxy_stalled_never_says_it_equals_virtual_time(t
     head, line = merged.stdout.splitlines()[:2]
     assert "finished" not in head and "packets missing" in head, head
     assert line.startswith("  real time: equals virtual time: no ("), line
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("stopped", ["controller", "robot"])
+def test_a_virtual_run_stopped_in_a_side_is_the_prefix_of_the_run_to_its_end(tmp_path, stopped):
+    """Two terminals, virtual time: a SIGTERM to one side mid-batch. Its END names
+    its last published tick, so the other side computes no tick on samples that
+    were never sent: the merged result is the uninterrupted run's prefix, bit for bit."""
+    session = Session(tmp_path / "split", f"prefix-{stopped}", "--set", "t_end=20", scenario=FIG9)
+    try:
+        session.all_joined()
+        time.sleep(1.0)
+        node = next(n for n in session.nodes if n.role == stopped)
+        node.proc.send_signal(signal.SIGTERM)
+        results = session.finish_all()
+    finally:
+        session.kill_all()
+    assert results[stopped][0] == 130, results
+    assert not any(w in text for _, text in results.values() for w in ESCAPED), results
+    split = load_signals(tmp_path / "split")
+    steps = len(split["q"])
+    assert 0 < steps < 20_000
+    whole = sim(FIG9, tmp_path / "sim", ["--set", "t_end=20"])
+    for name, column in split.items():
+        if name in whole and len(whole[name]) == 20_000:
+            prefix = whole[name][:steps]
+            assert np.array_equal(column, prefix, equal_nan=True), name

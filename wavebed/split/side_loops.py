@@ -25,6 +25,7 @@ those), and leave memory (split/side_report.py).
 
 from __future__ import annotations
 
+import contextlib
 import time
 
 import numpy as np
@@ -73,10 +74,16 @@ def run_virtual(node, subscription, start: Start) -> None:
             else:
                 _check_proxy_gone(node, start)
         first, outs = k, list[np.ndarray]()
-        while k <= min(inbox.known_until, node.stop_at - 1) and len(outs) < MAX_BATCH:
-            check_stop()  # between ticks: the ticks so far are whole, and kept
-            outs.append(node.tick(k))
-            k += 1
+        try:
+            while k <= min(inbox.known_until, node.stop_at - 1) and len(outs) < MAX_BATCH:
+                check_stop()  # between ticks: the ticks so far are whole, and kept
+                outs.append(node.tick(k))
+                k += 1
+        except BaseException:  # a stop, or the block failed: what it computed goes out
+            if outs:
+                with contextlib.suppress(Exception):
+                    node.publish(first, outs)
+            raise
         if outs:
             node.publish(first, outs)
             if node.recorder is not None:

@@ -92,6 +92,7 @@ class SideNode:
         self.postman: Postman | None = None
         self.joined_offset: dict[str, Any] | None = None  # measured at join (clock_offset.py)
         self.error: str | None = None  # ended by an error: what failed, in one line
+        self.published = 0  # ticks whose samples went out (virtual time: the END's last + 1)
         self.checked_at = float("inf")  # real time: monotonic s of the last liveness check
 
     @property
@@ -141,6 +142,7 @@ class SideNode:
             bodies[-1] += self.inbox.clock.request()
         for body in bodies:
             self.postman.send(route, body)
+        self.published = first_tick + len(outs)
 
     def end_frame(self) -> Frame:
         return Frame(
@@ -181,7 +183,10 @@ class SideNode:
         finally:  # no stop raises here (session.stops_raise): the results get written
             self.wall_time_s = time.perf_counter() - began
             self.ended_at = time.time()
-            self.stop_at = min(self.stop_at, self.log.rows)
+            # virtual time: its END says its last tick, on which the peer may compute
+            # as far: only ticks it published count (what a stop kept back does not)
+            last = self.log.rows if self.options.mode == "realtime" else self.published
+            self.stop_at = min(self.stop_at, last)
             # the transport may already be gone; the results still count
             with contextlib.suppress(Exception):
                 postman.send(self.out_route, wire.encode(self.end_frame()))
