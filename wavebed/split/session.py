@@ -201,7 +201,7 @@ class Stop(KeyboardInterrupt):
 
 
 class _Stops:
-    """A process's one rule for SIGINT and SIGTERM (DESIGN §5 "Stopping").
+    """A process's one rule for SIGINT and SIGTERM (DESIGN §5, the session).
 
     The first of them is remembered (``received``) and raised as :class:`Stop`
     once: at once inside a :class:`stops_raise` region (a blocking wait: a
