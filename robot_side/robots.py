@@ -79,6 +79,8 @@ def urdf_path(spec: str) -> Path:
         return SHIPPED[spec]
     if spec.endswith(".urdf") or "/" in spec:
         path = Path(spec)
+        if path.exists() and not path.is_file():
+            raise ScenarioError(f"robot.urdf: {spec!r} is not a regular file")
         if not path.is_file():
             raise ScenarioError(f"robot.urdf: no such file {spec!r}")
         return path

@@ -152,6 +152,7 @@ def rtcheck(args: argparse.Namespace) -> int:
         dt = args.dt or scenario.dt
         margin = default_margin(scenario) if margin is None else margin
     margin = MARGIN_CAP_S if margin is None else margin
+    _check_measurement(args.seconds, dt, args.spin)
     options = realtime_options(args)
     scheduling = apply_scheduling(options, "rtcheck", log=say)
     result = check.rtcheck(
@@ -162,3 +163,18 @@ def rtcheck(args: argparse.Namespace) -> int:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(result, indent=2) + "\n")
     return 0
+
+
+MAX_RTCHECK_S = 3600.0  # --seconds: an hour per measurement at most
+
+
+def _check_measurement(seconds: float, dt: float, spin: float) -> None:
+    """rtcheck's options against each other, as a run's (wavebed.cli.checks)."""
+    from wavebed.cli.checks import MIN_REALTIME_DT, SPIN_FRACTION, BadOption
+
+    if seconds > MAX_RTCHECK_S:
+        raise BadOption(f"--seconds {seconds:g}: at most {MAX_RTCHECK_S:g} s per measurement")
+    if dt < MIN_REALTIME_DT:
+        raise BadOption(f"--dt {dt:g}: below the {MIN_REALTIME_DT:g} s a real-time tick keeps")
+    if spin > SPIN_FRACTION * dt:
+        raise BadOption(f"--spin {spin:g}: above a quarter of dt ({dt:g} s)")

@@ -131,6 +131,10 @@ def parse_override(item: str) -> tuple[str, Any]:
     key = key.strip()
     if not sep or not key:
         raise ScenarioError(f"--set {item!r}: expected KEY=VALUE, e.g. robot.damping=0.1")
+    if not all(part.strip() for part in key.split(".")):
+        raise ScenarioError(
+            f"--set {item!r}: a key is names joined by single dots, e.g. delay.T1.value"
+        )
     try:
         return key, tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
