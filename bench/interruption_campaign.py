@@ -42,6 +42,16 @@ sys.path.insert(0, str(ROOT))  # the harness lives in the test suite: tests/spli
 
 from tests.split import campaign  # noqa: E402
 
+PHASES = ("start-up", "loop", "checkpoint", "save", "merge", "after the end")
+LEGEND = {
+    "complete": "every tick ran (the signal came after the loop, or SIGSTOP only slowed it)",
+    "partial": "interrupted: the result holds every tick both sides ran",
+    "peer lost": "a node saw its peer gone and ended the run: the result holds what ran",
+    "checkpoints": "a side killed: the result ends at its last checkpoint (5 s of ticks)",
+    "merge by hand": "two terminals, a side killed: no node merges; `wavebed merge` does",
+    "killed before a checkpoint": "killed before its first checkpoint: no result (as documented)",
+    "no tick": "interrupted before the first tick: no result, one line saying so",
+}
 OUTCOME_ORDER = (
     "complete",
     "partial",
@@ -96,7 +106,7 @@ def _uninterrupted(seed: int, index: int, config: str) -> campaign.Case:
 def tables(records: list[dict]) -> tuple[dict, dict]:
     """(kind x outcome, phase x outcome) counts."""
     by_kind: dict[str, dict[str, int]] = {k: {} for k in campaign.KINDS}
-    by_phase: dict[str, dict[str, int]] = {}
+    by_phase: dict[str, dict[str, int]] = {p: {} for p in PHASES}
     for r in records:
         by_kind.setdefault(r["kind"], {})
         by_kind[r["kind"]][r["outcome"]] = by_kind[r["kind"]].get(r["outcome"], 0) + 1
@@ -124,7 +134,9 @@ def markdown(report: dict) -> str:
         "",
     ]
     out = head + _table("kind", by_kind, columns) + [""]
-    out += [*_table("signal landed in", by_phase, columns), ""]
+    out += [*_table("signal landed in", {p: r for p, r in by_phase.items() if r}, columns), ""]
+    out += [*_stop_times(records), ""]
+    out += [f"- **{o}**: {LEGEND[o]}" for o in columns if o in LEGEND] + [""]
     if bad:
         out += ["## Cases that broke a promise", ""]
         out += [f"- {r['describe']}: {'; '.join(r['problems'])[:400]}" for r in bad[:60]]
@@ -137,6 +149,24 @@ def _table(name: str, rows: dict[str, dict[str, int]], columns: list[str]) -> li
     for key, row in rows.items():
         cells = [str(row.get(c, "")) for c in columns]
         lines.append(f"| {key} | " + " | ".join(cells) + f" | {sum(row.values())} |")
+    return lines
+
+
+def _stop_times(records: list[dict]) -> list[str]:
+    """Per kind, s from the signal to its target's exit (SIGINT/SIGTERM: honoured how fast)."""
+    lines = [
+        "| kind | cases | stop s, median | stop s, max | case wall s, mean |",
+        "|---|---|---|---|---|",
+    ]
+    for kind in campaign.KINDS:
+        rows = [r for r in records if r["kind"] == kind]
+        stops = sorted(r["facts"]["stop_s"] for r in rows if r["facts"].get("stop_s") is not None)
+        if not rows:
+            continue
+        median = f"{stops[len(stops) // 2]:.2f}" if stops else ""
+        worst = f"{stops[-1]:.2f}" if stops else ""
+        wall = sum(r["facts"]["wall_s"] for r in rows) / len(rows)
+        lines.append(f"| {kind} | {len(rows)} | {median} | {worst} | {wall:.1f} |")
     return lines
 
 

@@ -266,12 +266,9 @@ def _interrupt(case: Case, procs: dict, tree: Tree, began: float, after_s: float
 
 def _target(case: Case, procs: dict, tree: Tree, wait_s: float = 20.0) -> Proc | None:
     """The process the case signals; a forked node is waited for until it exists."""
-    if case.layout in ("run", "sim"):
+    if case.layout in ("run", "sim", "two"):
         tree.poll()
-        return next((p for p in tree.last_alive if p.pid == procs["command"].pid), None)
-    if case.layout == "two":
-        tree.poll()
-        return next((p for p in tree.last_alive if p.pid == procs[case.target].pid), None)
+        return tree.find(procs["command" if case.layout != "two" else case.target].pid)
     deadline = time.monotonic() + wait_s
     while time.monotonic() < deadline and procs["command"].poll() is None:
         tree.poll()

@@ -146,6 +146,12 @@ class Tree:
     def alive(self) -> list[Proc]:
         return [p for p in self.descendants() if p.alive()]
 
+    def find(self, pid: int) -> Proc | None:
+        """The live process seen with ``pid``."""
+        with self._lock:
+            found = self.seen.get(pid)
+        return found if found is not None and found.alive() else None
+
     def node(self, role: str) -> Proc | None:
         """A forked node of ``wavebed run`` by role (its process name)."""
         for proc in self.descendants():
