@@ -1,5 +1,10 @@
-"""The command line: ``wavebed COMMAND ...`` (the outermost layer)."""
+"""The command line: ``wavebed COMMAND ...`` (the outermost layer).
 
-from wavebed.cli.commands import main
+A signal while its modules are imported ends it in one line (wavebed/cli/starting.py)."""
+
+from wavebed.cli.starting import quiet_stops
+
+with quiet_stops():
+    from wavebed.cli.commands import main
 
 __all__ = ["main"]
