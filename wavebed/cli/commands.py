@@ -21,6 +21,7 @@ from wavebed.cli import realtime as realtime_cli
 from wavebed.cli.checks import BadOption
 from wavebed.cli.node_args import NODE_HELP, node_options
 from wavebed.cli.parser import build_parser
+from wavebed.cli.starting import quiet_stops
 from wavebed.core.scenario import Scenario
 from wavebed.core.schema import ScenarioError
 from wavebed.split.halves import OutInUse
@@ -44,20 +45,29 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _main(argv: Sequence[str] | None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    logs.configure(logs.early_level(argv))
-    try:
-        args = build_parser().parse_args(argv)
-    except SystemExit as done:  # --help (0) or a bad option (2, one line already printed)
-        return done.code if isinstance(done.code, int) else exits.BAD_INPUT
-    logs.configure(args.log_level)
+    with quiet_stops():  # a signal before the command runs: one line, 130 (cli/starting.py)
+        logs.configure(logs.early_level(argv))
+        try:
+            args = build_parser().parse_args(argv)
+        except SystemExit as done:  # --help (0) or a bad option (2, one line already printed)
+            return done.code if isinstance(done.code, int) else exits.BAD_INPUT
+        logs.configure(args.log_level)
     try:
         with exits.sigterm_as_ctrl_c():
             return _dispatch(args)
     except (ScenarioError, BadOption, TransportSetupError, OutInUse) as err:
         return exits.bad_input(str(err))
     except KeyboardInterrupt:
-        print("wavebed: interrupted", file=sys.stderr)
+        print(_interrupted(args.command), file=sys.stderr)
         return exits.INTERRUPTED
+
+
+def _interrupted(command: str) -> str:
+    """The line of a stop that reached here: ``sim`` says when nothing ran (cli/sim.py)."""
+    sim = sys.modules.get("wavebed.cli.sim")
+    if command == "sim" and not getattr(sim, "RAN", False):
+        return "wavebed: interrupted before the first tick: nothing was run or written"
+    return "wavebed: interrupted"
 
 
 def _dispatch(args: argparse.Namespace) -> int:

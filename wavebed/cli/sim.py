@@ -39,11 +39,13 @@ from wavebed.split.session import mark_phase
 log = logging.getLogger(__name__)
 
 NOTHING = "wavebed: interrupted before the first tick: nothing was run or written"
+RAN = False  # a loop of this process ran (commands._interrupted: what a late stop says)
 LoadRun = Callable[[argparse.Namespace], tuple[Scenario, Path]]
 
 
 def sim(args: argparse.Namespace, load_run: LoadRun) -> tuple[int, Path | None]:
     """Run ``wavebed sim``: (exit code, its result folder, None when nothing was written)."""
+    global RAN
     stops = Stops(on_held=_say_held)
     out: Path | None = None
     try:
@@ -52,6 +54,7 @@ def sim(args: argparse.Namespace, load_run: LoadRun) -> tuple[int, Path | None]:
             scenario, out = load_run(args)
             mark_phase("sim", "loaded")
             raw = _loop(args, scenario, out, stops)
+            RAN = True
             if raw.steps == 0:  # stopped or failed at the first tick
                 return _nothing(raw, out, args)
             return _save(args, scenario, raw, out, stops), out
