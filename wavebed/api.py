@@ -198,6 +198,11 @@ def run(
     An ``out`` that holds another run's result is refused (OutInUse, a ValueError
     saying what it is) unless ``force``: then every file of that result is
     deleted first, as ``--force`` does (wavebed/split/halves.py).
+
+    In process, Ctrl-C or SIGTERM in the loop ends the run at that tick (its Result
+    has exit_code 130); during the analysis and save it waits until they are done
+    (exit_code 130, ``ended_by`` as the ticks ended); a block that raises mid-run
+    raises :class:`BlockError` once the ticks before are analysed (and written).
     """
     if not isinstance(scenario, Scenario):
         scenario = load(scenario, overrides)
@@ -221,6 +226,8 @@ def run(
         raw = simulate(
             scenario, progress, None if folder is None else folder / JOURNAL, stops=stops
         )
+        if raw.steps == 0 and raw.ended_by == EndedBy.INTERRUPTED:
+            raise KeyboardInterrupt("before the first tick: nothing was run or written")
         result = finish(raw, folder, figure)
     if stops.held and result.exit_code == 0:
         result.exit_code = 130
