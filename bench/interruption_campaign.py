@@ -51,6 +51,7 @@ LEGEND = {
     "merge by hand": "two terminals, a side killed: no node merges; `wavebed merge` does",
     "killed before a checkpoint": "killed before its first checkpoint: no result (as documented)",
     "no tick": "interrupted before the first tick: no result, one line saying so",
+    "killed at exec": "signalled while its interpreter started: no line of wavebed ran yet",
 }
 OUTCOME_ORDER = (
     "complete",
@@ -61,6 +62,7 @@ OUTCOME_ORDER = (
     "merge by hand",
     "killed before a checkpoint",
     "no tick",
+    "killed at exec",
 )
 
 

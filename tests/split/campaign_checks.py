@@ -13,6 +13,10 @@ equals virtual time) those of the uninterrupted ``wavebed sim``.
 from __future__ import annotations
 
 import re
+import signal
+import subprocess
+import sys
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -20,6 +24,7 @@ from typing import Any
 from tests.split import campaign_truth as truth
 from tests.split.campaign_facts import (
     SIDES,
+    TRACEBACK,
     Folder,
     child_codes,
     lines,
@@ -28,6 +33,7 @@ from tests.split.campaign_facts import (
 )
 
 CHECKPOINT = truth.CHECKPOINT
+EXEC_WINDOW_S = 0.1  # s from exec at least: the interpreter starting, no code of wavebed yet
 KILL_SLACK_TICKS = {"virtual": 1500, "realtime": 3000}  # see _kept_at_least
 SAYS_NO_TICK = re.compile(r"tick|nothing|no result|before", re.IGNORECASE)
 
@@ -62,6 +68,8 @@ def judge(ev: Evidence) -> dict[str, Any]:
     problems += _exit_codes(ev, folder)
     problems += truth.bits(ev, folder) + truth.stall_seen(ev, folder)
     problems += truth.stray_files(ev, folder) + truth.slow_stop(ev)
+    if _at_exec(ev, folder) and not _processes(ev):
+        result, problems = "killed at exec", []  # before any code of wavebed could run
     outcome = problems[0].split(":")[0] if problems else result
     return {
         "outcome": outcome,
@@ -71,6 +79,41 @@ def judge(ev: Evidence) -> dict[str, Any]:
         "result": result,
         "facts": truth.facts(ev, folder),
     }
+
+
+def _at_exec(ev: Evidence, folder: Folder) -> bool:
+    """The signal came while the interpreter itself started, before a line of wavebed
+    ran: Python's own KeyboardInterrupt (a traceback with no frame of wavebed), or
+    the default action of a signal no code had a handler for yet, within the time
+    an interpreter takes to start on this machine now; and nothing was written."""
+    sent, case = ev.sent, ev.case
+    if not sent.get("sent") or case.signal not in ("SIGINT", "SIGTERM") or case.layout == "node":
+        return False
+    if folder.summary is not None or any(s.report for s in folder.sides.values()):
+        return False
+    name = "command" if case.layout in ("run", "sim") else case.target
+    said = "".join(ev.outputs[name])
+    if TRACEBACK in said:
+        return "wavebed" not in said[said.find(TRACEBACK) :]
+    silent = not said.strip() and ev.codes.get(name) == -signal.Signals[case.signal]
+    return silent and sent["after_s"] <= interpreter_start_s()
+
+
+def interpreter_start_s() -> float:
+    """How long this machine takes now to start the interpreter (``python -c pass``),
+    measured once per process, with a margin: the window no handler can cover."""
+    global _START_S
+    if _START_S is None:
+        took = []
+        for _ in range(3):
+            began = time.monotonic()
+            subprocess.run([sys.executable, "-c", "pass"], check=False)
+            took.append(time.monotonic() - began)
+        _START_S = max(EXEC_WINDOW_S, 1.5 * max(took))
+    return _START_S
+
+
+_START_S: float | None = None
 
 
 def _processes(ev: Evidence) -> list[str]:
@@ -197,11 +240,21 @@ def _split_result(ev: Evidence, folder: Folder) -> tuple[str, list[str]]:
             *problems,
             f"lost run: {killed} killed after {ran} ticks of the other side, no checkpoint",
         ]
-    if ran > 0 or robot.rows > 0 or controller.rows > 0:
-        lost = [r for r in SIDES if not folder.sides[r].has_part]
+    lost = [r for r in SIDES if not folder.sides[r].has_part]
+    if (ran > 0 or robot.rows > 0 or controller.rows > 0) and not _held_before_epoch(ev, folder):
         return "lost run", [*problems, f"lost run: {ran} ticks ran, no part of {', '.join(lost)}"]
     said_by = "command" if ev.case.layout in ("run", "node") else ev.case.target
     return _no_tick(ev, ev.outputs[said_by][1])
+
+
+def _held_before_epoch(ev: Evidence, folder: Folder) -> bool:
+    """Real time: the signalled side was stopped before the tick loops began (the other
+    side's first tick), so it ran none and has no part; the other's ticks alone are no run."""
+    case, sent = ev.case, ev.sent
+    if case.mode != "realtime" or case.target not in SIDES or not sent.get("sent"):
+        return False
+    other = folder.sides["controller" if case.target == "robot" else "robot"].loop()
+    return other is not None and sent["wall"] < other[0] + 0.01
 
 
 def _side_ticks(ev: Evidence, folder: Folder, killed: str | None) -> list[str]:
