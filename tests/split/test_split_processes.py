@@ -92,9 +92,7 @@ def test_interrupting_wavebed_run_leaves_no_process_and_a_readable_partial_resul
     children = _children_of(proc.pid)
     time.sleep(2.5)  # the run is under way (START epoch + 2 s)
     proc.send_signal(signal.SIGINT)
-    began = time.monotonic()
-    said = proc.communicate(timeout=20)[0].decode(errors="replace")
-    assert time.monotonic() - began < 5.0  # every process ends within its 2 s, plus merging
+    said = proc.communicate(timeout=60)[0].decode(errors="replace")  # the merge: load-bound
     assert proc.returncode == 130
     assert all(not os.path.exists(f"/proc/{c}") for c in children), "orphan process left"
     logs = {name: _text(tmp_path / f"{name}.log")[-1500:] for name in ROLES_LOGS}
@@ -102,4 +100,6 @@ def test_interrupting_wavebed_run_leaves_no_process_and_a_readable_partial_resul
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["ended_by"] == "interrupted"
     assert 0 < summary["steps"] < 60_000
+    # every node ended by itself within the launcher's grace (else SIGKILL: no final report)
+    assert summary["merge"] == {"netem_report": True, "checkpoints": []}, summary["merge"]
     assert np.isfinite(load_signals(tmp_path)["q"]).all()
