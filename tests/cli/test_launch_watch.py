@@ -6,6 +6,7 @@ after both sides had finished, and ``wavebed run`` waited with it.
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 import time
@@ -37,3 +38,40 @@ def test_children_that_all_end_are_not_stopped(tmp_path):
         children = {role: _child("pass", log) for role in ("netem", "robot", "controller")}
         assert watch_children(children, proxy_grace_s=0.5) is None
     assert all(c.proc.returncode == 0 for c in children.values())
+
+
+def _children(tmp_path, codes: dict[str, str]) -> dict[str, Child]:
+    """A child per role, each with its own ``<role>.log`` (the launcher's layout)."""
+    return {role: _child(code, open(tmp_path / f"{role}.log", "w")) for role, code in codes.items()}
+
+
+def test_the_node_whose_block_failed_is_named_not_the_peer_it_stopped(tmp_path, capsys):
+    """The robot, stopped by its peer's END, exits 130 first; the controller, whose
+    report says its block failed, exits 1 later: the controller is the one to blame."""
+    error = "at tick 501: ValueError: boom"
+    (tmp_path / "controller.json").write_text(json.dumps({"error": error}))
+    children = _children(
+        tmp_path,
+        {
+            "netem": "import time; time.sleep(0.6)",
+            "robot": "raise SystemExit(130)",
+            "controller": "import time; time.sleep(0.4); raise SystemExit(1)",
+        },
+    )
+    assert watch_children(children, proxy_grace_s=5) == "controller"
+    said = capsys.readouterr().err
+    assert f"the controller failed (exit 1): error {error}; its traceback: " in said, said
+    assert "robot failed" not in said
+
+
+def test_a_killed_node_is_named_before_the_peers_that_lost_it(tmp_path, capsys):
+    children = _children(
+        tmp_path,
+        {
+            "netem": "raise SystemExit(1)",
+            "robot": "import os, signal; os.kill(os.getpid(), signal.SIGKILL)",
+            "controller": "import time; time.sleep(0.3); raise SystemExit(1)",
+        },
+    )
+    assert watch_children(children, proxy_grace_s=5) == "robot"
+    assert "the robot failed (killed by SIGKILL)" in capsys.readouterr().err

@@ -61,7 +61,7 @@ class Launched:
     def child(self, role: str) -> int:
         """The pid of the node of ``role`` (its process name is ``wavebed-<role>``)."""
         for pid in self.children:
-            if _comm(pid) == f"wavebed-{role}":
+            if _comm(pid) == f"wavebed-{role}"[:15]:  # the kernel keeps 15 bytes
                 return pid
         raise AssertionError(f"no {role} among {self.children}")
 

@@ -214,24 +214,34 @@ def _settle(children: dict[str, Child], wait_s: float) -> dict[str, int | None]:
 
 def culprit(children: dict[str, Child], codes: dict[str, int | None]) -> str:
     """The child that ended the run: a side whose report says what failed (its
-    block, or a save), else by its exit: refused (2), killed by a signal, an
-    error or a peer lost (1), stopped (130, a peer of the failed one) last."""
+    block, or a save), else by its exit: refused (2), killed by a signal, a side
+    the proxy lost (stalled: SIGSTOP), an error or a peer lost (1), stopped (130,
+    a peer of the failed one) last."""
+    netem = children.get("netem")
+    lost = read_json(Path(netem.log.name).with_suffix(".json")).get("lost") if netem else None
 
     def rank(role: str) -> int:
         code = codes[role]
-        if code in (None, 0):
+        if code == 0 or (code is None and role not in (lost or ())):
             return 9
         if _error_of(children[role]):
             return 0
-        return {2: 1, 1: 3, 130: 4}.get(code, 2)  # another code: killed by a signal
+        if role in (lost or ()):
+            return 3
+        return {2: 1, 1: 4, 130: 5}.get(code or 0, 2)  # another code: killed by a signal
 
     return min(codes, key=rank)
 
 
 def failure_text(child: Child, role: str, code: int | None) -> str:
     """``the controller failed (exit 1): error at tick 501: ...; its traceback: LOG``."""
-    how = f"killed by {signal.Signals(-code).name}" if code is not None and code < 0 else None
-    head = f"the {role} failed ({how or f'exit {code}'})"
+    if code is None:
+        how = "lost by the proxy, still running: stalled"
+    elif code < 0:
+        how = f"killed by {signal.Signals(-code).name}"
+    else:
+        how = f"exit {code}"
+    head = f"the {role} failed ({how})"
     error = _error_of(child)
     if error:
         head += f": error {error}; its traceback: {child.log.name}"
@@ -308,9 +318,8 @@ def _exit_code(
         say(f"wavebed run: stopped ({_codes_text(codes)}); partial results in {out}/")
     if interrupted:
         return 130
-    if failed is not None:
-        code = codes[failed]
-        return code if code in (1, 2, 130) else 1
+    if failed is not None:  # not stopped by the user: a failure (1), or bad input (2)
+        return 2 if codes[failed] == 2 else 1
     if summary is None:
         return 1
     return EXIT_CODE[EndedBy(str(summary["ended_by"]))]

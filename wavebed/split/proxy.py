@@ -145,6 +145,7 @@ class Proxy:
     ended_by: EndedBy = EndedBy.FINISHED
     scheduling: dict[str, Any] | None = None  # real time: what took effect (set by run_node)
     forwarder: RealtimeForwarder | None = None  # real time, once the session has started
+    lost: list[str] = field(default_factory=list)  # members it lost (silent, or gone)
 
     def __post_init__(self) -> None:
         self.session = new_session_id()  # its start time first: the session's folder
@@ -293,6 +294,7 @@ class Proxy:
             "ended_by": str(self.ended_by),
             "packets_rejected": dict(self.inbox.rejected),
             "refused": list(self.admission.refused),
+            "lost": list(self.lost),
             "directions": {
                 f"{role}->{OTHER[role]}": {"delay": DELAY_OF[role], **d.report()}
                 for role, d in self.directions.items()

@@ -94,6 +94,7 @@ def _check_gone(proxy) -> None:
         zid = proxy.admission.zids.get(role, "")
         silent = now - proxy.inbox.last_heard[role]
         if role not in proxy.inbox.ended and zid and silent > SILENCE_S and not connected(zid):
+            proxy.lost.append(role)
             raise PeerTimeout(f"the {role}'s process is gone (silent {silent:.2f} s)")
 
 
@@ -235,9 +236,11 @@ class RealtimeForwarder:
             zid = proxy.admission.zids.get(role, "")
             if peer_lost(silent, proxy.postman.transport, zid):
                 self.lost.add(role)
+                proxy.lost.append(role)
                 proxy.ended_by = EndedBy.PEER_LOST
                 say(f"netem: no message from the {role} for {silent:.2f} s: the session ends")
-                proxy.tell_members(Flag.ABORTED | Flag.PEER_LOST, skip=self.lost)
+                # the lost one too: a stalled member that resumes ends at once
+                proxy.tell_members(Flag.ABORTED | Flag.PEER_LOST)
 
 
 def _stamped(proxy, role: str, block: np.ndarray) -> np.ndarray:
