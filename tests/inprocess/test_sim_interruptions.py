@@ -143,3 +143,21 @@ def test_a_signal_is_honoured_within_a_second_however_costly_a_tick(tmp_path, en
     assert code == 130, err
     assert stopped - sent < 1.0
     assert sim.summary()["ended_by"] == "interrupted" and sim.summary()["steps"] > 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("phase", ["sim start", "sim saving"])
+def test_a_burst_of_signals_ends_with_the_documented_code_and_no_traceback(tmp_path, phase):
+    # a signal every 20 ms from the phase on, through the save and the exit itself
+    sim = Sim(tmp_path, "paper_fig9", "--set", "t_end=20", "--no-figure")
+    sim.wait_for(phase)
+    while sim.proc.poll() is None:
+        sim.signal(signal.SIGINT)
+        time.sleep(0.02)
+    code, _, err = sim.end()
+    assert code == 130, err
+    assert "Traceback" not in err
+    if phase == "sim saving":
+        assert sim.summary()["ended_by"] == "finished" and sim.rows() == 20_000
+    else:
+        assert not sim.out.exists()

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -34,10 +35,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     """The ``wavebed`` command; its exit code (:mod:`wavebed.cli.exits`).
 
     A reader that closes stdout early (``wavebed scenarios | head -3``) ends the
-    command quietly (:func:`wavebed.cli.exits.stdout_closed`), not with a traceback."""
+    command quietly (:func:`wavebed.cli.exits.stdout_closed`), not with a traceback.
+    The program itself (``argv`` None) ignores Ctrl-C and SIGTERM once its command
+    ended: a late one would kill the exiting interpreter (exit -2 or -15, not its code)."""
     try:
         code = _main(argv)
         sys.stdout.flush()  # a closed pipe shows here, not at exit
+        if argv is None:
+            for signum in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(signum, signal.SIG_IGN)
         return code
     except BrokenPipeError:
         return exits.stdout_closed()
@@ -67,6 +73,9 @@ def _interrupted(command: str) -> str:
     sim = sys.modules.get("wavebed.cli.sim")
     if command == "sim" and not getattr(sim, "RAN", False):
         return "wavebed: interrupted before the first tick: nothing was run or written"
+    if command == "run" or command in NODE_HELP:  # a later stop: theirs (split/session.py)
+        who = "wavebed run" if command == "run" else command
+        return f"{who}: interrupted before the first tick: nothing written"
     return "wavebed: interrupted"
 
 
