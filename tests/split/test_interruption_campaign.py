@@ -12,7 +12,7 @@ import pytest
 
 from tests.split import campaign
 
-SEED = 7
+SEED = 117  # its 20 cases: ~80 s; 10 in the last 20 % of a life, 7 in its first 30 %
 CASES = 20  # every kind at least once (12 kinds), then 8 drawn
 
 
