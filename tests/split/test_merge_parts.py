@@ -37,6 +37,7 @@ from wavebed.split.halves import (
 from wavebed.split.merge import (
     MergeError,
     Session,
+    arrivals,
     merge_launched,
     merge_when_complete,
     merged_ended_by,
@@ -266,6 +267,38 @@ def test_late_and_missing_packets_decide_whether_real_time_equals_virtual_time()
     assert fields["missing_packets"] == 90 and fields["equals_virtual_time"] is False
     # without the proxy's packet log it cannot be told
     assert realtime_fields(on_time)["equals_virtual_time"] is None
+
+
+def test_a_run_whose_proxy_lost_a_side_is_peer_lost_though_both_sides_finished():
+    netem = Part("netem", Path("."), {"session": OTHER_SESSION, "ended_by": "peer lost"})
+    robot, controller = _part("robot", "finished"), _part("controller", "finished")
+    assert merged_ended_by(Session(OTHER_SESSION, robot, controller, netem)) == EndedBy.PEER_LOST
+
+
+def _packets(folder: Path, channel: str, sent: range, delay: int) -> None:
+    """A channel's packet log: one copy of each send tick, ``delay`` ticks late."""
+    ticks = np.array(sent, dtype=np.int64)
+    ones = np.ones_like(ticks)
+    columns = {"sent": ticks, "undelayed": ones, "copies": ones, "released": ticks + delay}
+    Journal(folder / channel).write(0, columns)
+
+
+def test_samples_a_stalled_sender_never_got_to_the_proxy_count_as_missing(tmp_path):
+    """The controller stalled (SIGSTOP): the proxy saw its samples up to tick 1000
+    only, lost it, and the robot ticked on to 3000 on none of the rest. Nothing
+    came late, but the robot misses every sample virtual time would have given it."""
+    _packets(tmp_path, "T1", range(3000), 40)  # robot -> controller: all there
+    _packets(tmp_path, "T2", range(1000), 40)  # controller -> robot: cut at 1000
+    reports = {
+        "robot": {"ticks": 3000, "packets_received": 1000, "packets_unreleased": 0},
+        "controller": {"ticks": 3000, "packets_received": 2960, "packets_unreleased": 0},
+    }
+    found = arrivals(reports, tmp_path)
+    assert found == {
+        "robot": {"due": 1000 + (2999 - 1000), "received": 1000},
+        "controller": {"due": 2960, "received": 2960},
+    }
+    assert realtime_fields([{}, {}], found)["equals_virtual_time"] is False
 
 
 # -- the --out of a node ---------------------------------------------------

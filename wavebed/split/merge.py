@@ -229,11 +229,13 @@ def merged_chunk(
 
 def merged_ended_by(session: Session) -> EndedBy:
     """How the run ended, from what the sides said; a checkpoint's word does not count:
-    a side known only by its checkpoint died (killed), so unless the other side
-    failed on its own, the run lost a peer, whatever the stopped survivor says."""
+    a side known only by its checkpoint died (killed), and one the proxy lost
+    (``netem.json``: peer lost) stalled, so unless a side failed on its own the
+    run lost a peer, whatever the survivor says."""
     said = {_ended_by(p.report) for p in session.sides if p.final}
-    if EndedBy.ERROR not in said and not all(p.final for p in session.sides):
-        return EndedBy.PEER_LOST
+    lost = session.netem is not None and _ended_by(session.netem.report) == EndedBy.PEER_LOST
+    if EndedBy.ERROR not in said and (lost or not all(p.final for p in session.sides)):
+        return EndedBy.PEER_LOST  # the proxy lost a side: the session was not whole
     for ended in ENDED_BY_ORDER:
         if ended in said:
             return ended
@@ -259,6 +261,7 @@ def summary_fields(session: Session, scenario: Scenario) -> dict[str, Any]:
 
 
 RECEIVES = {"robot": "T2", "controller": "T1"}  # the channel a side receives on
+PEER_OF = {"robot": "controller", "controller": "robot"}
 
 
 def arrivals(
@@ -272,10 +275,14 @@ def arrivals(
     found = {}
     for role, channel in RECEIVES.items():
         ticks = int(reports[role].get("ticks") or 0)
-        due = sum(
-            int((columns["released"] < ticks).sum())
-            for _, columns in packet_journal(packets, channel).chunks()
-        )
+        due, logged = 0, 0  # copies released for its ticks; send ticks the proxy saw
+        for _, columns in packet_journal(packets, channel).chunks():
+            due += int((columns["released"] < ticks).sum())
+            logged = max(logged, int(columns["sent"].max(initial=-1)) + 1)
+        # the samples the sender made that never reached the proxy (a stalled sender
+        # lost by it, a stopped proxy): virtual time would have had each from tick s + 1
+        sender = int(reports[PEER_OF[role]].get("ticks") or 0)
+        due += max(0, min(sender, ticks - 1) - logged)
         report = reports[role]
         received = int(report.get("packets_received") or 0)
         received -= int(report.get("packets_unreleased") or 0)
