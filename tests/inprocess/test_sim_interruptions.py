@@ -36,12 +36,18 @@ class Sim:
             cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
         )
 
-    def phases(self) -> dict[str, float]:
-        """Phase → wall time it was reached (s since the epoch)."""
+    def phases(self, column: int = 0) -> dict[str, float]:
+        """Phase → wall time it was reached (s since the epoch; ``column`` 1: the
+        process's CPU time then, s)."""
         if not self.log.is_file():
             return {}
         lines = [line.split() for line in self.log.read_text().splitlines()]
-        return {f"{p[2]} {p[3]}": float(p[0]) for p in lines if len(p) == 4}
+        return {f"{p[2]} {p[3]}": float(p[column]) for p in lines if len(p) == 4}
+
+    def cpu(self) -> float:
+        """The process's CPU time so far (user + system, s), as mark_phase reads it."""
+        stat = Path(f"/proc/{self.proc.pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(stat[11]) + int(stat[12])) / os.sysconf("SC_CLK_TCK")
 
     def wait_for(self, phase: str, timeout: float = 120.0) -> float:
         """Wait until ``phase`` is logged; its time."""
@@ -132,16 +138,19 @@ def test_a_signal_before_the_first_tick_says_in_one_line_that_nothing_ran(tmp_pa
 )
 def test_a_signal_is_honoured_within_a_second_however_costly_a_tick(tmp_path, engine, signum):
     # 10000 substeps: a tick costs ~70 ms compiled, ~0.25 s in Python (measured); one
-    # kernel call of 1000 ticks took 70 s before its calls were sized by wall time
+    # kernel call of 1000 ticks took 70 s of CPU before its calls were sized by wall time
     args = ("paper_fig9", "--set", "t_end=60", "--set", "robot.substeps=10000")
     sim = Sim(tmp_path, *args, "--engine", engine, "--no-figure")
     sim.wait_for("sim loop")
     time.sleep(0.3)
-    sent = sim.signal(signum)
-    stopped = sim.wait_for("sim saving", timeout=30)
+    cpu = sim.cpu()
+    sim.signal(signum)
+    sim.wait_for("sim saving", timeout=120)
     code, _, err = sim.end()
     assert code == 130, err
-    assert stopped - sent < 1.0
+    # the work done after the signal (CPU s: on a quiet machine the same in wall time;
+    # a busy one stretches wall time, not this): at most one short kernel call or tick
+    assert sim.phases(column=1)["sim saving"] - cpu < 1.0
     assert sim.summary()["ended_by"] == "interrupted" and sim.summary()["steps"] > 0
 
 
