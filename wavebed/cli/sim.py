@@ -94,6 +94,8 @@ def _save(args: argparse.Namespace, scenario: Scenario, raw: RawRun, out: Path, 
         from wavebed.recording import log_sim
 
         log_sim(args.rerun, default_run_name(scenario), raw.resolved, out, args.rerun_every)
+    elif args.rerun != "off":
+        log.info("wavebed: not logged to Rerun: the run was interrupted")
     mark_phase("sim", "saved")
     if not args.quiet:
         print(human_summary(result.summary))
