@@ -145,7 +145,7 @@ def test_a_child_failing_on_bad_input_ends_wavebed_run_at_once_with_its_error(tm
     done = run_cli("run", str(SCENARIO), "--out", str(out), "--zenoh-config", str(bad))
     ended = time.time()
     assert done.returncode == 2, done.stdout + done.stderr
-    failed = re.search(r"wavebed run: (\w+) failed \(exit 2\)", done.stderr)
+    failed = re.search(r"wavebed run: the (\w+) failed \(exit 2\)", done.stderr)
     assert failed, done.stderr
     assert f"Zenoh config {bad}: unknown variant `nonsense`" in done.stderr  # not only in its log
     # the failed child's last write is its exit; the run ended ~at once, not after the

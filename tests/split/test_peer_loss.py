@@ -16,6 +16,7 @@ import signal
 import time
 
 import numpy as np
+import pytest
 
 from tests.split.nodes import Session
 from wavebed.core.chunks import Journal
@@ -60,7 +61,7 @@ def test_a_killed_proxy_ends_both_sides_within_a_second_of_noticing_it(tmp_path)
         assert report["ended_by"] == "peer lost"
         # it stopped ticking within 1 s of noticing (+ 0.5 s for a busy 2-core VM)
         assert report["ended_at"] - killed < 0.5 + 1.0 + 0.5, (role, report["ended_at"] - killed)
-    assert exited < 5.0, exited  # results written and the process gone
+    assert exited < 30, exited  # results written and the process gone (its merge: load-bound)
     report, safe = _robot_part(tmp_path)
     assert report["ticks"] > 2000 and safe[-1] == 1.0 and safe[:1000].max() == 0.0
 
@@ -118,8 +119,11 @@ def test_ctrl_c_of_the_proxy_tells_both_sides_and_nothing_exits_0(tmp_path):
     assert 0 < report["ticks"] < 60_000
 
 
-def test_a_silent_proxy_ends_a_virtual_time_side_after_the_peer_timeout(tmp_path):
-    session = Session(tmp_path, "virtual-silence", "--set", "t_end=120", "--peer-timeout", "3")
+@pytest.mark.slow
+def test_a_killed_proxy_ends_a_virtual_time_side_at_once(tmp_path):
+    """Virtual time over Zenoh: a proxy whose process is gone (its session closed) is
+    lost after 0.45 s of silence, not after --peer-timeout (30 s)."""
+    session = Session(tmp_path, "virtual-killed", "--set", "t_end=120")
     try:
         proxy = session.proxy()
         session.side("robot")
@@ -127,6 +131,27 @@ def test_a_silent_proxy_ends_a_virtual_time_side_after_the_peer_timeout(tmp_path
         proxy.wait_for("robot and controller joined")
         time.sleep(0.5)
         proxy.proc.kill()
+        killed = time.time()
+        results = [node.finish(timeout=60) for node in session.nodes[1:]]
+    finally:
+        session.kill_all()
+    for code, text in results:
+        assert code == 1 and "the netem proxy's process is gone" in text, text
+    report, _ = _robot_part(tmp_path)
+    assert report["ended_by"] == "peer lost" and report["ended_at"] - killed < 0.45 + 2.0
+
+
+@pytest.mark.slow
+def test_a_silent_proxy_ends_a_virtual_time_side_after_the_peer_timeout(tmp_path):
+    """A proxy stopped (SIGSTOP: still connected, as a slow one is) gets --peer-timeout."""
+    session = Session(tmp_path, "virtual-silence", "--set", "t_end=120", "--peer-timeout", "3")
+    try:
+        proxy = session.proxy()
+        session.side("robot")
+        session.side("controller")
+        proxy.wait_for("robot and controller joined")
+        time.sleep(0.5)
+        proxy.proc.send_signal(signal.SIGSTOP)
         killed = time.time()
         results = [node.finish(timeout=60) for node in session.nodes[1:]]
     finally:

@@ -213,12 +213,11 @@ def _run_proxy(
     except (KeyboardInterrupt, Stop):  # Ctrl-C, or SIGTERM (docker stop)
         code = EXIT_CODE[EndedBy.INTERRUPTED]
     # no stop raises from here on (session.stops_raise): the results get written
-    if not proxy.admission.started:  # no session: nothing to save
-        if code == EXIT_CODE[EndedBy.INTERRUPTED]:
-            say("netem: interrupted before the session started: nothing written")
+    if not proxy.admission.started and code == EXIT_CODE[EndedBy.INTERRUPTED]:
+        say("netem: interrupted before the session started: nothing written")
         if recorder is not None:
             recorder.close()
-        return code, options
+        return code, options  # a join that timed out still reports what it heard
     if recorder is not None:
         recorder.hand_over()  # the last packets, before the log saves and forgets them
     proxy.save()
