@@ -57,6 +57,7 @@ def docker_run(args, work: Path, label: str, reference: dict, rerun: bool) -> di
         "WAVEBED_IMAGE": args.image,
         "COMPOSE_PROJECT_NAME": f"wbbench{os.getpid()}",
         "WAVEBED_ARGS": f"--set t_end={args.t_end}",
+        "RUN_FOLDER": "run",  # results/<scenario>/run (run.sh's default: <UTC time>-docker)
     }
     if not rerun:
         env["RERUN"] = "off"
@@ -67,7 +68,7 @@ def docker_run(args, work: Path, label: str, reference: dict, rerun: bool) -> di
     if done.returncode != 0:
         said = (done.stdout + done.stderr)[-4000:]
         raise SystemExit(f"docker/run.sh failed ({done.returncode}):\n{said}")
-    out = results / args.scenario
+    out = results / args.scenario / "run"
     run = read_run(out, reference, ["RERUN=on" if rerun else "RERUN=off"], load)
     split = json.loads((out / "summary.json").read_text())["split"]
     run["not_permitted"] = {r: split[r]["scheduling"]["not_permitted"] for r in NODES}

@@ -14,7 +14,7 @@
 #
 # The caller: WAVEBED_UID:WAVEBED_GID where set (docker/run.sh sets them),
 # else the owner of /secrets (the node's secrets, mode 700: only their owner
-# can read them), else of /results. Started as another user than root, or
+# can read them), else of /wavebed/results. Started as another user than root, or
 # with the two capabilities not granted (no cap_add), it runs the command as
 # it is: a node then prints its one "not permitted" line and runs on.
 set -eu
@@ -23,7 +23,7 @@ if [ "${1:-}" = "--rt" ]; then rt=1; shift; fi
 [ $# -gt 0 ] || { echo "as-caller: no command" >&2; exit 2; }
 [ "$(id -u)" = 0 ] || exec "$@"
 
-owner() { stat -c "$1" /secrets 2>/dev/null || stat -c "$1" /results 2>/dev/null || echo 0; }
+owner() { stat -c "$1" /secrets 2>/dev/null || stat -c "$1" /wavebed/results 2>/dev/null || echo 0; }
 uid="${WAVEBED_UID:-$(owner %u)}"
 gid="${WAVEBED_GID:-$(owner %g)}"
 [ "$uid" = 0 ] && exec "$@"  # the caller is root: as before, root in the container

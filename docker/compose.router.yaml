@@ -15,7 +15,9 @@
 # Variables as in docker/compose.yaml: SCENARIO (default paper_fig9), MODE
 # (realtime by default, or virtual), WAVEBED_ARGS (more options for the three
 # nodes), RESULTS_DIR, SCENARIOS_DIR, SECRETS_DIR, WAVEBED_UID/WAVEBED_GID,
-# WAVEBED_IMAGE. No Rerun collector here (--rerun off).
+# WAVEBED_IMAGE, WAVEBED_OUT (the nodes' --out under results/; default: each
+# session its own folder, results/<scenario>/<UTC time>-<session>). No Rerun
+# collector here (--rerun off).
 version: "3.8"
 
 x-node: &node
@@ -23,6 +25,8 @@ x-node: &node
   user: "${WAVEBED_UID:-1000}:${WAVEBED_GID:-1000}"
   init: true
   cap_add: [SYS_NICE]  # real time: the nodes raise their priority
+  environment:
+    WAVEBED_OUT: ${WAVEBED_OUT:-}  # the nodes' --out; empty: their session's own folder
   stop_grace_period: 30s
   depends_on: [router]
 
@@ -37,10 +41,10 @@ services:
   netem:
     <<: *node
     command: >-
-      netem scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results/${SCENARIO:-paper_fig9}
+      netem scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9}
       --mode ${MODE:-realtime} --router tcp/router:7447 --key-file /secrets/run.key --rerun off ${WAVEBED_ARGS:-}
     volumes:
-      - ${RESULTS_DIR:-../results}:/results
+      - ${RESULTS_DIR:-../results}:/wavebed/results
       - ${SCENARIOS_DIR:-../scenarios}:/wavebed/scenarios:ro
       - ${SECRETS_DIR:-./secrets}/netem/run.key:/secrets/run.key:ro
     networks: [netem_net]
@@ -48,10 +52,10 @@ services:
   robot:
     <<: *node
     command: >-
-      robot scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results/${SCENARIO:-paper_fig9}
+      robot scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9}
       --mode ${MODE:-realtime} --router tcp/router:7447 --key-file /secrets/run.key --rerun off ${WAVEBED_ARGS:-}
     volumes:
-      - ${RESULTS_DIR:-../results}:/results
+      - ${RESULTS_DIR:-../results}:/wavebed/results
       - ${SCENARIOS_DIR:-../scenarios}:/wavebed/scenarios:ro
       - ${SECRETS_DIR:-./secrets}/robot/run.key:/secrets/run.key:ro
     networks: [robot_net]
@@ -59,10 +63,10 @@ services:
   controller:
     <<: *node
     command: >-
-      controller scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results/${SCENARIO:-paper_fig9}
+      controller scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9}
       --mode ${MODE:-realtime} --router tcp/router:7447 --key-file /secrets/run.key --rerun off ${WAVEBED_ARGS:-}
     volumes:
-      - ${RESULTS_DIR:-../results}:/results
+      - ${RESULTS_DIR:-../results}:/wavebed/results
       - ${SCENARIOS_DIR:-../scenarios}:/wavebed/scenarios:ro
       - ${SECRETS_DIR:-./secrets}/controller/run.key:/secrets/run.key:ro
     networks: [controller_net]

@@ -3,14 +3,23 @@
 # each other). Zenoh peers with explicit endpoints over mutual TLS, with
 # user/password authentication and access control (docker/make-secrets.sh).
 # A fourth container, `rerun`, collects the nodes' Rerun logs into one
-# recording, $RESULTS_DIR/$SCENARIO/run.rrd, and serves it to a viewer, live,
-# on a random localhost port (`docker-compose -f docker/compose.yaml port rerun 9876`).
+# recording and serves it to a viewer, live, on a random localhost port
+# (`docker-compose -f docker/compose.yaml port rerun 9876`); it stops by itself
+# once every node has ended (or none started within 30 s: one was refused).
+#
+# Results (README "Results"): nothing is deleted. docker/run.sh gives each run
+# a new folder, $RESULTS_DIR/$SCENARIO/<UTC time>-docker (RUN_FOLDER), with the
+# recording in it (run.rrd). Plain compose passes no --out: the three nodes
+# write into their session's own folder, $RESULTS_DIR/$SCENARIO/<UTC
+# time>-<session>, the recording beside it ($RESULTS_DIR/$SCENARIO/rerun-<UTC
+# time>.rrd); WAVEBED_OUT (a folder under results/, as the containers see it)
+# gives them one instead.
 #
 #   docker/run.sh                                   # = the lines below, plus exit codes
 #   SCENARIO=paper_fig8 WAVEBED_ARGS="--set t_end=5" docker/run.sh
 #   docker-compose -f docker/compose.yaml up        # or: docker compose -f ... up
 #       (after docker/make-secrets.sh, or after docker/run.sh, which makes the
-#       secrets; Ctrl-C once the nodes are done: the collector stays up)
+#       secrets; it ends when the nodes and then the collector have ended)
 #
 # Real time (DESIGN §7): every container starts as root and
 # docker/as-caller.sh drops it at once to the caller (WAVEBED_UID:WAVEBED_GID,
@@ -25,7 +34,9 @@
 # instead, or all three of WAVEBED_RT_ROBOT_US, WAVEBED_RT_CONTROLLER_US and
 # WAVEBED_RT_NETEM_US given: yours, per node; and the Docker daemon's share,
 # if that is 0: the `dockerd --cpu-rt-runtime` of the running daemon); without
-# it (0) the nodes run at normal priority and print their fallback line. Only
+# it (0: plain compose's default, as Docker refuses any other value where the
+# kernel has no such budget or Docker's own group has none left) the nodes run
+# at normal priority and say so in one line, naming what they need. Only
 # the nodes' loops draw on it (--rt-scope loop: their other threads at normal
 # priority, wavebed/split/realtime.py), and they sleep up to each tick instead
 # of spinning its last 50 µs (--spin 0): a spinning FIFO thread spends its budget
@@ -38,7 +49,9 @@
 # (realtime by default, or virtual), WAVEBED_ARGS (more options for all three
 # nodes, e.g. "--set t_end=5"), RERUN (the nodes' --rerun, default
 # connect=rerun+http://rerun:9876/proxy; off: no recording), RESULTS_DIR
-# (results land in $RESULTS_DIR/$SCENARIO, default ../results), SCENARIOS_DIR
+# (results land in folders under $RESULTS_DIR/$SCENARIO, default ../results;
+# WAVEBED_OUT and RERUN_FILE above: the nodes' folder and the recording's file
+# under it, as the containers see them; run.sh sets both from RUN_FOLDER), SCENARIOS_DIR
 # (default ../scenarios), SECRETS_DIR (default ./secrets, from make-secrets.sh),
 # WAVEBED_UID/WAVEBED_GID (who runs the containers and owns the results;
 # run.sh passes yours; unset: the owner of the secrets), WAVEBED_IMAGE (the
@@ -55,6 +68,7 @@ version: "3.8"
 x-caller: &caller
   WAVEBED_UID: ${WAVEBED_UID:-}
   WAVEBED_GID: ${WAVEBED_GID:-}
+  WAVEBED_OUT: ${WAVEBED_OUT:-}  # the nodes' --out (run.sh's folder); empty: their session's
 
 x-node: &node
   image: ${WAVEBED_IMAGE:-wavebed:latest}
@@ -72,13 +86,16 @@ services:
     image: ${WAVEBED_IMAGE:-wavebed:latest}
     user: "0:0"  # only until as-caller drops to the caller (no capabilities)
     entrypoint: ["as-caller", "rerun-collector"]
-    environment: *caller
+    environment:
+      <<: *caller
+      WAVEBED_NODES: robot controller netem  # it ends once these have ended
     init: true
     cpu_shares: 2  # the smallest CPU weight: the nodes first (it runs at SCHED_IDLE too)
     stop_grace_period: 2m  # stopped, it compacts the recording (rerun-collector.sh)
-    command: ["/results/${SCENARIO:-paper_fig9}/run.rrd"]
+    # a file of its own: RERUN_FILE (run.sh: <its folder>/run.rrd), else rerun-<UTC time>.rrd
+    command: ["/wavebed/results/${SCENARIO:-paper_fig9}/${RERUN_FILE:-}"]
     volumes:
-      - ${RESULTS_DIR:-../results}:/results
+      - ${RESULTS_DIR:-../results}:/wavebed/results
     # on both node networks, but it relays nothing to them: robot and
     # controller still cannot reach each other
     networks: [robot_net, controller_net, viewer_net]
@@ -88,11 +105,11 @@ services:
     <<: *node
     cpu_rt_runtime: ${WAVEBED_RT_NETEM_US:-0}us  # µs of SCHED_FIFO per period (cgroup v1)
     command: >-
-      netem scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results/${SCENARIO:-paper_fig9}
+      netem scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9}
       --mode ${MODE:-realtime} --listen tls/0.0.0.0:7447 --zenoh-config /secrets/zenoh.json5 --key-file /secrets/run.key
       --rerun ${RERUN:-connect=rerun+http://rerun:9876/proxy} --rt-scope loop --spin 0 ${WAVEBED_ARGS:-}
     volumes:
-      - ${RESULTS_DIR:-../results}:/results
+      - ${RESULTS_DIR:-../results}:/wavebed/results
       - ${SCENARIOS_DIR:-../scenarios}:/wavebed/scenarios:ro
       - ${SECRETS_DIR:-./secrets}/netem:/secrets:ro
     networks: [robot_net, controller_net]
@@ -101,11 +118,11 @@ services:
     <<: *node
     cpu_rt_runtime: ${WAVEBED_RT_ROBOT_US:-0}us  # µs of SCHED_FIFO per period (cgroup v1)
     command: >-
-      robot scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results/${SCENARIO:-paper_fig9}
+      robot scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9}
       --mode ${MODE:-realtime} --connect tls/netem:7447 --zenoh-config /secrets/zenoh.json5 --key-file /secrets/run.key
       --rerun ${RERUN:-connect=rerun+http://rerun:9876/proxy} --rt-scope loop --spin 0 ${WAVEBED_ARGS:-}
     volumes:
-      - ${RESULTS_DIR:-../results}:/results
+      - ${RESULTS_DIR:-../results}:/wavebed/results
       - ${SCENARIOS_DIR:-../scenarios}:/wavebed/scenarios:ro
       - ${SECRETS_DIR:-./secrets}/robot:/secrets:ro
     networks: [robot_net]
@@ -114,11 +131,11 @@ services:
     <<: *node
     cpu_rt_runtime: ${WAVEBED_RT_CONTROLLER_US:-0}us  # µs of SCHED_FIFO per period (cgroup v1)
     command: >-
-      controller scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9} --out /results/${SCENARIO:-paper_fig9}
+      controller scenarios/${SCENARIO:-paper_fig9}.toml --run ${SCENARIO:-paper_fig9}
       --mode ${MODE:-realtime} --connect tls/netem:7447 --zenoh-config /secrets/zenoh.json5 --key-file /secrets/run.key
       --rerun ${RERUN:-connect=rerun+http://rerun:9876/proxy} --rt-scope loop --spin 0 ${WAVEBED_ARGS:-}
     volumes:
-      - ${RESULTS_DIR:-../results}:/results
+      - ${RESULTS_DIR:-../results}:/wavebed/results
       - ${SCENARIOS_DIR:-../scenarios}:/wavebed/scenarios:ro
       - ${SECRETS_DIR:-./secrets}/controller:/secrets:ro
     networks: [controller_net]

@@ -9,14 +9,23 @@
 # for many seconds; compacted, ~180 chunks; the host's `--rerun save` has ~600).
 # Above OPTIMIZE_MAX_BYTES (optimize holds the recording in memory) or if
 # optimize fails, it only adds the footer (`rerun rrd migrate`).
+# It never replaces a file: OUT ending in / (a folder) gets rerun-<UTC time>.rrd
+# there, and an OUT that exists gets -2, -3 ... before .rrd. With WAVEBED_NODES
+# (host names: compose's node services) it also stops by itself, as on SIGTERM,
+# once every one of them has ended (Docker's DNS forgets a stopped container),
+# or when none has started within NODES_START_S (a node refused at once), so
+# plain `docker-compose up` ends with the nodes.
 #
-#   rerun-collector [OUT.rrd] [more rerun options]       (default /results/run.rrd)
+#   rerun-collector [OUT.rrd | FOLDER/] [more rerun options]   (default /wavebed/results/)
 set -eu
-out="${1:-/results/run.rrd}"
+out="${1:-/wavebed/results/}"
 [ $# -gt 0 ] && shift
 bin="$(python3 -c 'import os, rerun_cli; print(os.path.dirname(rerun_cli.__file__))')/rerun"
+case "$out" in */) out="${out}rerun-$(date -u +%Y-%m-%dT%H-%M-%S).rrd" ;; esac
 mkdir -p "$(dirname "$out")"
-rm -f "$out"
+n=1
+base="${out%.rrd}"
+while [ -e "$out" ]; do n=$((n + 1)); out="$base-$n.rrd"; done
 idle() {  # exec "$@" under SCHED_IDLE (a policy anyone may lower to), else nice 19
     # (called with &: the exec replaces that subshell, so $! is the server itself)
     exec python3 -c 'import os, sys
@@ -34,9 +43,14 @@ compact() {  # the file compacted in place (a kill mid-way leaves the original)
     "$bin" rrd optimize "$out" -o "$out.optimized" >/dev/null 2>&1 \
         && mv -f "$out.optimized" "$out"
 }
+finishing="" watcher=""
 finish() {
+    [ -z "$finishing" ] || return 0  # a second stop (run.sh's, after the watch's) waits
+    finishing=1
+    [ -z "$watcher" ] || kill "$watcher" 2>/dev/null || true
     kill -TERM "$pid" 2>/dev/null || true
-    wait "$pid" 2>/dev/null || true
+    # until it has ended: a second stop (the watch's, run.sh's) interrupts `wait`
+    while kill -0 "$pid" 2>/dev/null; do wait "$pid" 2>/dev/null || true; done
     if [ -s "$out" ]; then
         if ! compact && "$bin" rrd migrate "$out" >/dev/null 2>&1; then
             rm -f "${out%.rrd}.backup.rrd"
@@ -46,5 +60,27 @@ finish() {
     echo "rerun: saved $out"
     exit 0
 }
+NODES_START_S=30
+watch_nodes() {  # SIGTERM to this script once the nodes are gone (or never came)
+    seen="" waited=0 gone=0
+    while sleep 1; do
+        up=""
+        for node in $WAVEBED_NODES; do
+            getent hosts "$node" >/dev/null 2>&1 && up=1
+        done
+        waited=$((waited + 1))
+        if [ -n "$up" ]; then seen=1 gone=0; else gone=$((gone + 1)); fi
+        if { [ -n "$seen" ] && [ "$gone" -ge 2 ]; } || { [ -z "$seen" ] && [ "$waited" -ge "$NODES_START_S" ]; }; then
+            echo "rerun: the nodes have ended: stopping"
+            kill -TERM "$$"
+            return 0
+        fi
+    done
+}
+watcher=""
 trap finish TERM INT
+if [ -n "${WAVEBED_NODES:-}" ]; then
+    watch_nodes &
+    watcher=$!
+fi
 wait "$pid"

@@ -8,6 +8,8 @@
 #   rt-budget.sh PROXY_US    the shares that go with a proxy already given PROXY_US
 #   rt-budget.sh --fill      only give Docker's cgroup its share (below), print nothing:
 #                            for budgets of your own (run.sh)
+#   rt-budget.sh --env       the shares as compose's variables, for plain compose:
+#                            env $(docker/rt-budget.sh --env) docker-compose -f docker/compose.yaml up
 #
 # Where the kernel rations SCHED_FIFO time by cgroup (cgroup v1 with
 # CONFIG_RT_GROUP_SCHED), a container gets none unless its cgroup has a
@@ -31,16 +33,24 @@ parent="${DOCKER_CPU_CGROUP:-/sys/fs/cgroup/cpu/docker}"
 period="${WAVEBED_RT_PERIOD_US:-20000}"
 weights=(5 4 5)  # robot, controller, netem
 sum=$((weights[0] + weights[1] + weights[2]))
-fill_only=0
+fill_only=0 as_env=0
 [[ "${1:-}" == "--fill" ]] && fill_only=1 && shift
+[[ "${1:-}" == "--env" ]] && as_env=1 && shift
+say() {  # the three shares, as run.sh reads them or (--env) as compose's variables
+    if ((as_env)); then
+        echo "WAVEBED_RT_ROBOT_US=$1 WAVEBED_RT_CONTROLLER_US=$2 WAVEBED_RT_NETEM_US=$3"
+    else
+        echo "$1 $2 $3"
+    fi
+}
 if [[ $# -gt 0 ]]; then  # the proxy's share is given: the others in proportion
-    echo "$(($1 * weights[0] / weights[2])) $(($1 * weights[1] / weights[2])) $1"
+    say "$(($1 * weights[0] / weights[2]))" "$(($1 * weights[1] / weights[2]))" "$1"
     exit 0
 fi
 used=0
 log() { echo "rt-budget: $*" >&2; }
 if [[ ! -f "$parent/cpu.rt_runtime_us" ]]; then
-    ((fill_only)) || echo 0 0 0  # no real-time group scheduling here: nothing to ration (cgroup v2, or not built in)
+    ((fill_only)) || say 0 0 0  # no real-time group scheduling here: nothing to ration (cgroup v2, or not built in)
     exit 0
 fi
 root="$(dirname "$parent")"
@@ -73,4 +83,4 @@ if ((shares[2] * 10 < period)); then  # the proxy under 10 %: not enough for a r
 else
     log "real-time budget per $period µs: robot ${shares[0]}, controller ${shares[1]}, netem ${shares[2]} µs of SCHED_FIFO"
 fi
-echo "${shares[*]}"
+say "${shares[@]}"

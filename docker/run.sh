@@ -7,10 +7,13 @@
 #   MODE=virtual SCENARIO=paper_fig6 docker/run.sh     # deterministic, as fast as it goes
 #   BLOCKS_DIR=examples SCENARIOS_DIR=mine SCENARIO=pd docker/run.sh  # your own blocks
 #
-# Results land in $RESULTS_DIR/$SCENARIO (default results/<scenario>), owned by
-# you: the containers run with your user and group id. It makes the secrets
-# (docker/make-secrets.sh) and the image (docker/build.sh) if they are missing,
-# clears the previous run's parts from the result folder, starts the compose
+# Each run's results land in a new folder, $RESULTS_DIR/$SCENARIO/$RUN_FOLDER
+# (default results/<scenario>/<UTC time>-docker; results/<scenario>/latest
+# links to the newest complete one), owned by you: the containers run with your
+# user and group id. Nothing is deleted: a RUN_FOLDER that holds a result is
+# refused (exit 2) unless WAVEBED_ARGS has --force (the nodes then replace it).
+# It makes the secrets (docker/make-secrets.sh) and the image (docker/build.sh)
+# if they are missing, starts the compose
 # project and shows the nodes' output until they end (Ctrl-C stops them: every
 # node writes what it has, and the process that completes the session merges), stops the
 # Rerun collector (run.rrd), removes the containers and networks, and exits with
@@ -86,14 +89,28 @@ export WAVEBED_RT_ROBOT_US="${budgets[0]}" WAVEBED_RT_CONTROLLER_US="${budgets[1
 export WAVEBED_RT_NETEM_US="${budgets[2]}"
 docker image inspect "$WAVEBED_IMAGE" >/dev/null 2>&1 || "$HERE/build.sh"
 
-OUT="$RESULTS_DIR/$SCENARIO"
-mkdir -p "$OUT"  # by you, before Docker would make it as root
-# (the nodes refuse an --out with another session's results: wavebed/split/halves.py)
-for stale in robot.json controller.json netem.json netem.chunks \
-    robot.chunks controller.chunks \
-    summary.json signals.npz figure.png merge.lock run.rrd; do
-    rm -rf "${OUT:?}/$stale"
+export RUN_FOLDER="${RUN_FOLDER:-$(date -u +%Y-%m-%dT%H-%M-%S)-docker}"
+[[ "$RUN_FOLDER" =~ ^[A-Za-z0-9._-]+$ && "$RUN_FOLDER" != latest ]] || {
+    log "RUN_FOLDER: a folder name (letters, digits, . _ -), got '$RUN_FOLDER'"
+    exit 2
+}
+OUT="$RESULTS_DIR/$SCENARIO/$RUN_FOLDER"
+export WAVEBED_OUT="results/$SCENARIO/$RUN_FOLDER"  # the nodes' --out, as they see it
+export RERUN_FILE="$RUN_FOLDER/run.rrd"
+force=0
+[[ " ${WAVEBED_ARGS:-} " == *" --force "* ]] && force=1
+held=()
+for name in summary.json signals.npz figure.png robot.json controller.json netem.json run.rrd; do
+    [[ -e "$OUT/$name" ]] && held+=("$name")
 done
+if ((${#held[@]})) && ((!force)); then  # the nodes would refuse it too (wavebed/split/halves.py)
+    log "$OUT holds an earlier result (${held[*]}): give another RUN_FOLDER, or WAVEBED_ARGS=--force to replace it"
+    exit 2
+fi
+if ((force)) && [[ -e "$OUT/run.rrd" ]]; then  # the collector's new one goes there
+    rm -f "$OUT/run.rrd"
+fi
+mkdir -p "$OUT"  # by you, before Docker would make it as root
 
 cleanup() { "${COMPOSE[@]}" down --remove-orphans --timeout 5 >/dev/null 2>&1 || true; }
 trap cleanup EXIT
@@ -148,5 +165,11 @@ if [[ ! -f "$OUT/summary.json" ]]; then
     log "no summary.json in $OUT"
     [[ "$code" == 0 ]] && code=1
 fi
-if [[ "$code" == 0 ]]; then log "done: $OUT"; else log "failed ($code); what there is is in $OUT"; fi
+if [[ "$code" == 0 ]]; then
+    ln -sfn "$RUN_FOLDER" "$RESULTS_DIR/$SCENARIO/.latest.$$" \
+        && mv -Tf "$RESULTS_DIR/$SCENARIO/.latest.$$" "$RESULTS_DIR/$SCENARIO/latest"
+    log "done: $OUT"
+else
+    log "failed ($code); what there is is in $OUT"
+fi
 exit "$code"

@@ -61,9 +61,12 @@ class Project:
     extra_containers: list[str] = field(default_factory=list)
     extra_networks: list[str] = field(default_factory=list)
 
+    run_folder: str = "run"  # run.sh's RUN_FOLDER (its default: <UTC time>-docker)
+
     @property
     def out(self) -> Path:
-        return self.results / self.scenario
+        """The run's result folder: results/<scenario>/<run folder>."""
+        return self.results / self.scenario / self.run_folder
 
     def env(self) -> dict[str, str]:
         return {
@@ -73,6 +76,8 @@ class Project:
             "SECRETS_DIR": str(self.secrets),
             "WAVEBED_IMAGE": self.image,
             "SCENARIO": self.scenario,
+            "RUN_FOLDER": self.run_folder,  # run.sh
+            "WAVEBED_OUT": f"results/{self.scenario}/{self.run_folder}",  # plain compose
             "WAVEBED_UID": str(os.getuid()),
             "WAVEBED_GID": str(os.getgid()),
             **self.variables,

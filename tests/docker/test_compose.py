@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from robot_side.robots import joint_names, load_model
-from tests.docker.helpers import COMPOSE_FILE, load_json, sh
+from tests.docker.helpers import COMPOSE_FILE, DOCKER, compose_command, load_json, sh
 from tests.recording.rrd_helpers import chunks_per_entity, empty_views
-from tests.split.helpers import ROOT, load_signals, sim
+from tests.split.helpers import ROOT, file_contents, load_signals, sim
 from wavebed.core.scenario_load import load_scenario
 from wavebed.recording.view import layout
 
@@ -192,3 +192,80 @@ def _wait_for_log(container: str, text: str, timeout: float) -> None:
             return
         time.sleep(0.25)
     raise AssertionError(f"{container} never said {text!r}")
+
+
+# -- one rule for result folders: nothing deleted, a folder per run --------------
+
+
+def _running(project) -> str:
+    """The project's running containers (``compose ps`` lists the exited ones too)."""
+    label = f"label=com.docker.compose.project={project.name}"
+    return sh("docker", "ps", "-q", "--filter", label).stdout.strip()
+
+
+def _folders(root) -> list:
+    return sorted(p for p in root.iterdir() if p.is_dir() and p.name != "latest")
+
+
+def test_run_sh_gives_every_run_a_folder_of_its_own_and_deletes_nothing(project):
+    # found: run.sh cleared an earlier host results/<scenario>/ ("the previous run's
+    # parts") before every run
+    project.variables |= {"MODE": "virtual", "WAVEBED_ARGS": "--set t_end=1", "RERUN": "off"}
+    root = project.out.parent
+    project.out.rmdir()  # run.sh's own folder names, not the fixture's
+    (root / "summary.json").write_text('{"status": "an earlier layout"}')  # not touched
+    seen = {}
+    for _ in range(2):
+        env = {k: v for k, v in project.env().items() if k not in ("RUN_FOLDER", "WAVEBED_OUT")}
+        done = sh(str(DOCKER / "run.sh"), timeout=240, check=False, env=env)
+        assert done.returncode == 0, done.stdout[-3000:]
+        (new,) = set(_folders(root)) - set(seen)
+        assert new.name.endswith("-docker") and (root / "latest").resolve() == new.resolve()
+        assert load_json(new / "summary.json")["status"] == "bounded"
+        for folder, before in seen.items():
+            assert file_contents(folder) == before  # the earlier run's, untouched
+        seen[new] = file_contents(new)
+    assert (root / "summary.json").read_text() == '{"status": "an earlier layout"}'
+    # a folder that holds a result: refused, nothing started, nothing deleted
+    project.run_folder = sorted(seen)[0].name
+    refused = project.run()
+    assert refused.returncode == 2, refused.stdout[-2000:]
+    assert "holds an earlier result" in refused.stdout and "--force" in refused.stdout
+    assert file_contents(project.out) == seen[project.out]
+
+
+def test_plain_compose_up_twice_each_session_its_own_folder_and_it_ends_by_itself(project):
+    # found: plain `docker-compose up` was refused (its folder held the last run) and
+    # left the Rerun collector running; its real-time line was cut off ("running on")
+    project.variables |= {"MODE": "realtime", "WAVEBED_ARGS": "--set t_end=1"}
+    root = project.out.parent
+    project.out.rmdir()
+    env = {**project.env(), "WAVEBED_OUT": ""}  # plain compose: no --out
+    for run in range(2):
+        began = time.monotonic()
+        done = sh(*compose_command(), "up", "--no-color", timeout=240, check=False, env=env)
+        assert done.returncode == 0, done.stdout[-3000:]
+        assert time.monotonic() - began < 120  # the collector stopped by itself
+        assert _running(project) == ""  # nothing left running
+        folders = _folders(root)
+        assert len(folders) == run + 1
+        summary = load_json(folders[-1] / "summary.json")  # the newest: this session's
+        assert folders[-1].name.endswith(summary["session"][8:])
+        assert (root / "latest").resolve() == folders[-1].resolve()
+        for line in done.stdout.splitlines():
+            if "real-time scheduling: not permitted" in line:  # one line, complete
+                assert line.rstrip().endswith(")") and "normal priority (" in line, line
+                assert "docker/run.sh" in line or "it needs" in line, line
+    assert len(list(root.glob("rerun-*.rrd"))) == 2  # the recordings, one a run, beside
+
+
+def test_plain_compose_with_its_nodes_refused_ends_and_leaves_nothing_running(project):
+    project.variables |= {"MODE": "virtual", "WAVEBED_ARGS": "--set t_end=1"}
+    (project.out / "summary.json").write_text('{"status": "converged"}')  # an earlier result
+    before = file_contents(project.out)
+    began = time.monotonic()
+    done = sh(*compose_command(), "up", "--no-color", timeout=240, check=False, env=project.env())
+    assert "holds a `wavebed sim` result of" in done.stdout, done.stdout[-3000:]
+    assert time.monotonic() - began < 90  # NODES_START_S (30 s) at most, then it stops
+    assert _running(project) == ""  # the collector too
+    assert file_contents(project.out) == before

@@ -130,7 +130,7 @@ def what_it_needs(who: str, failures: list[str]) -> str:
         role = who.upper() if who in ("robot", "controller", "netem") else "<ROLE>"
         return (
             "its cgroup has no real-time budget, cpu.rt_runtime_us = 0: in Docker start it "
-            f"with docker/run.sh, or give WAVEBED_RT_{role}_US as docker/rt-budget.sh prints"
+            f"with docker/run.sh, or give WAVEBED_RT_{role}_US (docker/rt-budget.sh --env)"
         )
     needs = []
     if fifo:
