@@ -193,7 +193,8 @@ def test_a_real_time_run_whose_proxy_stalled_never_says_it_equals_virtual_time(t
     assert realtime["missing_packets"] > 100 and realtime["equals_virtual_time"] is False
     merged = run_cli("merge", str(tmp_path), "--force", "--no-figure")
     head, line = merged.stdout.splitlines()[:2]
-    assert "finished" not in head and "packets missing" in head, head
+    # "peer lost" when the sides' ENDs, sent while it was stopped, never reached it
+    assert ": finished" not in head and ("packets missing" in head or "peer lost" in head), head
     assert line.startswith("  real time: equals virtual time: no ("), line
 
 
