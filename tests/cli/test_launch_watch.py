@@ -11,7 +11,7 @@ import subprocess
 import sys
 import time
 
-from wavebed.cli.launch import Child, watch_children
+from wavebed.cli.launch import Child, _exit_code, watch_children
 
 
 def _child(code: str, log) -> Child:
@@ -75,3 +75,14 @@ def test_a_killed_node_is_named_before_the_peers_that_lost_it(tmp_path, capsys):
     )
     assert watch_children(children, proxy_grace_s=5) == "robot"
     assert "the robot failed (killed by SIGKILL)" in capsys.readouterr().err
+
+
+def test_a_node_another_process_stopped_ends_the_run_interrupted_a_lost_one_failed(tmp_path):
+    all_130 = {"netem": 130, "robot": 130, "controller": 130}
+    stopped = {"ended_by": "interrupted"}
+    assert _exit_code(all_130, "netem", False, stopped, tmp_path) == 130  # `kill -TERM` of one
+    lost = {"ended_by": "peer lost"}  # stalled, lost by the proxy, stopped by the launcher
+    assert _exit_code({**all_130, "netem": 1}, "controller", False, lost, tmp_path) == 1
+    assert _exit_code({**all_130, "robot": -9}, "robot", False, stopped, tmp_path) == 1
+    assert _exit_code({**all_130, "netem": 2}, "netem", False, None, tmp_path) == 2
+    assert _exit_code(all_130, None, True, stopped, tmp_path) == 130  # the user's Ctrl-C

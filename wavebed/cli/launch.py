@@ -318,8 +318,12 @@ def _exit_code(
         say(f"wavebed run: stopped ({_codes_text(codes)}); partial results in {out}/")
     if interrupted:
         return 130
-    if failed is not None:  # not stopped by the user: a failure (1), or bad input (2)
-        return 2 if codes[failed] == 2 else 1
+    if failed is not None:  # bad input (2); a node stopped by a signal of another
+        code = codes[failed]  # process, the run interrupted (130); else a failure (1)
+        if code == 2:
+            return 2
+        stopped = summary is not None and summary.get("ended_by") == str(EndedBy.INTERRUPTED)
+        return 130 if code == 130 and stopped else 1
     if summary is None:
         return 1
     return EXIT_CODE[EndedBy(str(summary["ended_by"]))]
