@@ -155,14 +155,19 @@ def _table(name: str, rows: dict[str, dict[str, int]], columns: list[str]) -> li
 
 
 def _stop_times(records: list[dict]) -> list[str]:
-    """Per kind, s from the signal to its target's exit (SIGINT/SIGTERM: honoured how fast)."""
+    """Per kind, s from the signal to its target's exit (the command's: its save and
+    merge included); a SIGSTOPped process is not stopped, so none for it."""
     lines = [
-        "| kind | cases | stop s, median | stop s, max | case wall s, mean |",
+        "| kind | cases | signal to exit, s, median | max | case wall s, mean |",
         "|---|---|---|---|---|",
     ]
     for kind in campaign.KINDS:
         rows = [r for r in records if r["kind"] == kind]
-        stops = sorted(r["facts"]["stop_s"] for r in rows if r["facts"].get("stop_s") is not None)
+        stops = sorted(
+            max(0.0, r["facts"]["stop_s"])
+            for r in rows
+            if r["facts"].get("stop_s") is not None and not kind.endswith("SIGSTOP")
+        )
         if not rows:
             continue
         median = f"{stops[len(stops) // 2]:.2f}" if stops else ""
@@ -194,7 +199,11 @@ def main() -> int:
     parser.add_argument("--no-calibrate", action="store_true")
     parser.add_argument("--budget-min", type=float, default=None, help="stop after M minutes")
     parser.add_argument("--keep", action="store_true", help="keep every case's folder")
+    parser.add_argument("--table-only", action="store_true", help="rewrite the .md from the json")
     args = parser.parse_args()
+    if args.table_only:
+        write(args.out, json.loads((args.out / "interruption_campaign.json").read_text()))
+        return 0
     signal.signal(signal.SIGINT, signal.default_int_handler)  # children get Ctrl-C back
     work = args.work or Path(tempfile.mkdtemp(prefix=f"wavebed-campaign-{args.seed}-"))
     work.mkdir(parents=True, exist_ok=True)

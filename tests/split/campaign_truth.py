@@ -83,7 +83,7 @@ def phase(ev: Any, folder: Folder) -> str:
         if folder.summary is None:
             return "start-up"
         return "save" if folder.steps == total_ticks(ev) else "loop"
-    loops = [s.loop() for s in folder.sides.values() if s.loop() is not None]
+    loops = [s.loop() for s in folder.sides.values() if s.loop() is not None and s.ticks]
     if not loops:
         return "loop" if any(s.ticks for s in folder.sides.values()) else "start-up"
     start, end = min(s for s, _ in loops), max(e for _, e in loops)
@@ -150,5 +150,5 @@ def stop_s(ev: Any) -> float | None:
     """s from the signal to its target's exit (the command's, or the node's)."""
     if not ev.sent.get("sent"):
         return None
-    gone = ev.gone_wall.get(ev.case.target)
-    return None if gone is None else round(gone - ev.sent["wall"], 2)
+    gone = ev.gone_wall.get(ev.case.target)  # seen every 20 ms: that is its precision
+    return None if gone is None else round(max(0.0, gone - ev.sent["wall"]), 2)
