@@ -39,6 +39,17 @@ SCENARIOS = ROOT / "scenarios"
 OMNI_URDF = ROOT / "robot_side" / "urdf" / "phantom_omni.urdf"
 
 
+# Tests that hold a machine-wide resource run on one pytest-xdist worker, one after the
+# other (README "Tests": the suite runs on two workers): the Docker tests share the
+# image they build and the compose networks, the viewer tests an X display.
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.get_closest_marker("docker") is not None:
+            item.add_marker(pytest.mark.xdist_group("docker"))
+        elif "display" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.xdist_group("display"))
+
+
 @pytest.fixture(autouse=True)
 def _ctrl_c_still_reaches_children():
     """Every test leaves this process's SIGINT/SIGTERM handling as it found it: a
