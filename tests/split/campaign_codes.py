@@ -40,10 +40,8 @@ def _allowed(ev: Any, folder: Folder, complete: bool) -> set[int]:
     sig, sent = ev.case.signal, ev.sent.get("sent")
     if not sent:
         return {0} if complete else {1}
-    if ev.case.layout in ("run", "sim"):
-        return {130, 0} if complete else {130}
-    if sig in ("SIGINT", "SIGTERM"):  # a node stopped by another than the launcher's user:
-        return {130, 1, 0} if complete else {130, 1}  # interrupted, or a child that failed
+    if ev.case.layout in ("run", "sim") or sig in ("SIGINT", "SIGTERM"):
+        return {130, 0} if complete else {130}  # a node another process stops: the run too
     if sig == "SIGKILL":
         return {1}  # a node killed: the launcher ends the run as an error
     ended = folder.ended_by  # SIGSTOP: the run went on, or a peer was lost meanwhile
