@@ -33,6 +33,7 @@ from tests.split.campaign_facts import (
 )
 
 CHECKPOINT = truth.CHECKPOINT
+OUR_FRAME = re.compile(r'File "[^"]*(/wavebed/[^"]*|/bin/wavebed)"')  # the package, its script
 EXEC_WINDOW_S = 0.1  # s from exec at least: the interpreter starting, no code of wavebed yet
 KILL_SLACK_TICKS = {"virtual": 1500, "realtime": 3000}  # see _kept_at_least
 SAYS_NO_TICK = re.compile(r"tick|nothing|no result|before", re.IGNORECASE)
@@ -93,8 +94,8 @@ def _at_exec(ev: Evidence, folder: Folder) -> bool:
         return False
     name = "command" if case.layout in ("run", "sim") else case.target
     said = "".join(ev.outputs[name])
-    if TRACEBACK in said:
-        return "wavebed" not in said[said.find(TRACEBACK) :]
+    if TRACEBACK in said:  # site's own start-up (.pth files) has no frame of ours
+        return not OUR_FRAME.search(said[said.find(TRACEBACK) :])
     silent = not said.strip() and ev.codes.get(name) == -signal.Signals[case.signal]
     return silent and sent["after_s"] <= interpreter_start_s()
 
