@@ -21,7 +21,8 @@ fractions of it. Writes ``OUT/interruption_campaign.json`` (every case) and
 ``OUT/interruption_campaign.md`` (kind x outcome) after every case, so a
 stopped campaign still leaves its table. A case's folder is deleted when the
 case holds, kept (under --work) when it does not, or with --keep.
-Exit status 1 if a case broke a promise. 300 cases take ~20 min on the 2-core VM.
+Exit status 1 if a case broke a promise. A case takes 6.2 s on average on the 2-core VM
+at load 12 (the first 48 cases), ~4 s quiet: 300 cases in ~20-25 min (--budget-min caps it).
 """
 
 from __future__ import annotations

@@ -50,8 +50,9 @@ KINDS = tuple(
 ROLES = ("netem", "robot", "controller")
 SIM_T_END = 150.0  # s of ticks: `wavebed sim` runs ~60 000 ticks/s, so ~2.5 s of loop
 VIRTUAL_T_END = 10.0  # a split virtual run: ~2 s of loop, a checkpoint at 5 s of ticks
-REALTIME_T_END = (3.0, 6.0)  # real time: 6 s has a checkpoint (at 5 s) a SIGKILL can keep
-PEER_TIMEOUT_S = {"run": 6.0, "two": 10.0}  # three interpreters on two busy cores join slowly
+# real time: 6 s has a checkpoint (at 5 s) a SIGKILL can keep; drawn one time in three
+REALTIME_T_END = (3.0, 3.0, 6.0)
+PEER_TIMEOUT_S = {"run": 6.0, "two": 8.0}  # three interpreters on two busy cores join slowly
 ENDED_WITHIN_S = 60.0  # after the signal (and the SIGSTOP's hold): a case that runs on hangs
 LEFT_WITHIN_S = 5.0  # a process still alive this long after the case's commands ended
 # each configuration's life in s (start to the last exit, uninterrupted) on the 2-core VM
