@@ -86,3 +86,4 @@ def test_a_node_another_process_stopped_ends_the_run_interrupted_a_lost_one_fail
     assert _exit_code({**all_130, "robot": -9}, "robot", False, stopped, tmp_path) == 1
     assert _exit_code({**all_130, "netem": 2}, "netem", False, None, tmp_path) == 2
     assert _exit_code(all_130, None, True, stopped, tmp_path) == 130  # the user's Ctrl-C
+    assert _exit_code(all_130, "controller", False, None, tmp_path) == 130  # before tick 0

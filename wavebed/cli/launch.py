@@ -322,7 +322,7 @@ def _exit_code(
         code = codes[failed]  # process, the run interrupted (130); else a failure (1)
         if code == 2:
             return 2
-        stopped = summary is not None and summary.get("ended_by") == str(EndedBy.INTERRUPTED)
+        stopped = summary is None or summary.get("ended_by") == str(EndedBy.INTERRUPTED)
         return 130 if code == 130 and stopped else 1
     if summary is None:
         return 1

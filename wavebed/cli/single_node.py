@@ -122,7 +122,7 @@ def _join_and_run(role: str, node, scenario: Scenario, options: NodeOptions, tra
     _into_session_folder(node, hex_id(start.session))
     node.run(postman, subscription, start)  # a stop ends the run; none raises after it
     mark_phase(role, "ran")
-    if node.log.rows == 0:  # the session ended (or was stopped) before this side's tick 0
+    if min(node.log.rows, node.stop_at) == 0:  # ended (or stopped) before its tick 0 counted
         say(f"{role}: {node.ended_by} before the first tick: nothing written")
         return EXIT_CODE[node.ended_by]
     report = node.save()
