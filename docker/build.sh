@@ -64,17 +64,24 @@ if [[ "$(cat "$WHEELS/deps/.stamp" 2>/dev/null)" != "$STAMP" ]]; then
 else
     log "dependency wheels are up to date (docker/wheels/deps)"
 fi
-log "pip wheel the project into docker/wheels/project"
 # from a clean copy of the sources (a stale build/ could add deleted modules),
 # with fixed timestamps: the same sources give the same wheel, and a cached layer
 SRC="$(mktemp -d)"
 trap 'rm -rf "$SRC"' EXIT
 tar -c -C "$ROOT" --exclude=./.venv --exclude=./.git --exclude=./build --exclude=./results \
     --exclude=./docker --exclude=./bench/results --exclude='*.egg-info' --exclude=__pycache__ \
-    --exclude='.*_cache' --exclude='*.so' . | tar -x -C "$SRC"
-rm -rf "$WHEELS/project"
-SOURCE_DATE_EPOCH=315532800 "$PYTHON" -m pip wheel --quiet --disable-pip-version-check \
-    --no-deps --wheel-dir "$WHEELS/project" "$SRC"
+    --exclude='.*_cache' --exclude=./.hypothesis --exclude=./bench/quick --exclude='*.so' . | tar -x -C "$SRC"
+# the same sources give the same wheel: it is built again only when they change
+SOURCES="$(cd "$SRC" && find . -type f -print0 | LC_ALL=C sort -z | xargs -0 sha256sum | sha256sum | cut -c1-16)"
+if [[ "$(cat "$WHEELS/project/.stamp" 2>/dev/null)" == "$SOURCES" ]] && compgen -G "$WHEELS/project/*.whl" >/dev/null; then
+    log "the project's wheel is up to date (docker/wheels/project)"
+else
+    log "pip wheel the project into docker/wheels/project"
+    rm -rf "$WHEELS/project"
+    SOURCE_DATE_EPOCH=315532800 "$PYTHON" -m pip wheel --quiet --disable-pip-version-check \
+        --no-deps --wheel-dir "$WHEELS/project" "$SRC"
+    echo "$SOURCES" >"$WHEELS/project/.stamp"
+fi
 
 # -- 3. the image, built with no network ----------------------------------------
 context() {
