@@ -165,6 +165,7 @@ def names_something(line: str, argv: Sequence[str], names: Sequence[str]) -> boo
     text = line.removeprefix("wavebed: error: ")
     words = [*KEYS, *names, *(a for a in argv if a.startswith("--"))]
     words += [a.partition("=")[0] for a in argv if "=" in a]
+    words += [a.removeprefix("--set=").partition("=")[0] for a in argv if a.startswith("--set=")]
     words += [a.partition("=")[2] or a for a in argv if "/" in a]  # files and folders
     return "--" in text or "argument" in text or any(w and w in text for w in words)
 

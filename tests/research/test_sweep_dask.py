@@ -166,3 +166,34 @@ def test_killing_one_of_two_real_dask_workers_mid_sweep_still_writes_every_row_o
                 p.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 p.kill()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("quiet", [True, False])
+def test_a_dask_sweep_prints_no_dask_logs_and_no_traceback(tmp_path, quiet):
+    # every --executor dask printed ~45 lines of Dask logs ending in a CommClosedError
+    # traceback, --quiet or not
+    argv = ["sweep", str(FIG6), "--set=t_end=0.5", "--grid=controller.K2=0.2,0.3"]
+    argv += ["--executor=dask", "--jobs=2", f"--out={tmp_path / 'sweep'}"]
+    done = subprocess.run(
+        [sys.executable, "-m", "wavebed", *argv, *(["--quiet"] if quiet else [])],
+        capture_output=True, text=True, timeout=300, cwd=tmp_path,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    lines = done.stderr.splitlines()
+    if quiet:
+        assert lines == []
+    else:  # the progress bar, a line per 10 % when stderr is not a terminal
+        assert lines and all(line.startswith("sweep [") for line in lines), lines
+
+
+@pytest.mark.slow
+def test_dask_logs_show_with_log_level_debug(tmp_path):
+    argv = ["sweep", str(FIG6), "--set=t_end=0.5", "--grid=controller.K2=0.2,0.3", "--quiet"]
+    argv += ["--executor=dask", "--jobs=1", f"--out={tmp_path / 'sweep'}", "--log-level=debug"]
+    done = subprocess.run(
+        [sys.executable, "-m", "wavebed", *argv],
+        capture_output=True, text=True, timeout=300, cwd=tmp_path,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "Scheduler" in done.stderr or "scheduler" in done.stderr  # asked for: shown

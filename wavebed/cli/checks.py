@@ -92,6 +92,17 @@ def output_dir(text: str) -> Path:
 
 
 @_typed
+def output_file(text: str) -> Path:
+    """A file that can be written: not a folder, in a folder that is or can be made
+    (``rtcheck --json``)."""
+    path = Path(text)
+    if not text or path.is_dir():
+        raise BadOption(f"{text!r}: a folder, not a file to write")
+    check_output_dir(path.parent, option="")
+    return path
+
+
+@_typed
 def existing_file(text: str) -> str:
     """A readable text file of at most SCENARIO_MAX_BYTES (``--zenoh-config``)."""
     from wavebed.core.text_files import SCENARIO_MAX_BYTES, read_text

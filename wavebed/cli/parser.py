@@ -138,7 +138,9 @@ def _merge_parser(sub) -> None:
         "halves may be in different folders (runs on several hosts).",
     )
     merge.add_argument("folders", nargs="+", type=Path, metavar="DIR", help="folders with parts")
-    merge.add_argument("--out", type=Path, help="result directory (default: the first DIR)")
+    merge.add_argument(
+        "--out", type=checks.output_dir, help="result directory (default: the first DIR)"
+    )
     merge.add_argument(
         "--force",
         action="store_true",
@@ -161,7 +163,9 @@ def _export_parser(sub) -> None:
     export.add_argument(
         "--format", required=True, choices=("csv", "parquet", "mat"), help="the file format"
     )
-    export.add_argument("--out", type=Path, help="folder for the exported file (default: DIR)")
+    export.add_argument(
+        "--out", type=checks.output_dir, help="folder for the exported file (default: DIR)"
+    )
 
 
 def _rerun_arg(parser: argparse.ArgumentParser, saved: str) -> None:

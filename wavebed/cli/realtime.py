@@ -11,6 +11,7 @@ import json
 import math
 from pathlib import Path
 
+from wavebed.cli import checks
 from wavebed.split.clock import SPIN_S
 from wavebed.split.margin import MARGIN_CAP_S
 from wavebed.split.realtime import (
@@ -133,7 +134,9 @@ def add_rtcheck(sub) -> None:
         type=_seconds,
         help=f"playout margin, s (default: the scenario's default margin, or {MARGIN_CAP_S:g})",
     )
-    check.add_argument("--json", type=Path, metavar="FILE", help="write the figures to FILE")
+    check.add_argument(
+        "--json", type=checks.output_file, metavar="FILE", help="write the figures to FILE"
+    )
     check.add_argument("--no-cyclictest", action="store_true", help="the own loop only")
     add_realtime_args(check, "--cpu", scope=False)
 
