@@ -218,3 +218,14 @@ def test_rtcheck_refuses_a_measurement_it_cannot_make(capfd):
     assert refused(capfd, "rtcheck", "--dt", "1e-9").startswith("--dt 1e-09: below the")
     assert refused(capfd, "rtcheck", "--seconds", "inf").startswith("argument --seconds:")
     assert refused(capfd, "rtcheck", "--seconds", "1e9").startswith("--seconds 1e+09: at most")
+
+
+def test_an_output_that_is_a_file_or_a_folder_where_a_file_goes_is_refused(capfd, tmp_path):
+    # export --out FILE raised FileExistsError (a traceback); rtcheck --json DIR too
+    a_file = tmp_path / "a_file"
+    a_file.write_text("")
+    for argv in (["export", str(tmp_path), "--format", "csv"], ["merge", str(tmp_path)]):
+        text = refused(capfd, *argv, "--out", str(a_file))
+        assert text.startswith(f"argument --out: {a_file}: not a directory")
+    text = refused(capfd, "rtcheck", "--json", str(tmp_path), "--seconds", "0.01")
+    assert text.startswith(f"argument --json: '{tmp_path}': a folder, not a file to write")
