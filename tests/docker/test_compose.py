@@ -229,8 +229,9 @@ def test_run_sh_gives_every_run_a_folder_of_its_own_and_deletes_nothing(project)
     # a folder that holds a result: refused, nothing started, nothing deleted
     project.run_folder = sorted(seen)[0].name
     refused = project.run()
-    assert refused.returncode == 2, refused.stdout[-2000:]
-    assert "holds an earlier result" in refused.stdout and "--force" in refused.stdout
+    said = refused.stdout + refused.stderr  # run.sh logs to stderr
+    assert refused.returncode == 2, said[-2000:]
+    assert "holds an earlier result" in said and "WAVEBED_ARGS=--force" in said
     assert file_contents(project.out) == seen[project.out]
 
 
