@@ -250,8 +250,8 @@ def _check_margin(margin: float | None, scenario: Scenario) -> None:
 
 def _check_rerun_every(args: argparse.Namespace, scenario: Scenario) -> None:
     every = getattr(args, "rerun_every", 1)
-    if every == 1:
-        return
+    if every == 1 or getattr(args, "joint_names", None):  # a child of `wavebed run`: its
+        return  # launcher checked the option; a node without a sink of its own gets it too
     if getattr(args, "rerun", "off") == "off":
         raise BadOption(f"--rerun-every {every}: has no effect without --rerun")
     if not scenario.open_ended and every > scenario.steps:
