@@ -19,6 +19,7 @@ from wavebed.inprocess import simulate
 VOLATILE = ("wall_time_s", "real_time_factor")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["lossy_fig8", "paper_fig9", "paper_direct"])
 def test_a_streamed_run_gives_the_signals_and_summary_of_the_run_held_whole(
     name, scenarios_dir, tmp_path, monkeypatch
@@ -78,6 +79,7 @@ def test_an_open_ended_run_halves_its_figure_rows_as_it_grows():
     assert 500 <= len(kept) <= 1000 and np.all(np.diff(kept) == thinned.stride)
 
 
+@pytest.mark.slow
 def test_a_long_run_says_its_figure_is_decimated(scenarios_dir, tmp_path, monkeypatch):
     monkeypatch.setattr("wavebed.analysis.stream.FIGURE_ROWS", 1000)
     scenario = load_scenario(scenarios_dir / "paper_fig9.toml", ["t_end=3.0"])

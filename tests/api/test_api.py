@@ -157,6 +157,7 @@ def test_a_split_run_without_out_leaves_no_temporary_folder(tmp_path, monkeypatc
     assert split.signals["q"].tobytes() == sim.signals["q"].tobytes()
 
 
+@pytest.mark.slow
 def test_a_reference_runs_bit_for_bit_alike_in_split_virtual_time(tmp_path):
     scenario = api.load("tracking_sine", {"t_end": 5.5})
     sim = api.run(scenario)

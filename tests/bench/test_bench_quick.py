@@ -15,6 +15,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # a costly module fixture: the whole module
+
 ROOT = Path(__file__).resolve().parent.parent.parent
 BENCHMARKS = (
     "sim_speed",

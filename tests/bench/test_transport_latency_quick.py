@@ -5,6 +5,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.slow  # a costly module fixture: the whole module
+
 ROOT = Path(__file__).resolve().parent.parent.parent
 BENCH = ROOT / "bench" / "transport_latency.py"
 

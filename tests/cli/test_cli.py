@@ -50,6 +50,7 @@ def _sim_in_process(tmp_path: Path, scenario: Path, *overrides: str) -> tuple[di
     ("name", "state_controller"),
     [("paper_fig8", False), ("paper_fig6", True)],
 )
+@pytest.mark.slow
 def test_sim_writes_summary_signals_and_figure(tmp_path, scenarios_dir, name, state_controller):
     out = tmp_path / "run"
     done = wavebed(
@@ -93,6 +94,7 @@ def test_sim_without_figure_writes_no_png(tmp_path, scenarios_dir):
 # -- check -------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_check_says_corollary1_applies_to_paper_fig8(scenarios_dir):
     done = wavebed("check", str(scenarios_dir / "paper_fig8.toml"))
     assert done.returncode == 0, done.stderr
@@ -170,6 +172,7 @@ MALFORMED = [
 @pytest.mark.parametrize(
     ("change", "key"), [m[1:] for m in MALFORMED], ids=[m[0] for m in MALFORMED]
 )
+@pytest.mark.slow
 def test_malformed_scenario_fails_with_one_line_naming_the_key(tmp_path, change, key):
     old, new = change
     assert old in BASE
@@ -205,6 +208,7 @@ def test_malformed_override_fails_with_one_line_naming_the_key(
     assert err.count("\n") == 1 and err.startswith(f"wavebed: error: {key}:")
 
 
+@pytest.mark.slow
 def test_check_command_reports_errors_the_same_way(tmp_path):
     path = tmp_path / "bad.toml"
     path.write_text(BASE.replace("b = 0.04", "b = 0.0"))
@@ -215,6 +219,7 @@ def test_check_command_reports_errors_the_same_way(tmp_path):
     )
 
 
+@pytest.mark.slow
 def test_missing_scenario_file_is_a_one_line_error(tmp_path):
     done = wavebed("sim", str(tmp_path / "nope.toml"))
     assert done.returncode == 2
@@ -305,6 +310,7 @@ def test_run_help_states_the_default_run_name_and_the_nodes_theirs(capsys, monke
     ("option", "engine"),
     [([], "compiled"), (["--engine", "python"], "python (asked for)")],
 )
+@pytest.mark.slow
 def test_sim_says_which_engine_ran_and_engine_chooses_it(tmp_path, scenarios_dir, option, engine):
     fig9 = str(scenarios_dir / "paper_fig9.toml")
     done = wavebed("sim", fig9, "--set", "t_end=1", "--no-figure", "--out", str(tmp_path), *option)
@@ -313,6 +319,7 @@ def test_sim_says_which_engine_ran_and_engine_chooses_it(tmp_path, scenarios_dir
     assert f"x real time, {engine}" in done.stdout
 
 
+@pytest.mark.slow
 def test_sim_engine_compiled_refuses_a_scenario_it_cannot_run_in_one_line(tmp_path, scenarios_dir):
     fig9 = str(scenarios_dir / "paper_fig9.toml")
     euler = ("--set", "robot.integrator=semi_implicit_euler")

@@ -144,6 +144,7 @@ def test_a_streamed_run_too_big_for_the_disk_is_refused_with_the_numbers(command
     assert f"free in {tmp_path}" in text
 
 
+@pytest.mark.slow
 def test_the_delay_bound_is_checked_before_the_split_processes_start(tmp_path):
     # the whole `wavebed run` ends in the parent: no netem, robot or controller started
     overrides = ["--set", "t_end=0.5", "--set", "delay.T1.value=1e6"]
@@ -213,6 +214,7 @@ def test_a_missing_zenoh_config_is_refused_before_the_session_opens(capsys, tmp_
     assert text.startswith(f"argument --zenoh-config: {missing}: no such file")
 
 
+@pytest.mark.slow
 def test_a_zenoh_config_zenoh_cannot_read_is_one_line(tmp_path):
     bad = tmp_path / "zenoh.txt"
     bad.write_text("{ mode: 'peer' }")
@@ -235,6 +237,7 @@ def _wait_listening(port: int, timeout: float = 20.0) -> None:
     raise AssertionError(f"nothing listens on port {port}")
 
 
+@pytest.mark.slow
 def test_a_second_netem_on_the_same_port_says_the_port_is_in_use(tmp_path):
     # it died with a `zenoh.ZError: Address already in use` traceback
     endpoint = f"tcp/127.0.0.1:{free_port()}"
@@ -260,6 +263,7 @@ def test_a_second_netem_on_the_same_port_says_the_port_is_in_use(tmp_path):
     )
 
 
+@pytest.mark.slow
 def test_an_endpoint_zenoh_refuses_is_one_line(tmp_path):
     done = wavebed("netem", FIG6, "--out", str(tmp_path), "--listen", "tcp/127.0.0.1:99999")
     assert (done.returncode, done.stderr) == (
@@ -361,6 +365,7 @@ def test_a_complete_run_exits_0_whatever_its_status(tmp_path, capsys):
     assert json.loads((tmp_path / "summary.json").read_text())["status"] == "diverged"
 
 
+@pytest.mark.slow
 def test_sigterm_ends_a_sim_like_ctrl_c_with_exit_130_and_results(tmp_path):
     # a sim killed by SIGTERM (docker stop) died with 143 and no result files
     cmd = [sys.executable, "-m", "wavebed", "sim", FIG6, "--out", str(tmp_path), "--quiet"]

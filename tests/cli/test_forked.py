@@ -44,6 +44,7 @@ def _driver(tmp_path, body: str) -> tuple[dict, str, str]:
     return json.loads(done.stdout.splitlines()[-1]), log.read_text(), done.stdout
 
 
+@pytest.mark.slow
 def test_a_fork_ends_with_its_commands_exit_code_and_writes_its_output_to_the_log(tmp_path):
     body = """
 node = start_node(["check", sys.argv[2]], log)
@@ -65,6 +66,7 @@ print(json.dumps({"code": node.wait(120)}))
     assert last.startswith("wavebed: error:") and "missing.toml" in last
 
 
+@pytest.mark.slow
 def test_ctrl_c_to_a_fork_ends_it_as_interrupted(tmp_path):
     body = """
 node = long_sim()
@@ -76,6 +78,7 @@ print(json.dumps({"code": node.wait(60)}))
     assert (tmp_path / "out" / "summary.json").exists()  # it wrote what it had
 
 
+@pytest.mark.slow
 def test_a_killed_fork_reports_minus_the_signal_as_popen_does(tmp_path):
     body = """
 node = long_sim()
@@ -96,6 +99,7 @@ print(json.dumps({"timed_out": timed_out, "running": running, "code": code, "nam
     assert result == {"timed_out": True, "running": True, "code": -9, "name": "wavebed-sim"}
 
 
+@pytest.mark.slow
 def test_what_the_launcher_had_not_flushed_is_written_once(tmp_path):
     # Buffered output of the parent would be written by the parent and by each
     # child, unless flushed before the fork.
@@ -110,6 +114,7 @@ print(json.dumps({"code": code}))
     assert stdout.count("before the fork") == 1
 
 
+@pytest.mark.slow
 def test_with_a_thread_running_a_node_is_a_new_interpreter_and_no_fork_is_made(tmp_path):
     release = threading.Event()
     thread = threading.Thread(target=release.wait)
@@ -128,6 +133,7 @@ def test_with_a_thread_running_a_node_is_a_new_interpreter_and_no_fork_is_made(t
     assert "Cor. 1" in (tmp_path / "node.log").read_text()
 
 
+@pytest.mark.slow
 def test_after_a_zenoh_session_a_node_is_a_new_interpreter(tmp_path):
     # A Zenoh session leaves its runtime's threads behind after close (measured: 1 task
     # before, 4 after): a fork would copy their locks, not their threads.

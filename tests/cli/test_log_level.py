@@ -16,6 +16,7 @@ SWEEP = (
 )
 
 
+@pytest.mark.slow
 def test_debug_before_or_after_the_command_logs_the_options():
     for args in (
         ("--log-level", "debug", "check", "paper_fig6"),
@@ -27,6 +28,7 @@ def test_debug_before_or_after_the_command_logs_the_options():
         assert "[applies]" in done.stdout  # the command's result is unchanged
 
 
+@pytest.mark.slow
 def test_default_level_is_info_and_shows_no_debug():
     done = wavebed("check", "paper_fig6")
     assert done.returncode == 0 and done.stderr == ""
@@ -43,6 +45,7 @@ def test_bad_level_is_argparse_one_line_error_exit_2(where):
     assert len(lines) == 1 and "--log-level: invalid choice: 'loud'" in lines[0]
 
 
+@pytest.mark.slow
 def test_warning_level_hides_the_sweeps_progress_line_not_its_result(tmp_path):
     out = ("--out", str(tmp_path / "sweep"))
     assert wavebed(*SWEEP, *out).returncode == 0

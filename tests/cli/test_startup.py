@@ -33,6 +33,7 @@ def traced_run(tmp_path_factory):
     return out / "run", log
 
 
+@pytest.mark.slow
 def test_the_nodes_import_neither_numpy_nor_pinocchio_of_their_own(traced_run):
     # Python's import trace (one line per module imported, on stderr = the node's
     # log) shows what each forked node imported after the fork: the launcher had

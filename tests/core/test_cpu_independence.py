@@ -21,6 +21,7 @@ from tests.reference.record_signal_hashes import ROOT, signal_hashes
 CORES = ("Prescott", "Haswell", "SkylakeX")
 
 
+@pytest.mark.slow
 def test_a_blas_dot_of_three_doubles_depends_on_the_kernel():
     """Why the test below exists: BLAS really does give other bits per kernel."""
     script = (

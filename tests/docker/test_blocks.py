@@ -41,6 +41,7 @@ def _use(project, tmp_path) -> None:
     }
 
 
+@pytest.mark.slow
 def test_a_mounted_block_runs_in_docker_bit_for_bit_like_the_host_sim(project, tmp_path):
     _use(project, tmp_path)
     project.variables["BLOCKS_DIR"] = str(ROOT / "examples")
@@ -57,6 +58,7 @@ def test_a_mounted_block_runs_in_docker_bit_for_bit_like_the_host_sim(project, t
     assert summary["status"] == load_json(host / "summary.json")["status"]
 
 
+@pytest.mark.slow
 def test_a_block_that_is_not_mounted_fails_with_one_line_and_a_nonzero_exit(project, tmp_path):
     _use(project, tmp_path)  # no BLOCKS_DIR: the image has no `examples`
     done = project.run(timeout=300)

@@ -48,6 +48,7 @@ def test_the_compose_file_is_accepted_and_its_node_networks_are_internal(project
         assert info["Internal"] is True, net
 
 
+@pytest.mark.slow
 def test_a_paper_scenario_runs_end_to_end_in_real_time_with_one_recording(
     project, tmp_path, request
 ):
@@ -102,6 +103,7 @@ def test_a_paper_scenario_runs_end_to_end_in_real_time_with_one_recording(
         assert empty_views(out / "run.rrd", plan, png, request.getfixturevalue("display")) == []
 
 
+@pytest.mark.slow
 def test_stopping_the_project_mid_run_leaves_readable_partial_results(project):
     """Ctrl-C on run.sh: the nodes get SIGTERM, write what they have, the last side merges."""
     project.variables["WAVEBED_ARGS"] = "--set t_end=60"
@@ -134,6 +136,7 @@ def test_stopping_the_project_mid_run_leaves_readable_partial_results(project):
     assert project.compose("ps", "-q").stdout.strip() == ""  # nothing left running
 
 
+@pytest.mark.slow
 def test_ctrl_c_while_the_project_starts_still_stops_every_node_gracefully(project):
     """Found in CI: a Ctrl-C while run.sh was still looking up the nodes' ids killed the
     script itself (no trap yet), and its `down` killed the proxy mid-merge (exit 137).

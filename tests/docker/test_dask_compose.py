@@ -42,6 +42,7 @@ def _rows(path: Path) -> dict[tuple, dict[str, str]]:
     return results
 
 
+@pytest.mark.slow
 def test_a_sweep_on_the_compose_cluster_gives_the_local_rows(project, tmp_path):
     project.variables |= {"DASK_SITE": str(_dask_site()), "SWEEP_ARGS": " ".join(GRID)}
     base = [*compose_command()[:-2], "-f", str(DASK_COMPOSE)]

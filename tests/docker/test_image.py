@@ -33,6 +33,7 @@ def test_base_image_is_imported_from_debootstrap_and_reused_by_its_recipe_hash()
     assert name == f"wavebed-base:{digest}"
 
 
+@pytest.mark.slow
 def test_the_image_is_built_on_the_local_base_with_no_network_and_runs_every_role(image, build_log):
     base, _ = _base_image()
     base_id = json.loads(sh("docker", "image", "inspect", base).stdout)[0]["Id"]

@@ -15,7 +15,7 @@ import pytest
 
 from tests.docker.helpers import DOCKER, compose_command, load_json, sh
 
-pytestmark = [pytest.mark.docker]
+pytestmark = [pytest.mark.docker, pytest.mark.slow]
 
 NODES = ("robot", "controller", "netem")
 RT_CGROUP = Path("/sys/fs/cgroup/cpu/docker/cpu.rt_runtime_us")  # cgroup v1, RT_GROUP_SCHED

@@ -29,6 +29,7 @@ def _container(project, service: str) -> dict:
     return json.loads(sh("docker", "inspect", ids[0]).stdout)[0]
 
 
+@pytest.mark.slow
 def test_three_nodes_on_three_networks_run_a_session_through_the_router(project, tmp_path):
     project.variables["WAVEBED_ARGS"] = "--set t_end=3"
     try:

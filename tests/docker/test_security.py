@@ -66,6 +66,7 @@ def _kit(secrets, tmp_path):
     return kit
 
 
+@pytest.mark.slow
 def test_intruders_cannot_put_frames_on_the_robots_input(project, secrets, tmp_path):
     project.variables |= {"MODE": "virtual", "RERUN": "off", "WAVEBED_ARGS": f"--set t_end={T_END}"}
     kit = _kit(secrets, tmp_path)

@@ -30,6 +30,7 @@ def test_the_example_keeps_the_block_contract_under_both_loss_policies():
         check_block(lambda resolved=resolved: make_block(resolved))
 
 
+@pytest.mark.slow
 def test_the_example_regulates_like_the_paper_controller_near_the_set_point():
     mine = api.run(_scenario(**{"t_end": 20.0, "robot.damping": 0.02}))
     assert mine.status == "converged", mine.summary["final_error"]

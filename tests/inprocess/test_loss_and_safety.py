@@ -43,6 +43,7 @@ def lossy_run(policy: str, loss: str, seed: int):
     return signals, summarize(raw, signals)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("loss", sorted(LOSSES))
 @pytest.mark.parametrize("policy", ["zero", "passive_hold"])
 def test_passive_policies_never_let_the_channel_generate_energy(policy, loss):
@@ -56,6 +57,7 @@ def test_passive_policies_never_let_the_channel_generate_energy(policy, loss):
         assert summary["network"]["T1"]["dropped"] > 0  # the loss really happened
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("loss", sorted(LOSSES))
 def test_hold_generates_energy_in_some_seeded_case(loss):
     # holding re-uses a wave sample that was sent once: the contrast is the point

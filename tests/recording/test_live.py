@@ -46,6 +46,7 @@ def _saved(tmp_path, command: str, t_end: float, *extra: str):
     return read_rrd(out / "run.rrd")
 
 
+@pytest.mark.slow
 def test_split_run_logged_off_the_loop_has_every_entity_and_row_of_the_in_process_run(tmp_path):
     split = _saved(tmp_path, "run", 1.0)
     inproc = _saved(tmp_path, "sim", 1.0)
@@ -72,6 +73,7 @@ def _fake_side(steps: int, n: int = 3):
     ), names
 
 
+@pytest.mark.slow
 def test_a_stopped_logger_never_blocks_the_loop_and_what_it_misses_is_counted(tmp_path):
     scenario = load_scenario(FIG9)
     raw = simulate(scenario)
@@ -131,6 +133,7 @@ def test_the_logger_runs_sched_other_at_nice_19():
         os.waitpid(pid, 0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", ["sim", "run"])
 def test_rerun_every_keeps_the_ticks_divisible_by_n_in_every_plot(tmp_path, command):
     every, t_end = 10, 1.0

@@ -22,6 +22,7 @@ IMPAIRED = {"loss": 0.2, "duplicate": 0.05, "jitter": 0.003}
 PACKETS = 3000
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("realtime", [False, True])
 def test_recorder_logs_every_stamped_packet_from_the_link_log(tmp_path, realtime):
     scenario = scenario_from_dict(

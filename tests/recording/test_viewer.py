@@ -22,6 +22,8 @@ from wavebed.recording import screenshot
 from wavebed.recording.arm import Arm
 from wavebed.recording.view import layout
 
+pytestmark = pytest.mark.slow  # a costly module fixture: the whole module
+
 RUNS = {
     # name: (command, scenario, t_end, split, more options)
     "split_fig9": ("run", "paper_fig9.toml", 3.0, True, ()),

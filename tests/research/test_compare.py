@@ -17,6 +17,8 @@ from wavebed.cli.commands import main
 from wavebed.core.schema import ScenarioError
 from wavebed.research.compare import COLUMNS, parse_architectures
 
+pytestmark = pytest.mark.slow  # a costly module fixture: the whole module
+
 ROOT = Path(__file__).resolve().parent.parent.parent
 FIG7 = ROOT / "scenarios" / "paper_fig7.toml"
 

@@ -56,6 +56,7 @@ def test_channel_energy_balance_is_the_energy_in_flight_for_constant_delays(run_
     assert analysis.channel_energy_balance(direct.scenario, direct.sig).min() < -1.0
 
 
+@pytest.mark.slow
 def test_tiny_sweep_writes_one_row_per_run_and_a_map(tmp_path, capsys):
     out = tmp_path / "sweep"
     code = main(
@@ -120,6 +121,7 @@ def _sweep_cmd(out: Path) -> list[str]:
     ]
 
 
+@pytest.mark.slow
 def test_sigint_mid_sweep_keeps_finished_rows_and_a_rerun_only_runs_the_rest(tmp_path):
     out = tmp_path / "sweep"
     csv_path = out / "sweep.csv"

@@ -49,6 +49,7 @@ def test_executor_specs_parse_and_bad_ones_name_the_problem():
             parse_executor(bad)
 
 
+@pytest.mark.slow
 def test_a_local_cluster_of_two_workers_gives_the_local_sweep_row_for_row(tmp_path):
     argv = [
         "sweep",
@@ -71,6 +72,7 @@ def test_a_local_cluster_of_two_workers_gives_the_local_sweep_row_for_row(tmp_pa
     assert not {r["pid"] for r in dask.values()} & {str(os.getpid())}  # ran in the workers
 
 
+@pytest.mark.slow
 def test_an_unreachable_scheduler_is_one_clear_error(tmp_path, capsys):
     argv = ["sweep", str(FIG6), "--set=t_end=1", "--grid=controller.K2=0.2,0.4", "--quiet"]
     code = main([*argv, "--executor=dask=tcp://127.0.0.1:9", f"--out={tmp_path}"])

@@ -36,6 +36,7 @@ def test_a_checkpoint_that_cannot_be_written_is_said_at_the_next_one_and_at_the_
         checkpoints.put(3, {"q": np.zeros(3)}, tmp_path / "robot.json", b"{}")
 
 
+@pytest.mark.slow
 def test_a_side_whose_signals_cannot_all_be_saved_ends_in_error_saying_where(tmp_path):
     """The controller's first chunk (5 s) is written; then a file takes its chunk
     folder's place, so the rest cannot be. The run goes on to its end at 7 s; the

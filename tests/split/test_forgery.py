@@ -13,6 +13,8 @@ import re
 import time
 from dataclasses import replace
 
+import pytest
+
 from tests.split.helpers import load_signals, sim
 from tests.split.nodes import (
     FIG8,
@@ -62,6 +64,7 @@ def _modified(data: bytes) -> bytes:
     return data[:-1] + bytes([data[-1] ^ 0xFF])
 
 
+@pytest.mark.slow
 def test_forged_modified_replayed_and_foreign_frames_never_reach_the_robot(tmp_path):
     overrides = ("--set", "t_end=40")  # 40 s of virtual time keep the robot busy
     session = Session(tmp_path, "forge", *overrides)
@@ -104,6 +107,7 @@ def test_forged_modified_replayed_and_foreign_frames_never_reach_the_robot(tmp_p
         assert got[name].tobytes() == want[name].tobytes(), name
 
 
+@pytest.mark.slow
 def test_forged_frames_on_a_sides_outbox_neither_crash_nor_hang_the_proxy(tmp_path):
     # The frames: send tick 2**62 (OverflowError in the delay model) and an END
     # from nobody; unsealed, under a wrong key, and under the run key from a robot that

@@ -246,6 +246,7 @@ frames = st.builds(
 )
 
 
+@pytest.mark.slow
 @settings(max_examples=400, deadline=None)
 @given(st.lists(frames, min_size=1, max_size=24))  # over 1 KiB: the batch path too
 def test_the_proxy_survives_any_authentic_frames_and_relays_only_sane_ones(fuzzed_proxy, batch):

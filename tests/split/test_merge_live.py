@@ -70,6 +70,7 @@ def _two_terminal_run(out: Path, *args: str) -> dict[str, tuple[int, str]]:
     return finish_session(start_session(SCENARIO, out, *SHORT, *args))
 
 
+@pytest.mark.slow
 def test_a_stale_out_is_refused_and_force_replaces_it_whole(tmp_path):
     out = tmp_path / "out"
     old = check_one_complete_result(out, _two_terminal_run(out), steps=300)
@@ -98,6 +99,7 @@ def test_a_stale_out_is_refused_and_force_replaces_it_whole(tmp_path):
         assert after[name] != before[name], name  # every one rewritten
 
 
+@pytest.mark.slow
 def test_halves_in_two_folders_merge_as_in_one_folder(tmp_path):
     # virtual time: the merged result is also bit for bit the in-process run
     robot_host, controller_host = tmp_path / "robot_host", tmp_path / "controller_host"
@@ -169,6 +171,7 @@ def _children_of(pid: int) -> list[int]:
         return []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])
 def test_an_interrupted_run_says_interrupted_before_any_status(tmp_path, stop):
     out = tmp_path / "out"
@@ -196,6 +199,7 @@ def test_an_interrupted_run_says_interrupted_before_any_status(tmp_path, stop):
     assert len(children) == 3 and all(not os.path.exists(f"/proc/{c}") for c in children)
 
 
+@pytest.mark.slow
 def test_a_finished_real_time_run_exits_0_and_says_whether_it_equals_virtual_time(tmp_path):
     out = tmp_path / "out"
     done = run_cli("run", str(SCENARIO), "--mode", "realtime", "--out", str(out), *SHORT)

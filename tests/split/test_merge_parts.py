@@ -83,6 +83,7 @@ def session_of(parts: Path) -> str:
     return read_json(parts / "robot.json")["session"]
 
 
+@pytest.mark.slow
 def test_the_parts_of_one_real_session_name_it_and_merge_to_the_run_summary(parts, tmp_path):
     session = session_of(parts)
     assert len(session) == 16 and int(session, 16) >= 0
@@ -100,6 +101,7 @@ def test_the_parts_of_one_real_session_name_it_and_merge_to_the_run_summary(part
     )
 
 
+@pytest.mark.slow
 def test_parts_of_two_sessions_in_one_folder_are_never_merged(parts, tmp_path):
     folder = copy_parts(parts, tmp_path / "mixed")
     edit(folder, "controller", session=OTHER_SESSION)
@@ -109,6 +111,7 @@ def test_parts_of_two_sessions_in_one_folder_are_never_merged(parts, tmp_path):
     assert not (folder / "summary.json").exists() and not (folder / LOCK).exists()
 
 
+@pytest.mark.slow
 def test_a_part_without_a_session_is_its_own_unknown_session(parts, tmp_path):
     folder = copy_parts(parts, tmp_path / "legacy")
     edit(folder, "controller", session=None)
@@ -124,6 +127,7 @@ def test_a_part_without_a_session_is_its_own_unknown_session(parts, tmp_path):
     }
 
 
+@pytest.mark.slow
 def test_a_checkpoint_does_not_start_the_merge_but_the_final_report_does(parts, tmp_path):
     folder = copy_parts(parts, tmp_path / "checkpoint")
     session = session_of(parts)
@@ -136,6 +140,7 @@ def test_a_checkpoint_does_not_start_the_merge_but_the_final_report_does(parts, 
     assert summary["split"]["netem"]["directions"]["controller->robot"]["forwarded"] == 500
 
 
+@pytest.mark.slow
 def test_wavebed_run_merges_a_checkpoint_of_a_gone_process_and_says_so(parts, tmp_path):
     folder = copy_parts(parts, tmp_path / "killed")
     edit(folder, "controller", final=False)  # its process was killed after this checkpoint
@@ -155,6 +160,7 @@ def test_wavebed_run_merges_a_checkpoint_of_a_gone_process_and_says_so(parts, tm
         assert merged["uc"].tobytes() == expected["uc"].tobytes()  # the chunks, joined
 
 
+@pytest.mark.slow
 def test_the_merger_waits_for_the_proxy_report_a_bounded_time(parts, tmp_path):
     folder = copy_parts(parts, tmp_path / "no-proxy", names=PARTS[:4])
     began = time.monotonic()
@@ -165,6 +171,7 @@ def test_the_merger_waits_for_the_proxy_report_a_bounded_time(parts, tmp_path):
     assert "no report from the netem proxy" in human_summary(summary)
 
 
+@pytest.mark.slow
 def test_a_proxy_report_that_comes_during_the_wait_is_merged(parts, tmp_path):
     folder = copy_parts(parts, tmp_path / "late-proxy", names=PARTS[:4])
     late = threading.Timer(0.3, shutil.copy2, (parts / "netem.json", folder / "netem.json"))
@@ -177,6 +184,7 @@ def test_a_proxy_report_that_comes_during_the_wait_is_merged(parts, tmp_path):
     assert summary["split"]["netem"]["directions"]["robot->controller"]["forwarded"] == 500
 
 
+@pytest.mark.slow
 def test_a_proxy_report_of_another_session_is_not_merged(parts, tmp_path):
     folder = copy_parts(parts, tmp_path / "foreign-proxy")
     edit(folder, "netem", session=OTHER_SESSION)
@@ -196,6 +204,7 @@ print("merged" if merge_when_complete(folder, session, 0.0) else "left", flush=T
 """
 
 
+@pytest.mark.slow
 def test_exactly_one_of_several_processes_merging_at_once_writes_the_result(parts, tmp_path):
     folder = copy_parts(parts, tmp_path / "race")
     procs = [
@@ -215,6 +224,7 @@ def test_exactly_one_of_several_processes_merging_at_once_writes_the_result(part
     assert read_json(folder / LOCK)["session"] == session_of(parts)
 
 
+@pytest.mark.slow
 def test_sides_that_ran_different_scenarios_are_not_merged(parts, tmp_path):
     folder = copy_parts(parts, tmp_path / "mismatch")
     config = read_json(folder / "controller.json")["scenario"]
@@ -304,6 +314,7 @@ def test_samples_a_stalled_sender_never_got_to_the_proxy_count_as_missing(tmp_pa
 # -- the --out of a node ---------------------------------------------------
 
 
+@pytest.mark.slow
 def test_an_out_with_another_session_is_refused_naming_it_and_force(parts, tmp_path):
     folder = copy_parts(parts, tmp_path / "old", names=(*PARTS, "summary.json"))
     before = file_contents(folder)
@@ -314,6 +325,7 @@ def test_an_out_with_another_session_is_refused_naming_it_and_force(parts, tmp_p
     assert file_contents(folder) == before  # nothing touched
 
 
+@pytest.mark.slow
 def test_force_deletes_every_file_of_the_old_result_and_nothing_else(parts, tmp_path):
     folder = copy_parts(parts, tmp_path / "old")
     for name in ("summary.json", "signals.npz", "figure.png", LOCK):
@@ -326,6 +338,7 @@ def test_force_deletes_every_file_of_the_old_result_and_nothing_else(parts, tmp_
     assert set(RESULT_FILES) >= {"summary.json", "figure.png", "netem.chunks", LOCK}
 
 
+@pytest.mark.slow
 def test_a_refusal_says_what_the_files_are(parts, tmp_path):
     split = copy_parts(parts, tmp_path / "split", names=(*PARTS, "summary.json"))
     status = json.loads((split / "summary.json").read_text())["status"]
@@ -381,6 +394,7 @@ def test_nodes_forcing_one_out_at_once_do_not_trip_over_each_other(tmp_path):
         assert errors == [] and list(folder.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_an_out_holding_only_this_session_is_fit_for_its_merge(parts, tmp_path):
     folder = copy_parts(parts, tmp_path / "same")
     claim_out(folder, force=False, session=session_of(parts))  # no error
@@ -399,6 +413,7 @@ def test_wavebed_merge_of_a_missing_folder_is_bad_input(tmp_path, capsys):
     )
 
 
+@pytest.mark.slow
 def test_wavebed_merge_of_two_sessions_halves_refuses_naming_both(parts, tmp_path, capsys):
     robot_host = copy_parts(parts, tmp_path / "a", names=("robot.chunks", "robot.json"))
     names = ("controller.chunks", "controller.json")
@@ -411,6 +426,7 @@ def test_wavebed_merge_of_two_sessions_halves_refuses_naming_both(parts, tmp_pat
     assert not (tmp_path / "m").exists()
 
 
+@pytest.mark.slow
 def test_wavebed_merge_of_an_already_merged_session_needs_force(parts, tmp_path, capsys):
     folder = copy_parts(parts, tmp_path / "done")
     assert main(["merge", str(folder), "--quiet", "--no-figure"]) == 0

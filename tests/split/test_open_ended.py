@@ -30,6 +30,7 @@ def test_an_open_ended_run_outside_real_time_is_refused_in_one_line(command, tmp
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_an_open_ended_real_time_run_stopped_by_ctrl_c_keeps_every_tick_it_ran(tmp_path):
     """Ctrl-C after 11 s: three chunks a side on disk, two or so in memory; the merged
     result holds every tick both sides ran and says the run had no end."""

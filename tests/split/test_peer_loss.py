@@ -42,6 +42,7 @@ def _start_realtime(tmp_path, name: str, *extra: str) -> Session:
     return session
 
 
+@pytest.mark.slow
 def test_a_killed_proxy_ends_both_sides_within_a_second_of_noticing_it(tmp_path):
     session = _start_realtime(tmp_path, "kill-proxy")
     proxy, robot, controller = session.nodes
@@ -66,6 +67,7 @@ def test_a_killed_proxy_ends_both_sides_within_a_second_of_noticing_it(tmp_path)
     assert report["ticks"] > 2000 and safe[-1] == 1.0 and safe[:1000].max() == 0.0
 
 
+@pytest.mark.slow
 def test_a_killed_controller_is_noticed_by_the_proxy_and_the_robot_ends_safe(tmp_path):
     session = _start_realtime(tmp_path, "kill-controller")
     proxy, robot, controller = session.nodes
@@ -98,6 +100,7 @@ def test_a_killed_controller_is_noticed_by_the_proxy_and_the_robot_ends_safe(tmp
     assert json.loads((tmp_path / "netem.json").read_text())["ended_by"] == "peer lost"
 
 
+@pytest.mark.slow
 def test_ctrl_c_of_the_proxy_tells_both_sides_and_nothing_exits_0(tmp_path):
     session = _start_realtime(tmp_path, "stop-proxy")
     proxy = session.nodes[0]
@@ -163,6 +166,7 @@ def test_a_silent_proxy_ends_a_virtual_time_side_after_the_peer_timeout(tmp_path
     assert report["ended_by"] == "peer lost" and 0 < report["ticks"] < 120_000
 
 
+@pytest.mark.slow
 def test_a_proxy_paused_past_the_margin_counts_its_late_forwards_and_the_run_goes_on(tmp_path):
     """SIGSTOP the proxy for 150 ms (the margin 39 ms): what it sends after waking is
     up to ~150 ms past due. It counts each such sample and its worst lateness; the

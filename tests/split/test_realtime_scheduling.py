@@ -153,6 +153,7 @@ def test_an_unprivileged_node_says_so_in_one_line_and_runs_on(tmp_path):
     assert done.returncode == 1 and any("did not join" in line for line in lines), lines
 
 
+@pytest.mark.slow
 @ROOT_ONLY
 def test_a_realtime_run_reports_fifo_everywhere_and_uses_the_default_margin(tmp_path):
     """`wavebed run --mode realtime` with the default options (and each node on its CPU),

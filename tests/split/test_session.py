@@ -39,6 +39,7 @@ def _the_same_as_sim(out, overrides) -> None:
     ],
     ids=["dt", "architecture", "K2", "robot", "mode"],
 )
+@pytest.mark.slow
 def test_a_side_with_another_scenario_is_refused_by_name_and_the_session_goes_on(
     tmp_path, role, change, named
 ):
@@ -64,6 +65,7 @@ def test_a_side_with_another_scenario_is_refused_by_name_and_the_session_goes_on
     _the_same_as_sim(tmp_path, overrides)
 
 
+@pytest.mark.slow
 def test_a_second_robot_is_refused_and_the_first_pair_runs_unchanged(tmp_path):
     overrides = ("--set", "t_end=2")
     session = Session(tmp_path, "second-robot", *overrides)
@@ -85,6 +87,7 @@ def test_a_second_robot_is_refused_and_the_first_pair_runs_unchanged(tmp_path):
     _the_same_as_sim(tmp_path, overrides)
 
 
+@pytest.mark.slow
 def test_a_second_controller_during_the_run_is_refused_and_cannot_disturb_it(tmp_path):
     overrides = ("--set", "t_end=60")  # long enough to be under way when it comes
     session = Session(tmp_path, "second-controller", *overrides)
@@ -105,6 +108,7 @@ def test_a_second_controller_during_the_run_is_refused_and_cannot_disturb_it(tmp
     _the_same_as_sim(tmp_path, overrides)
 
 
+@pytest.mark.slow
 def test_a_second_proxy_of_the_same_run_cannot_capture_the_running_sides(tmp_path):
     # Same user (same key), same run name, another port, on the same Zenoh network:
     # the run name alone does not make a session; the sides stay with their proxy.

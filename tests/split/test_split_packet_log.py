@@ -12,6 +12,7 @@ import threading
 import time
 
 import numpy as np
+import pytest
 
 from netem.packet_chunks import read_logs
 from netem.packet_log import TickLog
@@ -24,6 +25,7 @@ SCENARIO = ROOT / "scenarios" / "lossy_fig8.toml"
 OVERRIDES = ["--set", "t_end=5"]  # the blackout is [4, 4.5) s
 
 
+@pytest.mark.slow
 def test_split_virtual_run_saves_the_proxy_log_and_merges_it_like_in_process(tmp_path):
     split = tmp_path / "split"
     done = run_cli("run", str(SCENARIO), "--out", str(split), "--quiet", *OVERRIDES)
@@ -46,6 +48,7 @@ def test_split_virtual_run_saves_the_proxy_log_and_merges_it_like_in_process(tmp
         assert not np.any((sends >= 4000) & (sends < 4500))  # nothing gets through the blackout
 
 
+@pytest.mark.slow
 def test_a_side_that_merges_first_waits_for_the_proxy_log(tmp_path):
     # three nodes started alone (docker): the last side merges, and the real-time
     # proxy saves only once the samples in flight are forwarded, later

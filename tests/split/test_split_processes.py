@@ -31,6 +31,7 @@ def finish(proc: subprocess.Popen, timeout: float = 60) -> tuple[int, str]:
     return proc.returncode, out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("order", [("robot", "controller"), ("controller", "robot")])
 def test_sides_join_in_either_order_and_merge_results(order, tmp_path):
     endpoint = f"tcp/127.0.0.1:{free_port()}"
@@ -48,6 +49,7 @@ def test_sides_join_in_either_order_and_merge_results(order, tmp_path):
     assert got["q"].tobytes() == expected["q"].tobytes()
 
 
+@pytest.mark.slow
 def test_a_side_whose_peer_never_comes_exits_with_a_clear_error(tmp_path):
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     run = f"lonely-{os.getpid()}"
@@ -81,6 +83,7 @@ def _children_of(pid: int) -> list[int]:
 ROLES_LOGS = ("netem", "robot", "controller")
 
 
+@pytest.mark.slow
 def test_interrupting_wavebed_run_leaves_no_process_and_a_readable_partial_result(tmp_path):
     cmd = [sys.executable, "-m", "wavebed.cli", "run", str(SCENARIO), "--mode", "realtime"]
     cmd += ["--out", str(tmp_path), "--quiet", "--set", "t_end=60"]

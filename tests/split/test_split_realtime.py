@@ -5,12 +5,14 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from tests.split.helpers import ROOT, clean_prefix, load_signals, run_cli, sim
 
 SCENARIO = ROOT / "scenarios" / "paper_fig9.toml"
 
 
+@pytest.mark.slow
 def test_realtime_run_matches_virtual_time_wherever_no_packet_was_late(tmp_path):
     overrides = ["--set", "t_end=3"]
     done = run_cli(
@@ -36,6 +38,7 @@ def test_realtime_run_matches_virtual_time_wherever_no_packet_was_late(tmp_path)
     assert got["q"][:clean].tobytes() == expected["q"][:clean].tobytes()
 
 
+@pytest.mark.slow
 def test_each_sides_status_line_counts_its_deadline_misses_so_far(tmp_path):
     # One line a second in real time; the misses let a user see when a run fell behind
     # (found while looking for where Docker's few deadline misses fall in a run).

@@ -18,6 +18,7 @@ SCENARIO = ROOT / "scenarios" / "paper_fig9.toml"
 PROXY_ONLY = ("/netem/T1/applied", "/netem/T2/applied", "/netem/T1/packets/forwarded")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("mode", "t_end"), [("virtual", 3.0), ("realtime", 2.0)])
 def test_split_run_merges_robot_controller_and_proxy_into_one_recording(tmp_path, mode, t_end):
     run = f"rerun-test-{mode}"

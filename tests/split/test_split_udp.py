@@ -24,6 +24,7 @@ def test_split_virtual_run_over_udp_is_bit_identical_to_sim(tmp_path):
         assert sum(summary["split"][role]["packets_rejected"].values()) == 0
 
 
+@pytest.mark.slow
 def test_realtime_run_over_udp_finishes_cleanly(tmp_path):
     out = tmp_path / "rt"
     args = ("run", str(FIG9), "--transport", "udp", "--mode", "realtime", "--out", str(out))

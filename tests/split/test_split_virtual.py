@@ -21,6 +21,7 @@ PAPER = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", PAPER)
 def test_split_virtual_time_is_bit_identical_to_in_process(name, tmp_path):
     # A 4 s horizon covers the whole delay transient of every paper scenario
@@ -37,6 +38,7 @@ def test_split_virtual_time_is_bit_identical_to_in_process(name, tmp_path):
         assert got[key].tobytes() == values.tobytes(), f"{key} differs"
 
 
+@pytest.mark.slow
 def test_split_run_writes_every_process_report_and_log(tmp_path):
     scenario = ROOT / "scenarios" / "paper_fig8.toml"
     done = run_cli("run", str(scenario), "--out", str(tmp_path), "--quiet", "--set", "t_end=1")
@@ -57,6 +59,7 @@ def test_split_run_writes_every_process_report_and_log(tmp_path):
     assert np.isfinite(load_signals(tmp_path)["q"]).all()
 
 
+@pytest.mark.slow
 def test_a_robot_with_locked_joints_runs_split_as_in_process(tmp_path):
     # robot.lock_joints reaches the robot node's model (robot_side/node.py): Panda's arm only
     overrides = [
@@ -76,6 +79,7 @@ def test_a_robot_with_locked_joints_runs_split_as_in_process(tmp_path):
     assert got["q"].tobytes() == expected["q"].tobytes()
 
 
+@pytest.mark.slow
 def test_a_run_of_several_chunks_merges_streamed_to_the_in_process_result(tmp_path):
     """12 s: each side leaves three chunks (0, 5000, 10000: 5 s of ticks each), the
     merge joins them chunk by chunk; signals bit for bit and the summary's figures as

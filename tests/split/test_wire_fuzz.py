@@ -4,6 +4,7 @@ accepted or rejected with a counted reason (>= 10^5 random and mutated frames)."
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -72,6 +73,7 @@ def _check_one(data: bytes) -> tuple[list[Frame], wire.RejectCounter]:
     return frames, rejects
 
 
+@pytest.mark.slow
 def test_one_hundred_thousand_random_and_mutated_frames():
     rng = np.random.default_rng(20261214)
     accepted = 0
@@ -86,6 +88,7 @@ def test_one_hundred_thousand_random_and_mutated_frames():
     assert accepted > 15_000
 
 
+@pytest.mark.slow
 @settings(max_examples=3000, deadline=None)
 @given(st.binary(min_size=0, max_size=200))
 def test_arbitrary_bytes_never_raise(data):
