@@ -87,3 +87,9 @@ def test_a_node_another_process_stopped_ends_the_run_interrupted_a_lost_one_fail
     assert _exit_code({**all_130, "netem": 2}, "netem", False, None, tmp_path) == 2
     assert _exit_code(all_130, None, True, stopped, tmp_path) == 130  # the user's Ctrl-C
     assert _exit_code(all_130, "controller", False, None, tmp_path) == 130  # before tick 0
+    # the proxy stopped after the sides' last tick, while it forwarded what was in flight
+    finished = {"ended_by": "finished"}
+    assert (
+        _exit_code({**all_130, "robot": 0, "controller": 0}, "netem", False, finished, tmp_path)
+        == 130
+    )

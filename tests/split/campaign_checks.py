@@ -242,7 +242,8 @@ def _split_result(ev: Evidence, folder: Folder) -> tuple[str, list[str]]:
             f"lost run: {killed} killed after {ran} ticks of the other side, no checkpoint",
         ]
     lost = [r for r in SIDES if not folder.sides[r].has_part]
-    if (ran > 0 or robot.rows > 0 or controller.rows > 0) and not _held_before_epoch(ev, folder):
+    ran_alone = _held_before_epoch(ev, folder) or _stopped_before_its_first_tick(ev, folder)
+    if (ran > 0 or robot.rows > 0 or controller.rows > 0) and not ran_alone:
         return "lost run", [*problems, f"lost run: {ran} ticks ran, no part of {', '.join(lost)}"]
     said_by = "command" if ev.case.layout in ("run", "node") else ev.case.target
     return _no_tick(ev, ev.outputs[said_by][1])
@@ -256,6 +257,19 @@ def _held_before_epoch(ev: Evidence, folder: Folder) -> bool:
         return False
     other = folder.sides["controller" if case.target == "robot" else "robot"].loop()
     return other is not None and sent["wall"] < other[0] + 0.01
+
+
+def _stopped_before_its_first_tick(ev: Evidence, folder: Folder) -> bool:
+    """Virtual time: the signalled side said it ran no tick and left no part; the other
+    side's ticks were its lookahead alone (it may run ahead by the smallest delay on
+    the zeros of t < 0, DESIGN §4), no run of the session."""
+    case = ev.case
+    if case.mode != "virtual" or case.target not in SIDES or case.layout != "two":
+        return False
+    said = lines(ev.outputs[case.target][1])
+    return not folder.sides[case.target].has_part and any(
+        "before the first tick" in line for line in said
+    )
 
 
 def _side_ticks(ev: Evidence, folder: Folder, killed: str | None) -> list[str]:

@@ -322,8 +322,8 @@ def _exit_code(
         code = codes[failed]  # process, the run interrupted (130); else a failure (1)
         if code == 2:
             return 2
-        stopped = summary is None or summary.get("ended_by") == str(EndedBy.INTERRUPTED)
-        return 130 if code == 130 and stopped else 1
+        lost = summary is not None and summary.get("ended_by") in (EndedBy.PEER_LOST, EndedBy.ERROR)
+        return 130 if code == 130 and not lost else 1  # stopped at the end too: 130
     if summary is None:
         return 1
     return EXIT_CODE[EndedBy(str(summary["ended_by"]))]
