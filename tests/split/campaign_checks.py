@@ -280,7 +280,9 @@ def _side_ticks(ev: Evidence, folder: Folder, killed: str | None) -> list[str]:
             continue
         if "_unreadable" in side.report:
             found.append(f"ticks lost: {role}.json unreadable ({side.report['_unreadable']})")
-        elif side.final and not (side.saved == side.ticks == side.rows):
+        # in virtual time a side may have run ahead of the session's last tick (its
+        # lookahead): it keeps those rows, the merge cuts them (summary's ticks: checked)
+        elif side.final and not (side.saved == side.rows >= side.ticks):
             found.append(
                 f"ticks lost: {role} ran {side.ticks} ticks, its report saved {side.saved}, "
                 f"its chunks hold {side.rows}"
