@@ -84,6 +84,9 @@ class Side:
         r = self.report or {}
         if not isinstance(r.get("ended_at"), (int, float)):
             return None
+        if r.get("mode") == "realtime":  # wall_time_s holds the wait for the epoch too
+            dt = float((r.get("scenario") or {}).get("dt") or 0.001)
+            return r["ended_at"] - int(r.get("ticks") or 0) * dt, r["ended_at"]
         return r["ended_at"] - float(r.get("wall_time_s") or 0.0), r["ended_at"]
 
 
