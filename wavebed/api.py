@@ -28,11 +28,11 @@ from typing import Any
 
 import numpy as np
 
+from wavebed.core import stops
 from wavebed.core.resolved import ResolvedScenario
 from wavebed.core.run import EndedBy, RawRun
 from wavebed.core.scenario import Scenario
 from wavebed.core.schema import ScenarioError
-from wavebed.core.stops import Stops
 
 MODES = ("inprocess", "split")
 
@@ -222,15 +222,14 @@ def run(
         return _run_split(scenario, resolved, out, figure, options)
     from wavebed.core.chunks import JOURNAL
 
-    with Stops() as stops:  # Ctrl-C: the ticks so far; during the save, after it
-        raw = simulate(
-            scenario, progress, None if folder is None else folder / JOURNAL, stops=stops
-        )
+    with stops.handling():  # Ctrl-C: the ticks so far; during the save, after it
+        raw = simulate(scenario, progress, None if folder is None else folder / JOURNAL)
         if raw.steps == 0 and raw.ended_by == EndedBy.INTERRUPTED:
             raise KeyboardInterrupt("before the first tick: nothing was run or written")
-        result = finish(raw, folder, figure)
-    if stops.held and result.exit_code == 0:
-        result.exit_code = 130
+        with stops.holding():
+            result = finish(raw, folder, figure)
+        if stops.stopped() is not None and result.exit_code == 0:
+            result.exit_code = 130
     if raw.failure is not None:
         raise BlockError(raw.failure.line(), result) from raw.failure.error
     return result
@@ -272,17 +271,14 @@ def simulate(
     progress: Callable[[int, int], None] | None = None,
     journal: Path | None = None,
     engine: str = "auto",
-    stops: Stops | None = None,
 ) -> RawRun:
     """The raw in-process run (before analysis: :func:`finish`), ``progress(tick, steps)``;
     ``journal``: its signals streamed to chunk files in that folder (DESIGN §3);
-    ``engine``: auto, compiled or python (wavebed.core.run.ENGINES); ``stops``: Ctrl-C
-    and SIGTERM by phase (wavebed.core.stops: entered by the caller)."""
+    ``engine``: auto, compiled or python (wavebed.core.run.ENGINES); Ctrl-C and SIGTERM
+    by the rule of wavebed.core.stops (its handlers: the caller's)."""
     from wavebed import inprocess
 
-    return inprocess.simulate(
-        scenario, progress=progress, journal=journal, engine=engine, stops=stops
-    )
+    return inprocess.simulate(scenario, progress=progress, journal=journal, engine=engine)
 
 
 def _run_split(

@@ -27,7 +27,7 @@ from wavebed.core.loop import run_loop
 from wavebed.core.ports import SideBlock
 from wavebed.core.run import EndedBy, RawRun, effective_delays
 from wavebed.core.scenario import Scenario
-from wavebed.core.stops import Stops
+from wavebed.core.stops import stops_raise
 from wavebed.native.kernel import Unavailable
 from wavebed.native.loop import run_compiled, unsupported
 
@@ -37,26 +37,28 @@ def simulate(
     progress: Callable[[int, int], None] | None = None,
     journal: Path | None = None,
     engine: str = "auto",
-    stops: Stops | None = None,
 ) -> RawRun:
     """Run the scenario to t_end (or divergence) in one process.
 
     ``journal``: stream the signals to chunk files in this folder as the run
     goes (:class:`wavebed.core.chunks.Journal`: the run's ``journal``, its
     ``signals`` empty; the memory stays flat, DESIGN §3); else every row
-    stays in memory. ``stops``: Ctrl-C and SIGTERM by phase (wavebed.core.stops)."""
-    model, resolved = load_resolved(scenario)
-    robot, controller = make_robot(resolved, model), make_controller(resolved)
-    steps = scenario.steps
-    uplink = channel_to(controller, Link.for_channel(scenario, "T1"), steps)
-    downlink = channel_to(robot, Link.for_channel(scenario, "T2"), steps)
+    stays in memory. Ctrl-C and SIGTERM (:mod:`wavebed.core.stops`): raised at
+    once while the model and blocks are built (nothing ran), then taken between
+    ticks; the ticks so far are the run."""
+    with stops_raise():
+        model, resolved = load_resolved(scenario)
+        robot, controller = make_robot(resolved, model), make_controller(resolved)
+        steps = scenario.steps
+        uplink = channel_to(controller, Link.for_channel(scenario, "T1"), steps)
+        downlink = channel_to(robot, Link.for_channel(scenario, "T2"), steps)
     channels = (("T1", uplink), ("T2", downlink))
     store = None if journal is None else Journal(journal)
     if store is not None:
         store.remove()  # what a killed run of the same folder left
     chunks = None if store is None else ChunkJoin(3, store.write, _extras(channels, scenario.dt))
     loop_args = (robot, controller, uplink, downlink, steps, scenario.dt)
-    rest = (scenario.evaluation.divergence_limit, progress, chunks, stops)
+    rest = (scenario.evaluation.divergence_limit, progress, chunks)
     why = "asked for" if engine == "python" else unsupported(robot, controller, (uplink, downlink))
     result = None
     try:

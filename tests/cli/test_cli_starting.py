@@ -18,7 +18,7 @@ LINE = "wavebed: interrupted while starting: nothing was run or written"
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=lambda s: s.name)
 def test_a_signal_while_the_modules_are_imported_is_one_line_not_a_traceback(tmp_path, signum):
     # -X importtime writes a line as each import completes: once wavebed.cli.exits is
-    # imported (by wavebed.cli.commands, under quiet_stops) the rest are being imported
+    # imported (by wavebed.cli.commands, under stops.exit_on_stop) the rest are being imported
     env = {**os.environ, "PYTHONPROFILEIMPORTTIME": "1"}
     cmd = [sys.executable, "-m", "wavebed.cli", "sim", "paper_fig6", "--out", str(tmp_path)]
     proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stderr=subprocess.PIPE, text=True)

@@ -1,10 +1,10 @@
 """The command line: ``wavebed COMMAND ...`` (the outermost layer).
 
-A signal while its modules are imported ends it in one line (wavebed/cli/starting.py)."""
+A signal while its modules are imported ends it in one line (wavebed.core.stops.exit_on_stop)."""
 
-from wavebed.cli.starting import quiet_stops
+from wavebed.core.stops import exit_on_stop
 
-with quiet_stops():
+with exit_on_stop():
     from wavebed.cli.commands import main
 
 __all__ = ["main"]

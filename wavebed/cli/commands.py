@@ -16,17 +16,21 @@ import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from wavebed.cli import checks, exits, logs
 from wavebed.cli import realtime as realtime_cli
 from wavebed.cli.checks import BadOption
 from wavebed.cli.node_args import NODE_HELP, node_options
 from wavebed.cli.parser import build_parser
-from wavebed.cli.starting import quiet_stops
+from wavebed.core import stops
 from wavebed.core.scenario import Scenario
 from wavebed.core.schema import ScenarioError
 from wavebed.split.halves import OutInUse
 from wavebed.transport.base import TransportSetupError
+
+if TYPE_CHECKING:
+    from wavebed.split.session import NodeOptions
 
 log = logging.getLogger(__name__)
 
@@ -51,7 +55,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _main(argv: Sequence[str] | None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    with quiet_stops():  # a signal before the command runs: one line, 130 (cli/starting.py)
+    with stops.exit_on_stop():  # a signal before the command runs: one line, 130
         logs.configure(logs.early_level(argv))
         try:
             args = build_parser().parse_args(argv)
@@ -59,7 +63,7 @@ def _main(argv: Sequence[str] | None) -> int:
             return done.code if isinstance(done.code, int) else exits.BAD_INPUT
         logs.configure(args.log_level)
     try:
-        with exits.sigterm_as_ctrl_c():
+        with stops.handling():  # SIGINT, SIGTERM: the rule of wavebed.core.stops
             return _dispatch(args)
     except (ScenarioError, BadOption, TransportSetupError, OutInUse) as err:
         return exits.bad_input(str(err))
@@ -87,6 +91,11 @@ def _dispatch(args: argparse.Namespace) -> int:
         return _run(args)
     if args.command in NODE_HELP:
         return _node(args)
+    with stops.stops_raise():  # the others may stop anywhere (sim, run, nodes: their regions)
+        return _command(args)
+
+
+def _command(args: argparse.Namespace) -> int:
     if args.command == "merge":
         return _merge(args)
     if args.command == "view":
@@ -162,15 +171,24 @@ def _run(args: argparse.Namespace) -> int:
     from wavebed.api import scenario_path
     from wavebed.cli.launch import default_run_name, run_split
 
-    scenario, out = _load_run(args)
-    options = node_options(args, scenario, out, default_run_name(scenario))
-    path = scenario_path(args.scenario)
+    with stops.stops_raise():  # loading and checking: a stop ends it at once
+        scenario, out = _load_run(args)
+        options = node_options(args, scenario, out, default_run_name(scenario))
+        path = scenario_path(args.scenario)
     code = run_split(path, args.overrides, options, force=args.force, cpus=args.cpus)
     return _link_latest(args, out, code)
 
 
 def _node(args: argparse.Namespace) -> int:
     from wavebed.cli.single_node import run_node
+
+    with stops.stops_raise():  # loading and checking: a stop ends it at once
+        scenario, options = _node_options(args)
+    return run_node(args.command, scenario, options)
+
+
+def _node_options(args: argparse.Namespace) -> tuple[Scenario, NodeOptions]:
+    """A node's scenario loaded and checked, its options, its ``--out`` claimed."""
     from wavebed.split.halves import claim_out
 
     scenario, out = _load_run(args)
@@ -185,7 +203,7 @@ def _node(args: argparse.Namespace) -> int:
     if options.out_root is None:  # else: its session's own folder, made once it joined
         # before it joins: no part of its session exists; run.rrd: the collector's, new
         claim_out(options.out, args.force, keep=("run.rrd",))
-    return run_node(args.command, scenario, options)
+    return scenario, options
 
 
 def _merge(args: argparse.Namespace) -> int:

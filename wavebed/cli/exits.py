@@ -2,19 +2,14 @@
 
 0 a complete run, whatever its status; 1 an error or a peer lost; 2 bad input
 (one line on stderr, :func:`bad_input`); 130 interrupted, by Ctrl-C or by
-SIGTERM, which :func:`sigterm_as_ctrl_c` turns into the same
-KeyboardInterrupt (the nodes install their own handler: ``session.Stop``).
-README "Exit codes" says the same.
+SIGTERM, both by the one rule of :mod:`wavebed.core.stops` (its ``Stop`` is a
+KeyboardInterrupt). README "Exit codes" says the same.
 """
 
 from __future__ import annotations
 
-import contextlib
 import os
-import signal
 import sys
-import threading
-from collections.abc import Iterator
 
 COMPLETE, FAILED, BAD_INPUT, INTERRUPTED = 0, 1, 2, 130
 
@@ -41,20 +36,3 @@ def stdout_closed() -> int:
     os.dup2(devnull, sys.stdout.fileno())
     os.close(devnull)
     return FAILED
-
-
-@contextlib.contextmanager
-def sigterm_as_ctrl_c() -> Iterator[None]:
-    """While inside, SIGTERM (docker stop, kill) raises KeyboardInterrupt (main thread)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def interrupt(signum, frame) -> None:
-        raise KeyboardInterrupt(signal.Signals(signum).name)
-
-    previous = signal.signal(signal.SIGTERM, interrupt)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)

@@ -127,7 +127,7 @@ def _name_process(name: str) -> None:
 def _run_command(argv: list[str], log_fd: int) -> None:
     """The forked child: its output into the log, then the command (its return value
     becomes the exit code through SystemExit). SIGINT and SIGTERM keep the launcher's
-    handlers (wavebed.split.session.install_stop_handlers: remembered, raised once
+    handlers (wavebed.core.stops.install_stop_handlers: remembered, raised once
     where the node may stop), so a stop that comes before the node installs its own
     is not lost, and never kills it without its results."""
     os.dup2(log_fd, sys.stdout.fileno())

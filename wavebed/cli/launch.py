@@ -33,17 +33,11 @@ from wavebed.core.run import EndedBy
 from wavebed.core.scenario import Scenario
 from wavebed.core.scenario_load import load_scenario
 from wavebed.core.schema import ScenarioError
+from wavebed.core.stops import Stop, install_stop_handlers, stops_raise
 from wavebed.split.halves import claim_out, read_json
 from wavebed.split.keyfile import load_key, resolve_key_file
 from wavebed.split.merge import MergeError, merge_launched, proxy_wait_s
-from wavebed.split.session import (
-    NodeOptions,
-    Stop,
-    install_stop_handlers,
-    mark_phase,
-    say,
-    stops_raise,
-)
+from wavebed.split.session import NodeOptions, mark_phase, say
 from wavebed.transport.base import free_port
 
 STOP_GRACE_S = 3.0
@@ -72,7 +66,7 @@ def run_split(
     install_stop_handlers()  # SIGINT and SIGTERM: the run stops, its results merged
     children: dict[str, Child] = {}
     failed, interrupted = None, False
-    try:  # a stop raises only in the watch (session.stops_raise): no child is left unknown
+    try:  # a stop raises only in the watch (core.stops.stops_raise): no child is left unknown
         for role, cmd in _child_commands(scenario_path, overrides, options, cpus).items():
             log = open(out / f"{role}.log", "w")  # noqa: SIM115 (closed with the child)
             children[role] = Child(start_node(cmd, log), log)

@@ -65,7 +65,7 @@ def main(args: argparse.Namespace) -> int:
             )
         while True:
             time.sleep(3600)
-    except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (wavebed.cli.exits)
+    except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (wavebed.core.stops)
         return 0
     finally:
         session.close()

@@ -1,13 +1,14 @@
 """``wavebed sim``: a run in this process that ends as documented whenever it is stopped.
 
-Ctrl-C and SIGTERM (:class:`wavebed.core.stops.Stops`, README "Exit codes"):
+Ctrl-C and SIGTERM (the rule of :mod:`wavebed.core.stops`, README "Exit codes"):
 
-- before the first tick (loading, the model, the checks, building the blocks):
-  one line says nothing was run or written; exit 130;
-- in the loop: the ticks so far are written as a complete result (its
-  ``ended_by``: interrupted); exit 130;
-- after the loop (analysis, signals.npz, figure, summary.json): the signal
-  waits until the result is written whole, however many arrive; exit 130, the
+- before the first tick (loading, the model, the checks, building the blocks:
+  regions where it may stop): one line says nothing was run or written; exit 130;
+- in the loop (at a tick's edge, or inside a Python block): the ticks so far
+  are written as a complete result (its ``ended_by``: interrupted); exit 130;
+- after the loop (analysis, signals.npz, figure, summary.json: a holding
+  region): the signal waits until the result is written whole, however many
+  arrive (the first is told at once); exit 130, the
   summary's ``ended_by`` saying how the ticks ended (``finished`` when all ran).
   Rerun logging is skipped once a signal came.
 
@@ -31,9 +32,9 @@ from pathlib import Path
 
 from wavebed.cli import exits
 from wavebed.cli.checks import BadOption
+from wavebed.core import stops
 from wavebed.core.run import RawRun
 from wavebed.core.scenario import Scenario
-from wavebed.core.stops import BEFORE, Stops
 from wavebed.split.session import mark_phase
 
 log = logging.getLogger(__name__)
@@ -46,20 +47,22 @@ LoadRun = Callable[[argparse.Namespace], tuple[Scenario, Path]]
 def sim(args: argparse.Namespace, load_run: LoadRun) -> tuple[int, Path | None]:
     """Run ``wavebed sim``: (exit code, its result folder, None when nothing was written)."""
     global RAN
-    stops = Stops(on_held=_say_held)
     out: Path | None = None
+    ran = False
     try:
-        with stops:
-            mark_phase("sim", "start")
-            scenario, out = load_run(args)
-            mark_phase("sim", "loaded")
-            raw = _loop(args, scenario, out, stops)
-            RAN = True
+        with stops.handling():
+            with stops.stops_raise():
+                mark_phase("sim", "start")
+                scenario, out = load_run(args)
+                mark_phase("sim", "loaded")
+            raw = _loop(args, scenario, out)  # its model and blocks built in a region too
+            RAN = ran = True
             if raw.steps == 0:  # stopped or failed at the first tick
                 return _nothing(raw, out, args)
-            return _save(args, scenario, raw, out, stops), out
+            with stops.holding(_say_held):
+                return _save(args, scenario, raw, out), out
     except KeyboardInterrupt:
-        if stops.phase != BEFORE:  # after everything was written
+        if ran:  # after everything was written
             return exits.INTERRUPTED, out
         if out is not None:
             _nothing(None, out, args)
@@ -67,14 +70,14 @@ def sim(args: argparse.Namespace, load_run: LoadRun) -> tuple[int, Path | None]:
         return exits.INTERRUPTED, None
 
 
-def _loop(args: argparse.Namespace, scenario: Scenario, out: Path, stops: Stops) -> RawRun:
+def _loop(args: argparse.Namespace, scenario: Scenario, out: Path) -> RawRun:
     from wavebed import api
     from wavebed.core.chunks import JOURNAL
     from wavebed.native.kernel import Unavailable
 
     show = sys.stderr.isatty() and not args.quiet and log.isEnabledFor(logging.INFO)
     try:
-        raw = api.simulate(scenario, _progress(show), out / JOURNAL, args.engine, stops)
+        raw = api.simulate(scenario, _progress(show), out / JOURNAL, args.engine)
     except Unavailable as why:  # --engine compiled only: auto takes the Python blocks
         raise BadOption(f"--engine compiled: {why} (auto steps the Python blocks)") from None
     if show:
@@ -82,14 +85,14 @@ def _loop(args: argparse.Namespace, scenario: Scenario, out: Path, stops: Stops)
     return raw
 
 
-def _save(args: argparse.Namespace, scenario: Scenario, raw: RawRun, out: Path, stops: Stops):
+def _save(args: argparse.Namespace, scenario: Scenario, raw: RawRun, out: Path):
     """The result written whole (signals held meanwhile), told, and the exit code."""
     from wavebed import api
     from wavebed.analysis.results import human_summary
 
     mark_phase("sim", "saving")
     result = api.finish(raw, out, figure=not args.no_figure)
-    if args.rerun != "off" and not stops.received:
+    if args.rerun != "off" and stops.stopped() is None:
         from wavebed.cli.launch import default_run_name
         from wavebed.recording import log_sim
 
@@ -104,7 +107,7 @@ def _save(args: argparse.Namespace, scenario: Scenario, raw: RawRun, out: Path, 
         log.debug("the traceback of %s:\n%s", raw.failure.block, raw.failure.traceback_text())
         _block_failed(raw, f"its ticks so far are in {out}/")
         return exits.FAILED
-    if stops.held or result.exit_code == exits.INTERRUPTED:
+    if stops.stopped() is not None or result.exit_code == exits.INTERRUPTED:
         return exits.INTERRUPTED
     return exits.COMPLETE
 
@@ -150,6 +153,7 @@ def _progress(show: bool) -> Callable[[int, int], None]:
 
 
 def _say_held(name: str) -> None:
-    """Said at once when a signal comes during the save (os.write: safe in a handler)."""
+    """Said at once when a signal comes during the save (os.write: safe in a handler;
+    the hook of :func:`wavebed.core.stops.holding`)."""
     text = f"\nwavebed: {name}: the result is being written; it ends once it is whole\n"
     os.write(sys.stderr.fileno(), text.encode())

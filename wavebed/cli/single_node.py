@@ -13,18 +13,11 @@ from __future__ import annotations
 from wavebed import recording
 from wavebed.core.run import EndedBy
 from wavebed.core.scenario import Scenario
+from wavebed.core.stops import Stop, install_stop_handlers, stops_raise
 from wavebed.split.halves import read_json, report_name
 from wavebed.split.keyfile import load_key
 from wavebed.split.realtime import apply_scheduling
-from wavebed.split.session import (
-    NodeOptions,
-    PeerTimeout,
-    Stop,
-    install_stop_handlers,
-    mark_phase,
-    say,
-    stops_raise,
-)
+from wavebed.split.session import NodeOptions, PeerTimeout, mark_phase, say
 
 EXIT_CODE = {  # how a node's run ended → its exit code (README "Exit codes")
     EndedBy.FINISHED: 0,
@@ -53,7 +46,7 @@ def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
 
 
 def _run_node(role: str, scenario: Scenario, options: NodeOptions, key) -> int:
-    """:func:`run_node` once its stop handlers are in (session.install_stop_handlers):
+    """:func:`run_node` once its stop handlers are in (core.stops.install_stop_handlers):
     a stop while it starts or joins raises here, one during the run ends the run."""
     from wavebed.split.session import open_transport
 
@@ -154,7 +147,7 @@ def merge_after_node(role: str, scenario: Scenario, options: NodeOptions, code: 
     session = read_json(options.out / report_name(role)).get("session")
     if session is None:
         return code  # it never started a session: nothing to merge
-    try:  # no stop raises here (session.stops_raise): the merge completes
+    try:  # no stop raises here (core.stops.stops_raise): the merge completes
         # the proxy saves after forwarding what is in flight; a lost peer's proxy may be gone
         wait = 0.0 if role == "netem" or code == 1 else proxy_wait_s(scenario)
         summary = merge_when_complete(options.out, session, wait, figure=options.figure)
@@ -212,7 +205,7 @@ def _run_proxy(
         code = 1
     except (KeyboardInterrupt, Stop):  # Ctrl-C, or SIGTERM (docker stop)
         code = EXIT_CODE[EndedBy.INTERRUPTED]
-    # no stop raises from here on (session.stops_raise): the results get written
+    # no stop raises from here on (core.stops.stops_raise): the results get written
     if not proxy.admission.started and code == EXIT_CODE[EndedBy.INTERRUPTED]:
         say("netem: interrupted before the session started: nothing written")
         if recorder is not None:

@@ -7,8 +7,8 @@ Every channel delays by at least one tick, so the order of the two within
 a tick does not matter, and the result is a pure function of the blocks and
 channels: the same scenario gives the same bits (DESIGN §4, mode 1).
 
-Ctrl-C and SIGTERM (:class:`wavebed.core.stops.Stops`) end the loop at a
-tick's edge, or at once inside a block; an exception of a block ends it with
+Ctrl-C and SIGTERM (:mod:`wavebed.core.stops`) end the loop at a tick's
+edge (a safe point), or at once inside a block (a region); an exception of a block ends it with
 ``ended_by = error`` and a :class:`~wavebed.core.failure.BlockFailure`: in
 both cases the logs hold every tick before, whole.
 """
@@ -29,7 +29,7 @@ from wavebed.core.playout import PlayoutBuffer
 from wavebed.core.ports import SideBlock
 from wavebed.core.run import SEND_TICKS, EndedBy, effective_delays
 from wavebed.core.signals import SignalLog
-from wavebed.core.stops import Stops
+from wavebed.core.stops import STOPS
 
 DIVERGENCE_CHECK_TICKS = 10  # every mode checks |q| this often (ticks)
 PROGRESS_TICKS = 1000
@@ -66,19 +66,17 @@ def run_loop(
     divergence_limit: float,
     progress: Callable[[int, int], None] | None = None,
     chunks: ChunkJoin | None = None,
-    stops: Stops | None = None,
 ) -> LoopResult:
     """Step both blocks over their channels for ``steps`` ticks (or to divergence).
 
     ``chunks``: stream the logs to it (their chunks in order, DESIGN §3), and
-    return no signals; else every row stays in memory. ``stops``: the run's
-    signal handling (module doc; None: Ctrl-C raised anywhere ends it too)."""
+    return no signals; else every row stays in memory. A stop ends it (module
+    doc; without :func:`wavebed.core.stops.handling`, a Ctrl-C raised anywhere too)."""
     logs = open_logs(robot, controller, steps, chunks)
-    stops = stops if stops is not None else Stops()  # not entered: flags only
     ended_by, failure, start = EndedBy.FINISHED, None, time.perf_counter()
     state = [ROBOT, 0]  # the side stepping (a failure is its), the tick
+    depth = STOPS.depth  # the blocks' regions are left as they were, whatever ends them
     try:
-        stops.loop_started()
         ended_by = _ticks(
             robot,
             controller,
@@ -88,7 +86,6 @@ def run_loop(
             divergence_limit,
             progress,
             logs,
-            stops,
             state,
         )
     except KeyboardInterrupt:
@@ -97,7 +94,7 @@ def run_loop(
         ended_by = EndedBy.ERROR
         failure = BlockFailure(SIDES[state[0]], state[1], err, dt)
     finally:
-        stops.loop_ended()
+        STOPS.depth = depth
     if failure is not None:
         _keep_whole_rows(logs)
     result = loop_result(logs, chunks, ended_by, time.perf_counter() - start, dt)
@@ -109,16 +106,19 @@ ROBOT, CONTROLLER = 0, 1
 SIDES = ("robot", "controller")
 
 
-def _ticks(robot, controller, uplink, downlink, steps, limit, progress, logs, stops, state):
-    """The ticks themselves; ``state``: [the side stepping, the tick] for a failure."""
+def _ticks(robot, controller, uplink, downlink, steps, limit, progress, logs, state):
+    """The ticks themselves; ``state``: [the side stepping, the tick] for a failure.
+    Each tick starts at a safe point; the blocks step in a region (``stops.depth``:
+    :class:`wavebed.core.stops.stops_raise`, inlined: a tick is a few µs)."""
+    stops = STOPS
     robot_log, controller_log, used = logs
     up_buffer, down_buffer = uplink.buffer, downlink.buffer
     robot_sent, controller_sent = robot.ports.sent, controller.ports.sent
     for k in range(steps):
-        if stops.requested:
-            return EndedBy.INTERRUPTED
+        if stops.received is not None:
+            stops.raise_if_due()
         state[:] = ROBOT, k
-        stops.inside = True
+        stops.depth += 1
         down = down_buffer.take(k)
         robot_out = robot.step(k, down)
         if robot_out.sent.shape != (robot_sent,):
@@ -130,18 +130,19 @@ def _ticks(robot, controller, uplink, downlink, steps, limit, progress, logs, st
         if controller_out.sent.shape != (controller_sent,):
             check_sent(controller_out.sent, controller_sent)
         downlink.send(k, controller_out.sent)
-        stops.inside = False
+        stops.depth -= 1
         state[0] = ROBOT
         robot_log.write(k, *robot_out.signals)
         state[0] = CONTROLLER
         controller_log.write(k, *controller_out.signals)
         used.write(k, up.send_tick, down.send_tick)
         if k % DIVERGENCE_CHECK_TICKS == 0:
-            stops.inside, state[0] = True, ROBOT
+            stops.depth += 1
+            state[0] = ROBOT
             diverged = robot.diverged(limit)
             state[0] = CONTROLLER
             diverged = diverged or controller.diverged(limit)
-            stops.inside = False
+            stops.depth -= 1
             if diverged:
                 return EndedBy.DIVERGED
         if progress is not None and k % PROGRESS_TICKS == 0:

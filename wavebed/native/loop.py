@@ -34,7 +34,7 @@ from wavebed.core.loop import DIVERGENCE_CHECK_TICKS, PROGRESS_TICKS, LoopResult
 from wavebed.core.loop import open_logs as open_loop_logs
 from wavebed.core.reference import ReferenceFeed
 from wavebed.core.run import EndedBy
-from wavebed.core.stops import Stops
+from wavebed.core.stops import check_stop
 from wavebed.native.kernel import ADDRESS, KernelConfig, Unavailable, load, pointer
 
 SEGMENT = 1000  # ticks a kernel call at most (~7 ms of wall time at 1 substep, the Omni)
@@ -142,7 +142,6 @@ def run_compiled(
     divergence_limit: float,
     progress: Callable[[int, int], None] | None = None,
     chunks: ChunkJoin | None = None,
-    stops: Stops | None = None,
 ) -> LoopResult:
     """:func:`wavebed.core.loop.run_loop`, the ticks compiled (Unavailable if the kernel
     is not built or does not reproduce this model's dynamics)."""
@@ -159,14 +158,10 @@ def run_compiled(
     segment = [[np.empty((SEGMENT, w) if w else SEGMENT) for w in log.widths] for log in logs]
     columns = (ADDRESS * sum(map(len, segment)))(*(pointer(c) for cs in segment for c in cs))
     diverged, ended_by, start = ctypes.c_int32(0), EndedBy.FINISHED, time.perf_counter()
-    stops = stops if stops is not None else Stops()  # not entered: flags only
     failure, k, size = None, 0, 1
     try:
-        stops.loop_started()
         while k < steps:
-            if stops.requested:
-                ended_by = EndedBy.INTERRUPTED
-                break
+            check_stop()  # a safe point: between two kernel calls
             up, down = uplink.planned(k, k + size), downlink.planned(k, k + size)
             count = min(len(up[0]), len(down[0])) - 1
             plans = (pointer(p) for p in (*up, *down))
@@ -192,7 +187,6 @@ def run_compiled(
     except KeyboardInterrupt:
         ended_by = EndedBy.INTERRUPTED
     finally:
-        stops.loop_ended()
         _hand_back(lib, handle, robot, controller, (uplink, downlink))
         lib.wb_kernel_free(handle)
         del keep

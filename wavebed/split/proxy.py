@@ -27,6 +27,7 @@ from wavebed.core.files import atomic_write
 from wavebed.core.messages import downlink_width, uplink_width
 from wavebed.core.run import EndedBy
 from wavebed.core.scenario import Scenario
+from wavebed.core.stops import Stop, stops_raise
 from wavebed.split import clock_offset, wire, wire_block
 from wavebed.split.checkpoints import Checkpoints
 from wavebed.split.clock import no_gc_pauses
@@ -43,12 +44,10 @@ from wavebed.split.session import (
     NodeOptions,
     PeerTimeout,
     Postman,
-    Stop,
     all_outboxes,
     inbox,
     mark_phase,
     say,
-    stops_raise,
     transport_id,
 )
 from wavebed.split.tick_timing import loop_cpu

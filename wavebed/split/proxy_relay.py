@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from wavebed.core.run import EndedBy
+from wavebed.core.stops import check_stop, stops_raise
 from wavebed.split import wire, wire_block
 from wavebed.split.clock import TickClock
 from wavebed.split.proxy_inbox import Incoming
@@ -44,11 +45,9 @@ from wavebed.split.session import (
     ROLES,
     SILENCE_S,
     PeerTimeout,
-    check_stop,
     inbox,
     peer_lost,
     say,
-    stops_raise,
 )
 from wavebed.split.wire import Channel, Flag, Frame
 

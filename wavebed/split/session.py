@@ -1,4 +1,6 @@
-"""What every node shares: options, keys, sealed sending, shutdown (DESIGN §5).
+"""What every node shares: options, keys, sealed sending, liveness (DESIGN §5).
+
+SIGINT and SIGTERM: the one rule of :mod:`wavebed.core.stops`.
 
 Topology (DESIGN §4): the robot and the controller each talk to the netem
 proxy only. Each process has one inbox key and one outbox key:
@@ -17,9 +19,7 @@ from __future__ import annotations
 
 import os
 import secrets
-import signal
 import sys
-import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -194,81 +194,6 @@ def peer_lost(silent: float, transport, peer: str) -> bool:
         return silent > STALLED_S
     alive = bool(peer) and check(peer)
     return silent > STALLED_S or not alive
-
-
-class Stop(KeyboardInterrupt):
-    """Raised by the first SIGINT or SIGTERM, once, inside a :func:`stops_raise` region."""
-
-
-class _Stops:
-    """A process's one rule for SIGINT and SIGTERM (DESIGN §5, the session).
-
-    The first of them is remembered (``received``) and raised as :class:`Stop`
-    once: at once inside a :class:`stops_raise` region (a blocking wait: a
-    join, a virtual-time receive, the launcher's watch), else at the next
-    safe point (:func:`check_stop`, between two ticks or wakes, or the start of
-    a region). Everywhere else (a tick, a checkpoint, starting a child, the
-    final save, a merge) and after the raise, every signal is remembered and
-    absorbed: a second Ctrl-C, or the launcher's SIGINT after the terminal's,
-    never lands in the code that writes the results.
-    """
-
-    def __init__(self) -> None:
-        self.received: str | None = None  # the first signal's name
-        self.raised = False
-        self.depth = 0  # nested stops_raise regions entered
-
-    def handle(self, signum: int, frame: object) -> None:
-        self.received = self.received or signal.Signals(signum).name
-        if self.depth > 0:
-            self.raise_if_due()
-
-    def raise_if_due(self) -> None:
-        if self.received is not None and not self.raised:
-            self.raised = True
-            raise Stop(self.received)
-
-
-STOPS = _Stops()
-
-
-def install_stop_handlers() -> None:
-    """SIGINT and SIGTERM by the rule of :class:`_Stops` from now on, in the main
-    thread (elsewhere nothing: the caller's handlers stay). A second call keeps what
-    was received, and so does a fork (``wavebed run``'s nodes, forked outside any
-    region: a stop the launcher got before it forked one stops that node too)."""
-    if threading.current_thread() is not threading.main_thread():
-        return
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, STOPS.handle)
-
-
-def check_stop() -> None:
-    """A safe point of a loop (between ticks, wakes): raise :class:`Stop` if a stop
-    came and none was raised yet. ~50 ns when none came."""
-    if STOPS.received is not None:
-        STOPS.raise_if_due()
-
-
-def stopped() -> str | None:
-    """The first SIGINT/SIGTERM received so far (its name), or None."""
-    return STOPS.received
-
-
-class stops_raise:  # a context manager, named as contextlib's are
-    """A region where the first stop raises :class:`Stop` (one received before: at its
-    start). The region's exit ends raising before any handler of the caller runs."""
-
-    def __enter__(self) -> None:
-        STOPS.depth += 1
-        try:
-            STOPS.raise_if_due()
-        except BaseException:
-            STOPS.depth -= 1  # no __exit__ follows a failed __enter__
-            raise
-
-    def __exit__(self, *exc: object) -> None:
-        STOPS.depth -= 1
 
 
 PHASE_LOG_ENV = "WAVEBED_PHASE_LOG"  # a file; each node appends "<wall s> <cpu s> <role> <phase>"

@@ -31,17 +31,11 @@ import time
 import numpy as np
 
 from wavebed.core.run import EndedBy
+from wavebed.core.stops import check_stop, stops_raise
 from wavebed.split import side_report
 from wavebed.split.clock import TickClock
 from wavebed.split.realtime import end_realtime, loop_scheduling
-from wavebed.split.session import (
-    LIVENESS_CHECK_S,
-    SILENCE_S,
-    check_stop,
-    peer_lost,
-    say,
-    stops_raise,
-)
+from wavebed.split.session import LIVENESS_CHECK_S, SILENCE_S, peer_lost, say
 from wavebed.split.side_join import Start
 
 MAX_BATCH = 1000  # ticks per batch in virtual time

@@ -27,12 +27,13 @@ from wavebed.core.ports import SideBlock
 from wavebed.core.run import EndedBy
 from wavebed.core.scenario import Scenario
 from wavebed.core.signals import SignalLog
+from wavebed.core.stops import Stop
 from wavebed.split import clock_offset, side_loops, side_report, wire, wire_block
 from wavebed.split.checkpoints import Checkpoints
 from wavebed.split.clock import no_gc_pauses
 from wavebed.split.halves import chunks_folder
 from wavebed.split.seal import MacKey
-from wavebed.split.session import IN_CHANNEL, OUT_CHANNEL, NodeOptions, Postman, Stop, inbox, outbox
+from wavebed.split.session import IN_CHANNEL, OUT_CHANNEL, NodeOptions, Postman, inbox, outbox
 from wavebed.split.session import say as say_line
 from wavebed.split.side_inbox import SideInbox
 from wavebed.split.side_join import Start
@@ -180,7 +181,7 @@ class SideNode:
             self.ended_by = EndedBy.ERROR
             self.error = error_line(err, self.log.rows)
             say_error(self.role, self.error)
-        finally:  # no stop raises here (session.stops_raise): the results get written
+        finally:  # no stop raises here (core.stops.stops_raise): the results get written
             self.wall_time_s = time.perf_counter() - began
             self.ended_at = time.time()
             # virtual time: its END says its last tick, on which the peer may compute
