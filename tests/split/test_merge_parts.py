@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import socket
 import subprocess
 import sys
 import threading
@@ -99,6 +100,24 @@ def test_the_parts_of_one_real_session_name_it_and_merge_to_the_run_summary(part
     assert json.loads((folder / "summary.json").read_text()) == json.loads(
         (parts / "summary.json").read_text()
     )
+
+
+@pytest.mark.slow
+def test_a_merge_whose_merger_was_killed_is_finished_by_wavebed_merge(parts, tmp_path):
+    # found by the interruption campaign: the node that merged was SIGKILLed after it
+    # wrote signals.npz, before summary.json; `wavebed merge DIR` refused the folder
+    folder = copy_parts(parts, tmp_path / "killed", (*PARTS, "signals.npz"))
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    gone.wait()  # a pid that no longer runs
+    (folder / LOCK).write_text(
+        json.dumps({"session": session_of(parts), "pid": gone.pid, "host": socket.gethostname()})
+    )
+    assert main(["merge", str(folder), "--quiet"]) == 0
+    with np.load(folder / "signals.npz") as got, np.load(parts / "signals.npz") as want:
+        assert all(got[key].tobytes() == want[key].tobytes() for key in want.files)
+    assert json.loads((folder / "summary.json").read_text())["session"] == session_of(parts)
+    # a merge that finished keeps its lock: merging it again still needs --force
+    assert main(["merge", str(folder), "--quiet"]) == 2
 
 
 @pytest.mark.slow

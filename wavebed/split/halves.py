@@ -124,8 +124,13 @@ def chunks_folder(out: Path, role: str) -> Path:
 
 
 def session_of(folder: Path, name: str) -> str | None:
-    """The session a result file in ``folder`` belongs to (None: unknown)."""
-    session = read_json(folder / SESSION_NAMED_BY[name]).get("session")
+    """The session a result file in ``folder`` belongs to (None: unknown). A merge's
+    file without its summary.json is of the session the merge's :data:`LOCK` names
+    (a merger killed before it wrote the summary)."""
+    named_by = SESSION_NAMED_BY[name]
+    session = read_json(folder / named_by).get("session")
+    if session is None and named_by == "summary.json" and not (folder / named_by).exists():
+        session = read_json(folder / LOCK).get("session")
     return session if isinstance(session, str) and session else None
 
 
@@ -219,14 +224,37 @@ def _gone_is_fine(function, path, exc_info) -> None:
 
 
 def take_lock(folder: Path, session: str) -> bool:
-    """Become the one merger of ``session`` in ``folder``; False if another process is."""
+    """Become the one merger of ``session`` in ``folder``; False if another process is.
+    A lock whose merger is gone (its pid, on this host, no longer runs) and that wrote
+    no summary is taken over: that merge never finished."""
     try:
         fd = os.open(folder / LOCK, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
     except FileExistsError:
-        return False
+        if not _unfinished_by_a_gone_merger(folder):
+            return False
+        (folder / LOCK).unlink(missing_ok=True)
+        return take_lock(folder, session)
     with os.fdopen(fd, "w") as f:
         json.dump({"session": session, "pid": os.getpid(), "host": socket.gethostname()}, f)
     return True
+
+
+def _unfinished_by_a_gone_merger(folder: Path) -> bool:
+    """The lock in ``folder`` is of a merger of this host that is gone, and no summary
+    was written (a finished merge keeps its lock: "merged there already")."""
+    lock = read_json(folder / LOCK)
+    pid = lock.get("pid")
+    if (folder / "summary.json").exists() or lock.get("host") != socket.gethostname():
+        return False
+    if not isinstance(pid, int) or pid <= 0 or pid == os.getpid():
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:  # runs, as another user
+        return False
+    return False
 
 
 def parts_by_session(folders: list[Path]) -> dict[str, dict[str, Part]]:
