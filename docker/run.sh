@@ -126,15 +126,18 @@ stop_nodes() {
 # from here on Ctrl-C stops the nodes gracefully (before, a Ctrl-C during the start,
 # while the ids were looked up, killed this script and `down` killed the merging proxy)
 trap stop_nodes INT TERM
+# the compose tool itself never sees the terminal's Ctrl-C (this script's trap stops the
+# nodes): docker-compose is a Python program, and a SIGINT while it imports is a traceback
+compose() { (trap '' INT; exec "${COMPOSE[@]}" "$@"); }
 log "$SCENARIO (${MODE:-realtime}) in $COMPOSE_PROJECT_NAME, results in $OUT"
-"${COMPOSE[@]}" up --detach --no-build --remove-orphans "$@" >&2 || stop_asked=1
-"${COMPOSE[@]}" logs --follow --no-color robot controller netem &
+compose up --detach --no-build --remove-orphans "$@" >&2 || stop_asked=1
+compose logs --follow --no-color robot controller netem &
 logs=$!
-port="$("${COMPOSE[@]}" port rerun 9876 2>/dev/null || true)"
+port="$(compose port rerun 9876 2>/dev/null || true)"
 [[ -n "$port" ]] && log "watch it live: rerun --connect rerun+http://$port/proxy"
 
 found=()
-for service in "${NODES[@]}"; do found+=("$("${COMPOSE[@]}" ps -q "$service" || true)"); done
+for service in "${NODES[@]}"; do found+=("$(compose ps -q "$service" || true)"); done
 for id in "${found[@]}"; do [[ -n "$id" ]] && ids+=("$id"); done
 ((stop_asked)) && stop_nodes
 # wait in the background: a trapped Ctrl-C interrupts `wait`, not `docker wait`
@@ -145,7 +148,7 @@ trap - INT TERM
 # the nodes closed their Rerun streams before exiting: let the collector write, then stop it
 # (it compacts the file as it stops: ~1 s for 12 s of run, more for long ones)
 sleep 1
-"${COMPOSE[@]}" stop --timeout 120 rerun >/dev/null 2>&1 || true
+compose stop --timeout 120 rerun >/dev/null 2>&1 || true
 kill "$logs" 2>/dev/null || true
 wait "$logs" 2>/dev/null || true
 

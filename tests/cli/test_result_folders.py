@@ -9,6 +9,7 @@ replaced whole with ``--force``. Nothing is deleted without ``--force``.
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -93,7 +94,8 @@ def test_the_readme_commands_in_order_each_twice_all_work_and_delete_nothing(tmp
             for folder, before in seen.items():
                 assert file_contents(folder) == before, folder  # nothing touched
             seen[new] = file_contents(new)
-    kinds = [p.name.rsplit("-", 1)[-1] for p in sorted(seen)]
+    # <UTC time>-<kind>, and -2, -3 ... after it for a second run started in the same second
+    kinds = [re.sub(r"-\d+$", "", p.name).rsplit("-", 1)[-1] for p in sorted(seen)]
     assert kinds[:2] == ["sim", "sim"] and kinds[-2:] == ["run", "run"]
     live = sorted(seen)[2:4]  # named by their session, which all three agree on
     for folder in live:

@@ -211,12 +211,16 @@ def test_without_the_capabilities_a_node_runs_on_at_normal_priority_as_the_calle
 def test_the_rerun_collector_runs_at_sched_idle_as_the_caller(project):
     uid, gid = _caller()
     project.variables |= {"WAVEBED_UID": str(uid), "WAVEBED_GID": str(gid)}
+    # its file in the run's folder, the one the caller owns (results/<scenario>/ is root's)
+    project.variables["RERUN_FILE"] = f"{project.run_folder}/run.rrd"
     os.chown(project.out, uid, gid)
     project.compose("up", "--detach", "--no-build", "rerun")
     container = project.compose("ps", "-q", "rerun").stdout.strip()
     server, top = _rerun_server(container)
-    # the server is the script's own child ($!), so its SIGTERM reaches the server
-    assert sum("/usr/local/bin/rerun-collector" in line for line in top) == 1, top
+    # the server is the script's own child ($!), so its SIGTERM reaches the server (the
+    # script's other copy is its watch of the nodes, a subshell)
+    parent = int(Path(f"/proc/{server}/status").read_text().split("PPid:")[1].split()[0])
+    assert "/usr/local/bin/rerun-collector" in Path(f"/proc/{parent}/cmdline").read_text(), top
     stat = Path(f"/proc/{server}/stat").read_text().rsplit(")", 1)[1].split()
     assert int(stat[38]) == SCHED_IDLE  # field 41 of proc(5), "policy"
     status = Path(f"/proc/{server}/status").read_text()
