@@ -145,10 +145,14 @@ for id in "${found[@]}"; do [[ -n "$id" ]] && ids+=("$id"); done
 waiter=$!
 while kill -0 "$waiter" 2>/dev/null; do wait "$waiter" || true; done
 trap - INT TERM
-# the nodes closed their Rerun streams before exiting: let the collector write, then stop it
-# (it compacts the file as it stops: ~1 s for 12 s of run, more for long ones)
-sleep 1
-compose stop --timeout 120 rerun >/dev/null 2>&1 || true
+# the nodes closed their Rerun streams before exiting: the collector stops by itself once
+# they are gone (rerun-collector.sh) and compacts the file (~1 s for 12 s of run, more for
+# long ones); a stop of ours on top of its own raced with that: wait for it, stop it only
+# if it does not end
+rerun_id="$(compose ps -q rerun 2>/dev/null || true)"
+if [[ -n "$rerun_id" ]] && ! timeout 150 docker wait "$rerun_id" >/dev/null 2>&1; then
+    compose stop --timeout 120 rerun >/dev/null 2>&1 || true
+fi
 kill "$logs" 2>/dev/null || true
 wait "$logs" 2>/dev/null || true
 
