@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 import wavebed
-from tests.split.helpers import file_contents
+from tests.split.helpers import file_contents, run_cli
 from wavebed.split.halves import OutInUse
 from wavebed.split.keyfile import resolve_key_file
 from wavebed.split.run_folders import LATEST, new_session_id, reserve, session_folder
@@ -28,13 +28,7 @@ SHORT = ("--set", "t_end=1", "--no-figure")  # 1000 ticks of paper_fig9, virtual
 
 def wavebed_cli(cwd: Path, *args: str, timeout: float = 120) -> subprocess.CompletedProcess:
     """``wavebed ARGS`` run in ``cwd`` (where its default ``results/`` goes)."""
-    return subprocess.run(
-        [sys.executable, "-m", "wavebed.cli", *args],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-    )
+    return run_cli(*args, timeout=timeout, cwd=cwd)
 
 
 def start(cwd: Path, *args: str) -> subprocess.Popen:
