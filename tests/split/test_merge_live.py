@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.split.campaign_procs import children as children_of
 from tests.split.helpers import ROOT, file_contents, load_signals, run_cli, sim
 from tests.split.two_terminals import finish_session, start_node, start_session
 from wavebed.split.halves import RESULT_FILES, foreign_files, read_json
@@ -163,14 +164,6 @@ def _logs(out: Path) -> dict[str, str]:
     return {p.name: p.read_text(errors="replace")[-1500:] for p in sorted(out.glob("*.log"))}
 
 
-def _children_of(pid: int) -> list[int]:
-    try:
-        with open(f"/proc/{pid}/task/{pid}/children") as f:
-            return [int(p) for p in f.read().split()]
-    except OSError:
-        return []
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])
 def test_an_interrupted_run_says_interrupted_before_any_status(tmp_path, stop):
@@ -182,7 +175,7 @@ def test_an_interrupted_run_says_interrupted_before_any_status(tmp_path, stop):
     while not (out / "netem.log").exists() or "joined" not in (out / "netem.log").read_text():
         assert time.monotonic() < deadline, "the three processes did not start and join"
         time.sleep(0.1)
-    children = _children_of(proc.pid)
+    children = children_of(proc.pid)
     time.sleep(1.5)  # under way (START epoch + 1 s)
     proc.send_signal(stop)  # Ctrl-C, or `kill` / `docker stop`
     stdout, stderr = proc.communicate(timeout=30)

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.split.campaign_procs import children as children_of
 from tests.split.helpers import ROOT, load_signals, run_cli, sim
 from tests.split.nodes import Session
 
@@ -53,10 +54,10 @@ class Launched:
     def wait_joined(self, timeout: float = 60) -> None:
         """Until the proxy said both sides joined, and the three children are known."""
         deadline = time.monotonic() + timeout
-        while "joined" not in self.log("netem") or len(_children_of(self.proc.pid)) < 3:
+        while "joined" not in self.log("netem") or len(children_of(self.proc.pid)) < 3:
             assert time.monotonic() < deadline, self.finish(1)
             time.sleep(0.05)
-        self.children = _children_of(self.proc.pid)
+        self.children = children_of(self.proc.pid)
 
     def child(self, role: str) -> int:
         """The pid of the node of ``role`` (its process name is ``wavebed-<role>``)."""
@@ -76,14 +77,6 @@ class Launched:
         for role in ROLES:
             text = self.log(role)
             assert not any(word in text for word in ESCAPED), (role, text[-2000:])
-
-
-def _children_of(pid: int) -> list[int]:
-    try:
-        with open(f"/proc/{pid}/task/{pid}/children") as f:
-            return [int(p) for p in f.read().split()]
-    except OSError:
-        return []
 
 
 def _comm(pid: int) -> str:
