@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from tests.split.campaign_checks import Evidence, judge
+from tests.split.campaign_facts import read_phases
 from tests.split.campaign_procs import (
     FORKED_NAMES,
     Output,
@@ -181,7 +182,10 @@ def run_case(
 
     out = work / f"case{case.index:04d}"
     port = free_port("udp" if case.transport == "udp" else "tcp")
-    procs = {name: start(cmd, ROOT) for name, cmd in commands(case, out, key_file, port).items()}
+    phases = work / f"case{case.index:04d}.phases"  # each process's own times (mark_phase)
+    env = {**os.environ, "WAVEBED_PHASE_LOG": str(phases)}
+    cmds = commands(case, out, key_file, port)
+    procs = {name: start(cmd, ROOT, env) for name, cmd in cmds.items()}
     began, began_wall = time.monotonic(), time.time()
     outputs = {name: Output(p) for name, p in procs.items()}
     tree = Tree(list(procs.values())).start()
@@ -210,6 +214,7 @@ def run_case(
         killed=[f"{tree.name(p)}({p.pid})" for p in killed],
         reference=reference,
         gone_wall=_gone_wall(tree, procs, began, began_wall),
+        phases=read_phases(phases),
     )
     verdict = judge(evidence)
     record = {"case": asdict(case), "kind": case.kind, "describe": case.describe(), **verdict}

@@ -56,6 +56,7 @@ class Evidence:
     killed: list[str]
     reference: Any = None  # q of the uninterrupted virtual run
     gone_wall: dict[str, float] = field(default_factory=dict)  # node: last seen alive
+    phases: list[tuple[float, str, str]] = field(default_factory=list)  # (wall s, role, phase)
 
 
 def judge(ev: Evidence) -> dict[str, Any]:

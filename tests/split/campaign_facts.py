@@ -24,6 +24,17 @@ CHILD_CODE = re.compile(r"\b(netem|robot|controller) exit (-?\d+|None)\b")
 TMP_FILE = re.compile(r"^\..+\.(\d+)\.[0-9a-f]+\.tmp$")  # wavebed.core.files.atomic_write
 
 
+def read_phases(path: Path) -> list[tuple[float, str, str]]:
+    """The phases the case's processes marked ($WAVEBED_PHASE_LOG): (wall s, role, phase)."""
+    marks = []
+    with contextlib.suppress(OSError):
+        for line in path.read_text().splitlines():
+            parts = line.split()
+            with contextlib.suppress(ValueError, IndexError):
+                marks.append((float(parts[0]), parts[2], parts[3]))
+    return marks
+
+
 def read_json(path: Path) -> dict[str, Any] | None:
     """The JSON object at ``path``; None if missing, {} with ``_unreadable`` if malformed."""
     if not path.exists():

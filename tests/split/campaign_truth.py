@@ -3,7 +3,10 @@
 A virtual-time result (and a real-time one that says it equals virtual time)
 must have the bits of the uninterrupted ``wavebed sim`` to its last tick; a
 real-time process held stopped inside the loops must show in the reports; a
-SIGINT or SIGTERM must end its process within :data:`SLOW_STOP_S`.
+SIGINT or SIGTERM must end its process within :data:`SLOW_STOP_S`, beside the
+saving and merging it did after the signal (their times the processes marked in
+$WAVEBED_PHASE_LOG: that work is held whole by design, and its length is the
+machine's load, not a failure to honour the signal).
 """
 
 from __future__ import annotations
@@ -18,6 +21,9 @@ from tests.split.campaign_facts import TMP_FILE, Folder, lines
 CHECKPOINT = 5000  # ticks a side's checkpoint holds (wavebed.split.side_report, dt = 1 ms)
 DT = 0.001
 SLOW_STOP_S = 10.0  # a stop honoured later than this is a problem even on a busy machine
+# (first, last) phase of the work a signal waits for (wavebed.split.session.mark_phase)
+HELD_WORK = {"sim": ("saving", "saved"), "run": ("children_done", "merged")}
+NODE_SAVE = ("ran", "saved")  # a node's checkpoint and final save, after its loop
 
 
 def total_ticks(ev: Any) -> int:
@@ -108,6 +114,7 @@ def facts(ev: Any, folder: Folder) -> dict[str, Any]:
         "wall_s": round(ev.wall_s, 2),
         "exit_after_signal_s": _exit_after_signal(ev),
         "stop_s": stop_s(ev),
+        "saving_or_merging_s": _held_s(ev),
         "summary": None
         if folder.summary is None
         else {k: folder.summary.get(k) for k in ("ended_by", "steps", "merge", "realtime")},
@@ -139,11 +146,46 @@ def stray_files(ev: Any, folder: Folder) -> list[str]:
 
 
 def slow_stop(ev: Any) -> list[str]:
-    """A SIGINT or SIGTERM its target took longer than :data:`SLOW_STOP_S` to honour."""
+    """A SIGINT or SIGTERM its target took longer than :data:`SLOW_STOP_S` to honour,
+    the saving and merging its processes measured after the signal not counted."""
     took = stop_s(ev)
-    if ev.case.signal in ("SIGINT", "SIGTERM") and took is not None and took > SLOW_STOP_S:
-        return [f"slow stop: {ev.case.target} ended {took:.1f} s after its {ev.case.signal}"]
+    if ev.case.signal not in ("SIGINT", "SIGTERM") or took is None:
+        return []
+    held = held_work_s(ev.phases, ev.sent["wall"], ev.sent["wall"] + took)
+    if took - held > SLOW_STOP_S:
+        return [
+            f"slow stop: {ev.case.target} ended {took:.1f} s after its {ev.case.signal} "
+            f"({held:.1f} s of it saving or merging)"
+        ]
     return []
+
+
+def _held_s(ev: Any) -> float | None:
+    took = stop_s(ev)
+    return (
+        None
+        if took is None
+        else round(held_work_s(ev.phases, ev.sent["wall"], ev.sent["wall"] + took), 2)
+    )
+
+
+def held_work_s(marks: list[tuple[float, str, str]], sent: float, gone: float) -> float:
+    """s of ``sent`` … ``gone`` that a process spent saving or merging (the union of
+    the intervals its phase marks bound)."""
+    began: dict[str, float] = {}
+    spans = []
+    for wall, role, phase in sorted(marks):
+        first, last = HELD_WORK.get(role, NODE_SAVE)
+        if phase == first:
+            began[role] = wall
+        elif phase == last and role in began:
+            spans.append((max(began.pop(role), sent), min(wall, gone)))
+    total, reach = 0.0, sent
+    for a, b in sorted(s for s in spans if s[1] > s[0]):
+        a = max(a, reach)
+        if b > a:
+            total, reach = total + b - a, b
+    return total
 
 
 def stop_s(ev: Any) -> float | None:

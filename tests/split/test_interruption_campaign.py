@@ -11,6 +11,7 @@ from __future__ import annotations
 import pytest
 
 from tests.split import campaign
+from tests.split.campaign_truth import held_work_s
 
 SEED = 117  # its 20 cases: ~80 s; 10 in the last 20 % of a life, 7 in its first 30 %
 CASES = 20  # every kind at least once (12 kinds), then 8 drawn
@@ -23,6 +24,22 @@ def test_a_case_is_drawn_from_its_seed_and_index_alone_and_twelve_in_a_row_hold_
     assert {c.kind for c in first[12:]} == set(campaign.KINDS)
     assert first != [campaign.draw(SEED + 1, i) for i in range(24)]
     assert all(c.config in campaign.LIFE_S for c in first)
+
+
+def test_a_stop_is_timed_without_the_saving_and_merging_the_processes_marked_after_it():
+    marks = [  # (wall s, role, phase) as wavebed.split.session.mark_phase writes them
+        (1.0, "robot", "ran"),
+        (3.0, "robot", "saved"),  # 2.0-3.0 after the signal at 2.0
+        (2.5, "controller", "ran"),
+        (3.5, "controller", "saved"),  # overlaps the robot's: 3.0-3.5 more
+        (4.0, "run", "children_done"),
+        (9.0, "run", "merged"),  # 4.0-8.0 until the process was gone at 8.0
+        (0.5, "sim", "loop"),  # not a held phase
+    ]
+    assert held_work_s(marks, sent=2.0, gone=8.0) == pytest.approx(1.0 + 0.5 + 4.0)
+    assert held_work_s(marks, sent=9.5, gone=10.0) == 0.0
+    sim = [(1.0, "sim", "saving"), (13.0, "sim", "saved")]
+    assert held_work_s(sim, sent=0.5, gone=13.1) == pytest.approx(12.0)
 
 
 @pytest.mark.slow
