@@ -36,14 +36,31 @@ def dataclass_from_data(cls: type[T], data: Any, prefix: str = "") -> T:
     names = list(fields)
     for key in data:
         if key not in names:
-            close = difflib.get_close_matches(key, names, n=1)
-            hint = f" (did you mean '{prefix}{close[0]}'?)" if close else ""
+            close = close_match(key, names)
+            hint = f" (did you mean '{prefix}{close}'?)" if close else ""
             raise ScenarioError(f"{prefix}{key}: unknown key{hint}")
     values = {
         key: _coerce(hints[key], value, prefix + key, "inf" in fields[key].metadata)
         for key, value in data.items()
     }
     return cls(**values)
+
+
+def close_match(key: str, names: list[str]) -> str | None:
+    """The name ``key`` most likely meant: the same but for case and ``_``/``-``
+    (``k2`` → ``K2``, ``T_END`` → ``t_end``), else the closest by difflib, case
+    ignored (``K22`` → ``K2``, ``dampign`` → ``damping``); None if none is near."""
+    by_folded: dict[str, str] = {}
+    for name in names:
+        by_folded.setdefault(_fold(name), name)
+    if _fold(key) in by_folded:
+        return by_folded[_fold(key)]
+    close = difflib.get_close_matches(_fold(key), list(by_folded), n=1)
+    return by_folded[close[0]] if close else None
+
+
+def _fold(name: str) -> str:
+    return name.lower().replace("-", "").replace("_", "")
 
 
 def _coerce(hint: Any, value: Any, key: str, inf_ok: bool = False) -> Any:
