@@ -1,4 +1,4 @@
-"""docs/api.md is true: its code blocks run, in order, as one script, outside the checkout."""
+"""docs/guide/python-api.md is true: its code blocks run, in order, as one script, outside the checkout."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-DOC = ROOT / "docs" / "api.md"
+DOC = ROOT / "docs" / "guide" / "python-api.md"
 
 
 def code_blocks(text: str) -> list[str]:
