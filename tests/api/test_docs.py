@@ -1,4 +1,4 @@
-"""docs/guide/python-api.md is true: its code blocks run, in order, as one script, outside the checkout."""
+"""docs/guide/python-api.md is true: its code blocks run, in order, as one script, elsewhere."""
 
 from __future__ import annotations
 
