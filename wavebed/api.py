@@ -76,6 +76,7 @@ def prepare(
     from netem.delay import scenario_delay
     from robot_side import node as robot_node
     from robot_side.robots import load_resolved
+    from wavebed.core import user_blocks
     from wavebed.core.memory import check_run_disk, check_run_memory, resident_ticks
     from wavebed.core.work import check_work
 
@@ -90,12 +91,7 @@ def prepare(
     robot_node.check_block(resolved, model)
     controller_node.check_block(resolved)
     robot, controller = robot_node.make_block(resolved, model), controller_node.make_block(resolved)
-    for key, mine, theirs, what in (
-        ("robot.block", robot.ports.sent, controller.ports.received, "controller receives"),
-        ("controller.block", controller.ports.sent, robot.ports.received, "robot receives"),
-    ):
-        if mine != theirs:
-            raise ScenarioError(f"{key}: sends {mine} floats a tick, the {what} {theirs}")
+    user_blocks.check_link_widths(resolved, robot.ports, controller.ports)
     for channel in ("T1", "T2"):
         scenario_delay(scenario, channel)
     widths = robot.ports.widths(), controller.ports.widths()

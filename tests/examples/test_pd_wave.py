@@ -60,7 +60,9 @@ def test_a_broken_variant_is_refused_at_load_with_the_rule_named(tmp_path):
     assert done.returncode == 2
     assert done.stderr.strip().splitlines() == [
         "wavebed: error: controller.block: examples.pd_wave:LentBufferController breaks the "
-        "block contract, handed out: tick 0: sent changed after it was handed on"
+        "block contract, handed out: tick 0: sent changed after it was handed on; hand out a "
+        "fresh array every tick (np.array(x) or x.copy()) and never write into received.value "
+        "(the signal log and the playout buffer keep references)"
     ]
     assert not (tmp_path / "out").exists()  # refused before anything was written
 

@@ -40,27 +40,32 @@ from typing import Any
 
 import numpy as np
 
+from wavebed.core.contract_text import ContractError, StepRaised, fix_of, stale_tick_text
 from wavebed.core.ports import Output, Ports, Sample, SideBlock
 from wavebed.core.scenario import LOSS_POLICIES
+
+__all__ = ["ContractError", "StepRaised", "check_block"]
 
 SCALE = 0.05  # size of the checker's random inputs (rad/s, N·m, wave units)
 WARM_TICKS = 5  # fresh ticks before a stale one (the loss path acts once armed)
 
 
-class ContractError(AssertionError):
-    """A block broke a rule of its ports; the message names the rule and the tick."""
-
-
 def check_block(make: Callable[[], SideBlock], ticks: int = 64, seed: int = 0) -> None:
     """Run every rule on fresh instances of ``make()``; ContractError on the first broken."""
-    ports = make().ports
+    ports = check_declared(make())
     check_ports(ports)
     inputs = list(random_samples(ports, ticks, seed))
     block = make()
     first = run(block, inputs)
     check_widths(ports, first)
     check_finite_sent(first)
-    _require(isinstance(block.diverged(math.inf), bool), "widths", "diverged() is not a bool")
+    diverged = _call(block.diverged, len(inputs), inputs[-1], math.inf)
+    _require(
+        isinstance(diverged, bool),
+        "widths",
+        f"diverged(limit) returned {_shape(diverged)}, not a bool",
+        "return True once the state left the bound (|q| > limit; a controller: False)",
+    )
     check_handed_out(make(), inputs)
     check_same_bits(first, run(make(), inputs))
     check_stale_takes_loss_path(make, ports, seed)
@@ -68,31 +73,97 @@ def check_block(make: Callable[[], SideBlock], ticks: int = 64, seed: int = 0) -
         check_finite_torque(make, ports, seed)
 
 
+def check_declared(block: Any) -> Ports:
+    """Rule 1, before the declaration: the block has ``ports``, ``step`` and ``diverged``."""
+    ports = getattr(block, "ports", None)
+    _require(
+        isinstance(ports, Ports),
+        "ports",
+        f"{type(block).__name__} has no ports"
+        + ("" if ports is None else f" ({type(block).__name__}.ports is {_shape(ports)})"),
+        "set self.ports = wavebed.core.ports.Ports(received=..., sent=..., signals=((name, "
+        "width), ...), wave=..., loss_policy=...) in __init__ (docs/guide/writing-a-block.md)",
+    )
+    for method in ("step", "diverged"):
+        _require(
+            callable(getattr(block, method, None)),
+            "ports",
+            f"the block has no {method}() method",
+            "a block has step(tick, received) -> Output and diverged(limit) -> bool",
+        )
+    assert isinstance(ports, Ports)
+    return ports
+
+
 def check_ports(ports: Ports) -> None:
     """Rule 1: the declaration itself."""
     names = ports.names
-    _require(len(set(names)) == len(names), "ports", f"signal names repeat: {names}")
-    _require(0 <= ports.wave <= ports.received, "ports", f"wave {ports.wave} not in received")
-    _require(ports.loss_policy in LOSS_POLICIES, "ports", f"loss policy {ports.loss_policy!r}")
+    _require(
+        len(set(names)) == len(names), "ports", f"signal names repeat: {names}", "name each once"
+    )
+    _require(
+        0 <= ports.wave <= ports.received,
+        "ports",
+        f"wave = {ports.wave} is not within received = {ports.received}",
+        "ports.wave counts the leading floats of the received vector that are a wave",
+    )
+    _require(
+        ports.loss_policy in LOSS_POLICIES,
+        "ports",
+        f"loss policy {ports.loss_policy!r} is not one of {LOSS_POLICIES}",
+        "see wavebed/core/loss.py",
+    )
     _require(
         ports.loss_policy == "hold" or ports.wave > 0,
         "ports",
-        f"loss policy {ports.loss_policy!r} without a wave part",
+        f"loss policy {ports.loss_policy!r} without a wave part (wave = 0)",
+        'a block without a wave holds: declare loss_policy = "hold", or wave = its width',
     )
     if ports.torque is not None:
-        _require(ports.widths().get(ports.torque, 0) > 0, "ports", f"torque {ports.torque!r}")
+        _require(
+            ports.widths().get(ports.torque, 0) > 0,
+            "ports",
+            f"torque {ports.torque!r} is not a per-joint signal of {names}",
+            "name the signal that reaches the plant (N·m), or None",
+        )
 
 
 def check_widths(ports: Ports, outputs: list[Output]) -> None:
     """Rule 2: what comes out has the declared shapes."""
     for k, out in enumerate(outputs):
-        _require(isinstance(out, Output), "widths", f"tick {k}: step returned {type(out)}")
-        _require(_is_vector(out.sent, ports.sent), "widths", f"tick {k}: sent {_shape(out.sent)}")
+        _require(
+            isinstance(out, Output),
+            "widths",
+            f"tick {k}: step returned a {type(out).__name__}, not an Output",
+            f"return wavebed.core.ports.Output(sent, signals): sent a float64 vector of "
+            f"ports.sent = {ports.sent} floats, signals a NamedTuple of {ports.names}",
+        )
+        _require(
+            _is_vector(out.sent, ports.sent),
+            "widths",
+            f"tick {k}: sent is {_shape(out.sent)}, declared ports.sent = {ports.sent} floats",
+            f"send a float64 numpy vector of {ports.sent} (np.asarray(sent, dtype=float)), "
+            "or declare the width it has (the other side must receive as many)",
+        )
         fields = getattr(type(out.signals), "_fields", None)
-        _require(fields == ports.names, "widths", f"tick {k}: signals {fields} != {ports.names}")
+        _require(
+            fields == ports.names,
+            "widths",
+            f"tick {k}: signals is a {type(out.signals).__name__}"
+            + (", not a NamedTuple" if fields is None else f" with fields {fields}")
+            + f"; ports.signals names {ports.names}",
+            "return a NamedTuple whose fields are ports.signals' names, in that order",
+        )
         for (name, width), value in zip(ports.signals, out.signals, strict=True):
             ok = np.ndim(value) == 0 and _is_real(value) if width == 0 else _is_vector(value, width)
-            _require(ok, "widths", f"tick {k}: {name} is {_shape(value)}, declared {width}")
+            _require(
+                ok,
+                "widths",
+                f"tick {k}: signal {name} is {_shape(value)}, ports.signals says width {width}",
+                f"return a float64 vector of {width} (np.asarray(x, dtype=float))"
+                if width
+                else "return a float (declared a scalar, width 0)",
+            )
 
 
 def check_finite_sent(outputs: list[Output]) -> None:
@@ -102,28 +173,30 @@ def check_finite_sent(outputs: list[Output]) -> None:
         if bad.size:
             i = int(bad[0])
             detail = f"tick {k}: sent[{i}] = {out.sent[i]} from finite inputs"
-            _require(False, "finite sent", detail)
+            _require(False, "finite sent", detail, fix_of("finite sent"))
 
 
 def check_handed_out(block: SideBlock, inputs: list[Sample]) -> None:
     """Rule 3: returned arrays and received vectors keep their bits."""
     kept: list[tuple[str, Any, bytes]] = []
     for k, sample in enumerate(inputs):
-        out = block.step(k, sample)
+        out = _call(block.step, k, sample, k, sample)
         kept.append((f"tick {k}: received value", sample.value, sample.value.tobytes()))
         kept.append((f"tick {k}: sent", out.sent, out.sent.tobytes()))
         for name, value in zip(type(out.signals)._fields, out.signals, strict=True):
             if isinstance(value, np.ndarray):
                 kept.append((f"tick {k}: signal {name}", value, value.tobytes()))
     for where, array, bits in kept:
-        _require(array.tobytes() == bits, "handed out", f"{where} changed after it was handed on")
+        detail = f"{where} changed after it was handed on"
+        _require(array.tobytes() == bits, "handed out", detail, fix_of("handed out"))
 
 
 def check_same_bits(first: list[Output], second: list[Output]) -> None:
     """Rule 4: two fresh instances, the same inputs, the same bits."""
     for k, (a, b) in enumerate(zip(first, second, strict=True)):
         for name, x, y in _named_values(a, b):
-            _require(_bits(x) == _bits(y), "same bits", f"tick {k}: {name} differs between twins")
+            detail = f"tick {k}: {name} differs between twins"
+            _require(_bits(x) == _bits(y), "same bits", detail, fix_of("same bits"))
 
 
 def check_stale_takes_loss_path(make: Callable[[], SideBlock], ports: Ports, seed: int) -> None:
@@ -134,20 +207,20 @@ def check_stale_takes_loss_path(make: Callable[[], SideBlock], ports: Ports, see
     stale = held._replace(fresh=False)
     if ports.loss_policy == "hold":
         per_joint = tuple(name for name, width in ports.signals if width)
-        other, compare, what = held, ("sent", *per_joint), "a stale tick did not hold"
+        other, compare = held, ("sent", *per_joint)
     else:  # zero, passive_hold with an empty budget: the held wave is not used
         wave = rng.normal(size=ports.wave) * SCALE
         other = stale._replace(value=np.concatenate((wave, held.value[ports.wave :])))
-        compare, what = (), "the held wave of a stale tick reached the outputs"
+        compare = ()
     outs = []
     for last in (stale, other):
         block = make()
         for k, sample in enumerate(history):
-            block.step(k, sample)
-        outs.append(block.step(WARM_TICKS, last))
+            _call(block.step, k, sample, k, sample)
+        outs.append(_call(block.step, WARM_TICKS, last, WARM_TICKS, last))
     for name, x, y in _named_values(*outs):
-        if not compare or name in compare:
-            _require(np.array_equal(x, y, equal_nan=True), "stale tick", f"{what} ({name})")
+        if (not compare or name in compare) and not np.array_equal(x, y, equal_nan=True):
+            raise ContractError("stale tick", *stale_tick_text(ports, WARM_TICKS, name, x, y))
 
 
 def check_finite_torque(make: Callable[[], SideBlock], ports: Ports, seed: int) -> None:
@@ -160,17 +233,18 @@ def check_finite_torque(make: Callable[[], SideBlock], ports: Ports, seed: int) 
             block = make()
             for k, sample in enumerate(_poisoned(rng, ports, bad, position)):
                 with np.errstate(invalid="ignore", over="ignore"):  # the inputs are bad on purpose
-                    torque = block.step(k, sample).signals[index]
+                    torque = _call(block.step, k, sample, k, sample).signals[index]
                 _require(
                     bool(np.all(np.isfinite(torque))),
                     "finite torque",
                     f"tick {k}: {bad} at received[{position}] gave {ports.torque} = {torque}",
+                    fix_of("finite torque"),
                 )
 
 
 def run(block: SideBlock, inputs: list[Sample]) -> list[Output]:
     """Step ``block`` over ``inputs`` (tick k gets inputs[k]); the outputs."""
-    return [block.step(k, sample) for k, sample in enumerate(inputs)]
+    return [_call(block.step, k, sample, k, sample) for k, sample in enumerate(inputs)]
 
 
 def random_samples(ports: Ports, ticks: int, seed: int) -> Iterator[Sample]:
@@ -202,6 +276,14 @@ def _fresh(rng: np.random.Generator, ports: Ports, k: int, unused: float) -> Sam
     return Sample(rng.normal(size=ports.received) * SCALE, True, unused, max(k - 1, 0))
 
 
+def _call(method: Callable[..., Any], tick: int, sample: Sample, *args: Any) -> Any:
+    """``method(*args)``; StepRaised naming ``tick`` and ``sample`` if it raises."""
+    try:
+        return method(*args)
+    except Exception as err:
+        raise StepRaised(getattr(method, "__name__", "step"), tick, sample, err) from err
+
+
 def _named_values(a: Output, b: Output) -> Iterator[tuple[str, Any, Any]]:
     yield "sent", a.sent, b.sent
     yield from zip(type(a.signals)._fields, a.signals, b.signals, strict=True)
@@ -223,6 +305,6 @@ def _shape(value: Any) -> str:
     return f"{type(value).__name__} of shape {np.shape(value)}"
 
 
-def _require(ok: bool, rule: str, detail: str) -> None:
+def _require(ok: bool, rule: str, detail: str, fix: str = "") -> None:
     if not ok:
-        raise ContractError(f"block contract, {rule}: {detail}")
+        raise ContractError(rule, detail, fix)

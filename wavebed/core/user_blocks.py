@@ -25,8 +25,9 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
-from wavebed.core.contract import ContractError, check_block
-from wavebed.core.ports import SideBlock
+from wavebed.core.contract import ContractError, StepRaised, check_block
+from wavebed.core.ports import Ports, SideBlock
+from wavebed.core.resolved import ResolvedScenario
 from wavebed.core.schema import ScenarioError
 
 
@@ -58,7 +59,11 @@ def check_side(make: Callable[[], SideBlock], spec: str, key: str) -> None:
     try:
         check_block(make)
     except ContractError as err:
-        raise ScenarioError(f"{key}: {spec} breaks the {err}") from None
+        policy = f", and the scenario's {key.split('.')[0]}.loss_policy if the block reads it there"
+        also = policy if err.rule == "stale tick" and err.fix else ""
+        raise ScenarioError(f"{key}: {spec} breaks the {err}{also}") from None
+    except StepRaised as err:
+        raise ScenarioError(_raised(err, spec, key)) from None
     except ScenarioError:
         raise
     except Exception as err:
@@ -66,6 +71,17 @@ def check_side(make: Callable[[], SideBlock], spec: str, key: str) -> None:
         raise ScenarioError(
             f"{key}: {spec} failed under the block contract checker: {where}"
         ) from None
+
+
+def _raised(err: StepRaised, spec: str, key: str) -> str:
+    """One line for a block whose step raised under the checker: the tick, what it was given."""
+    given = f"a Sample of {err.sample.value.size} floats, fresh = {err.sample.fresh}"
+    return (
+        f"{key}: {spec}.{err.method} raised at tick {err.tick} under the block contract "
+        f"checker: {err}; it was given {given} (ports.received): a step takes ports.received "
+        "floats and returns an Output of ports.sent (wavebed.core.contract.check_block("
+        "lambda: Class(...)) in Python shows the traceback)"
+    )
 
 
 def _import(module_name: str, key: str) -> Any:
@@ -91,3 +107,62 @@ def _is_missing(err: ModuleNotFoundError, module_name: str) -> bool:
 def _import_error(key: str, module_name: str, err: Exception) -> ScenarioError:
     hint = " (put its folder on PYTHONPATH)" if isinstance(err, ModuleNotFoundError) else ""
     return ScenarioError(f"{key}: cannot import {module_name!r}: {type(err).__name__}: {err}{hint}")
+
+
+# what the shipped sides send on each link (wavebed/core/messages.py), by architecture
+CONTENTS = {
+    ("uplink", "direct"): "q̇ (n)",
+    ("uplink", "position_feedback"): "the wave v1 (n) then q (n)",
+    ("uplink", ""): "the wave v1 (n)",
+    ("downlink", "direct"): "yc (n)",
+    ("downlink", ""): "the wave z2 (n)",
+}
+
+
+def check_link_widths(resolved: ResolvedScenario, robot: Ports, controller: Ports) -> None:
+    """What each side sends is what the other receives (floats a tick); ScenarioError
+    naming the block the user set, what the other side expects and why."""
+    ports = {"robot": robot, "controller": controller}
+    for link, sender, receiver in (
+        ("uplink", "robot", "controller"),
+        ("downlink", "controller", "robot"),
+    ):
+        sent, received = ports[sender].sent, ports[receiver].received
+        if sent != received:
+            raise ScenarioError(_width_text(resolved, link, (sender, sent), (receiver, received)))
+
+
+def _width_text(
+    resolved: ResolvedScenario, link: str, sender: tuple[str, int], receiver: tuple[str, int]
+) -> str:
+    """The line for a link whose two ends disagree: the user's block named first."""
+    scenario = resolved.scenario
+    (s_side, sent), (r_side, received) = sender, receiver
+    s_spec, r_spec = getattr(scenario, s_side).block, getattr(scenario, r_side).block
+    if s_spec and r_spec:
+        return (
+            f"{s_side}.block, {r_side}.block: {s_spec} sends {sent} floats a tick on the {link} "
+            f"({s_side} → {r_side}), {r_spec} receives {received}: make the {s_side} side's "
+            f"ports.sent and the {r_side} side's ports.received agree"
+        )
+    if s_spec:
+        return (
+            f"{s_side}.block: {s_spec} sends {sent} floats a tick (its ports.sent), the "
+            f"{r_side} side receives {received}: {_shipped(resolved, r_side, link, 'takes')}; "
+            f"declare ports.sent = {received} and send that many"
+        )
+    return (
+        f"{r_side}.block: {r_spec} receives {received} floats a tick (its ports.received), "
+        f"the {s_side} side sends {sent}: {_shipped(resolved, s_side, link, 'sends')}; "
+        f"declare ports.received = {sent} and read them in that order"
+    )
+
+
+def _shipped(resolved: ResolvedScenario, side: str, link: str, verb: str) -> str:
+    """Why the shipped ``side`` has the width it has on ``link``."""
+    arch, n = resolved.scenario.architecture, resolved.n
+    contents = CONTENTS.get((link, arch), CONTENTS[(link, "")]).replace("(n)", f"({n})")
+    return (
+        f"the shipped {side} side under architecture = {arch!r} with {n} joints {verb} "
+        f"{contents} (wavebed/core/messages.py)"
+    )
