@@ -25,7 +25,7 @@ from tests.core.block_adapters import (
     PlayoutBlock,
     RobotWaveEndBlock,
 )
-from wavebed.core.contract import ContractError, check_block
+from wavebed.core.contract import ContractError, StepRaised, check_block
 from wavebed.core.ports import Output, Ports, Sample
 from wavebed.core.scenario import ARCHITECTURES, LOSS_POLICIES
 from wavebed.core.scenario_load import load_scenario, scenario_from_dict
@@ -212,3 +212,41 @@ def test_the_checker_rejects_an_inconsistent_declaration():
 
     with pytest.raises(ContractError, match="block contract, ports"):
         check_block(NoWave)
+
+
+@pytest.mark.parametrize(
+    "block",
+    [WrongWidth, ReusesItsArray, Counter, IgnoresFresh, DeclaresHoldButZeroes, PassesNaN, SendsNaN],
+)
+def test_every_broken_rule_says_what_to_do(block):
+    with pytest.raises(ContractError) as err:
+        check_block(block)
+    assert err.value.fix and str(err.value).endswith(f"; {err.value.fix}")
+
+
+@pytest.mark.parametrize(
+    ("block", "policy", "must"),
+    [
+        (IgnoresFresh, "zero", "must take its incoming wave as zero"),
+        (DeclaresHoldButZeroes, "hold", "must hold its wave input"),
+    ],
+)
+def test_a_broken_stale_tick_names_the_declared_loss_policy_and_what_it_asks(block, policy, must):
+    with pytest.raises(ContractError) as err:
+        check_block(block)
+    assert err.value.rule == "stale tick"
+    assert f"under loss policy {policy!r} (ports.loss_policy)" in err.value.detail
+    assert must in err.value.detail and "declare another loss policy" in err.value.fix
+
+
+def test_a_step_that_raises_is_reported_with_the_tick_and_the_sample():
+    class Raises(Damper):
+        def step(self, tick: int, received: Sample) -> Output:
+            if tick == 3:
+                raise RuntimeError("no sensor")
+            return super().step(tick, received)
+
+    with pytest.raises(StepRaised) as err:
+        check_block(Raises)
+    assert (err.value.method, err.value.tick, err.value.sample.value.size) == ("step", 3, 2)
+    assert str(err.value) == "RuntimeError: no sensor"
