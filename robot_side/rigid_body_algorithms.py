@@ -32,11 +32,19 @@ from robot_side.rigid_body_kernels import (
     inertia_times,
     joint_motion,
     joint_placement,
+    mv,
     motion_act_inv,
     motion_cross_force,
     motion_cross_joint,
     s_transpose,
 )
+
+
+@njit(cache=True)
+def _dot6(x, y):
+    """x·y in the order of Eigen's vectorized reduction (pairs of lanes, then the two lanes)."""
+    even = x[0] * y[0] + (x[2] * y[2] + x[4] * y[4])
+    return even + (x[1] * y[1] + (x[3] * y[3] + x[5] * y[5]))
 
 
 @njit(cache=True)
@@ -115,9 +123,7 @@ def aba(m, w, q, v, tau, out):
         motion_act_inv(w.rot[j], w.pos[j], w.acc[m.parent[j]], w.tmp)
         for k in range(6):
             a[k] += w.tmp[k]
-        s = w.udinv[j, 0] * a[0]
-        for k in range(1, 6):
-            s += w.udinv[j, k] * a[k]
+        s = _dot6(w.udinv[j], a)
         qdd = w.dinv[j] * w.u[j - 1] - s
         out[j - 1] = qdd
         joint_motion(m, j, qdd, w.jv)
@@ -158,10 +164,10 @@ def _forward_kinematics(m, w, q, v):
         r, p, orot, opos = w.rot[j], w.pos[j], w.orot[j], w.opos[j]
         if parent > 0:
             pr, pp = w.orot[parent], w.opos[parent]
-            for a in range(3):
-                for b in range(3):
-                    orot[a, b] = pr[a, 0] * r[0, b] + pr[a, 1] * r[1, b] + pr[a, 2] * r[2, b]
-                opos[a] = pp[a] + (pr[a, 0] * p[0] + pr[a, 1] * p[1] + pr[a, 2] * p[2])
+            for b in range(3):
+                orot[0, b], orot[1, b], orot[2, b] = mv(pr, r[0, b], r[1, b], r[2, b])
+            t0, t1, t2 = mv(pr, p[0], p[1], p[2])
+            opos[0], opos[1], opos[2] = pp[0] + t0, pp[1] + t1, pp[2] + t2
             motion_act_inv(r, p, w.vel[parent], w.tmp)
             for k in range(6):
                 w.vel[j, k] = w.jv[k] + w.tmp[k]
@@ -204,11 +210,9 @@ def potential_energy(m, w, q):
     _forward_kinematics(m, w, q, w.zero_v)
     g, pe = m.gravity, 0.0
     for j in range(1, m.kind.shape[0]):
-        r, p, c = w.orot[j], w.opos[j], m.lever[j]
-        x0 = p[0] + (r[0, 0] * c[0] + r[0, 1] * c[1] + r[0, 2] * c[2])
-        x1 = p[1] + (r[1, 0] * c[0] + r[1, 1] * c[1] + r[1, 2] * c[2])
-        x2 = p[2] + (r[2, 0] * c[0] + r[2, 1] * c[1] + r[2, 2] * c[2])
-        pe -= m.mass[j] * (x0 * g[0] + x1 * g[1] + x2 * g[2])
+        p, c = w.opos[j], m.lever[j]
+        t0, t1, t2 = mv(w.orot[j], c[0], c[1], c[2])
+        pe -= m.mass[j] * ((p[0] + t0) * g[0] + (p[1] + t1) * g[1] + (p[2] + t2) * g[2])
     return pe
 
 

@@ -21,12 +21,13 @@ def _cross(a0, a1, a2, b0, b1, b2):
 
 
 @njit(cache=True)
-def _mv(r, x0, x1, x2):
-    """R·x (3x3 times 3)."""
+def mv(r, x0, x1, x2):
+    """R·x (3x3 times 3); the last row summed as a0 + (a1 + a2), the order of
+    Eigen's fixed-size product (two rows in a packet, the third coefficient-wise)."""
     return (
         r[0, 0] * x0 + r[0, 1] * x1 + r[0, 2] * x2,
         r[1, 0] * x0 + r[1, 1] * x1 + r[1, 2] * x2,
-        r[2, 0] * x0 + r[2, 1] * x1 + r[2, 2] * x2,
+        r[2, 0] * x0 + (r[2, 1] * x1 + r[2, 2] * x2),
     )
 
 
@@ -60,7 +61,7 @@ def joint_placement(m, j, qj, rot, pos):
             rj[1, 2], rj[2, 1] = t - sa0, t + sa0
             rj[0, 0], rj[1, 1], rj[2, 2] = ca0 * ax[0] + c, ca1 * ax[1] + c, ca2 * ax[2] + c
             for col in range(3):
-                r[0, col], r[1, col], r[2, col] = _mv(rp, rj[0, col], rj[1, col], rj[2, col])
+                r[0, col], r[1, col], r[2, col] = mv(rp, rj[0, col], rj[1, col], rj[2, col])
             return
         k, a, b = kind, (kind + 1) % 3, (kind + 2) % 3
         for i in range(3):  # column a turns towards b; the axis column k stays
@@ -70,7 +71,7 @@ def joint_placement(m, j, qj, rot, pos):
         return
     r[:, :] = rp
     if kind == 7:
-        t0, t1, t2 = _mv(rp, ax[0] * qj, ax[1] * qj, ax[2] * qj)
+        t0, t1, t2 = mv(rp, ax[0] * qj, ax[1] * qj, ax[2] * qj)
     else:
         k = kind - 4
         t0, t1, t2 = rp[0, k] * qj, rp[1, k] * qj, rp[2, k] * qj
@@ -88,8 +89,8 @@ def motion_act_inv(r, p, x, out):
 @njit(cache=True)
 def force_act_add(r, p, f, out):
     """out += liMi · f for a force f (Pinocchio's se3Action, then +=)."""
-    l0, l1, l2 = _mv(r, f[0], f[1], f[2])
-    a0, a1, a2 = _mv(r, f[3], f[4], f[5])
+    l0, l1, l2 = mv(r, f[0], f[1], f[2])
+    a0, a1, a2 = mv(r, f[3], f[4], f[5])
     c0, c1, c2 = _cross(p[0], p[1], p[2], l0, l1, l2)
     out[0] += l0
     out[1] += l1
@@ -193,13 +194,13 @@ def motion_cross_force(x, f, out):
 
 @njit(cache=True)
 def _mm(a, b, out, bt):
-    """out = a·b (3x3 blocks), or a·bᵀ when ``bt``."""
-    for i in range(3):
-        for k in range(3):
-            if bt:
-                out[i, k] = a[i, 0] * b[k, 0] + a[i, 1] * b[k, 1] + a[i, 2] * b[k, 2]
-            else:
-                out[i, k] = a[i, 0] * b[0, k] + a[i, 1] * b[1, k] + a[i, 2] * b[2, k]
+    """out = a·b (3x3 blocks), or a·bᵀ when ``bt``; rows summed as in :func:`mv`."""
+    for k in range(3):
+        if bt:
+            x0, x1, x2 = b[k, 0], b[k, 1], b[k, 2]
+        else:
+            x0, x1, x2 = b[0, k], b[1, k], b[2, k]
+        out[0, k], out[1, k], out[2, k] = mv(a, x0, x1, x2)
 
 
 @njit(cache=True)
