@@ -5,6 +5,7 @@
     result = wavebed.run(scenario)                   # in process; mode="split": 3 processes
     result.summary["status"], result.signals["q"]    # dict, numpy arrays by name
     result.check()["guarantees"]; result.figure(); result.to_parquet("fig9.parquet")
+    result.to_csv("fig9.csv"); result.to_mat("fig9.mat")  # the files of wavebed export
 
 The command line is a layer over these functions: ``wavebed sim`` is
 :func:`run` in process with ``out``, ``wavebed check`` prints :func:`check`'s
@@ -22,7 +23,6 @@ import subprocess
 import sys
 import tempfile
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +33,9 @@ from wavebed.core.resolved import ResolvedScenario
 from wavebed.core.run import EndedBy, RawRun
 from wavebed.core.scenario import Scenario
 from wavebed.core.schema import ScenarioError
+from wavebed.result import Result, read_signals, theorem_check
+
+__all__ = ["BlockError", "Result", "check", "load", "prepare", "run", "scenario_path"]
 
 MODES = ("inprocess", "split")
 
@@ -105,72 +108,9 @@ def check(scenario: Scenario) -> dict[str, Any]:
     """The theorem check (``wavebed check``) as data: delay bounds, guarantees with their
     conditions, notes (what the theorems do not cover) and ``text``, what the command prints."""
     from robot_side.robots import load_resolved
-    from wavebed.analysis.check import render, report
 
     _, resolved = load_resolved(scenario)
-    return {"notes": [], **report(resolved), "text": render(resolved)}
-
-
-@dataclass
-class Result:
-    """A finished run: ``summary`` (summary.json as a dict), ``signals`` (name → array,
-    one row per tick: signals.npz), the scenario it ran, its folder ``out`` (None when
-    nothing was written) and ``exit_code`` (0 a complete run, README "Exit codes")."""
-
-    scenario: Scenario
-    resolved: ResolvedScenario
-    summary: dict[str, Any]
-    loaded: dict[str, np.ndarray] | None = field(default=None, repr=False)
-    out: Path | None = None
-    exit_code: int = 0
-
-    @property
-    def signals(self) -> dict[str, np.ndarray]:
-        """Signal name → array (read from ``out``/signals.npz on first use when written)."""
-        if self.loaded is None:
-            if self.out is None:
-                raise ValueError("this result has neither signals nor a folder")
-            self.loaded = _read_signals(self.out)
-        return self.loaded
-
-    @property
-    def status(self) -> str:
-        """``converged``, ``bounded`` or ``diverged``."""
-        return str(self.summary["status"])
-
-    def check(self) -> dict[str, Any]:
-        """The theorem check of the scenario that ran (:func:`check`)."""
-        return check(self.scenario)
-
-    def figure(self) -> Any:
-        """The paper-style figure as a matplotlib Figure (close it with plt.close)."""
-        from wavebed.analysis.figure import draw
-
-        return draw(self.resolved, self.signals, self.summary)
-
-    def save_figure(self, path: str | Path) -> Path:
-        """The figure as a PNG file at ``path``."""
-        from wavebed.analysis.figure import paper_figure
-        from wavebed.core.files import atomic_write
-
-        atomic_write(Path(path), paper_figure(self.resolved, self.signals, self.summary))
-        return Path(path)
-
-    def to_arrow(self) -> Any:
-        """The signals as a pyarrow Table, the one of ``wavebed export --format parquet``
-        (wavebed/analysis/export.py): one row per tick, per-joint signals as
-        ``<signal>/<joint name>`` columns, each field's unit and description in its
-        metadata; joint names, scenario, dt and provenance in the schema's."""
-        from wavebed.analysis.export import arrow_table
-
-        return arrow_table(self.signals, list(self.resolved.joint_names), self.summary)
-
-    def to_parquet(self, path: str | Path) -> Path:
-        """The Arrow table (:meth:`to_arrow`) as a Parquet file at ``path``: the file
-        ``wavebed export --format parquet`` writes for the same run."""
-        from wavebed.analysis.export import write_parquet
-
-        return write_parquet(self.to_arrow(), Path(path))
+    return theorem_check(resolved)
 
 
 def run(
@@ -290,7 +230,7 @@ def _run_split(
         return _split_into(scenario, resolved, Path(out), figure, options)
     with tempfile.TemporaryDirectory(prefix="wavebed-") as tmp:
         result = _split_into(scenario, resolved, Path(tmp), False, options)
-        result.loaded, result.out = _read_signals(Path(tmp)), None
+        result.loaded, result.out = read_signals(Path(tmp)), None
     return result
 
 
@@ -308,11 +248,6 @@ def _split_into(
         raise RuntimeError(f"wavebed run ended with exit {done.returncode}: {last}")
     summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
     return Result(scenario, resolved, summary, None, folder, done.returncode)
-
-
-def _read_signals(folder: Path) -> dict[str, np.ndarray]:
-    with np.load(folder / "signals.npz", allow_pickle=False) as data:
-        return {name: data[name] for name in data.files}
 
 
 def _plain(value: Any) -> Any:

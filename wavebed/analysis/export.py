@@ -18,6 +18,9 @@ their units stored next to the data:
   struct ``signals`` of (rows, n) matrices, ``units`` and ``descriptions``
   structs with the same fields, and ``joint_names`` (a cell array of strings).
 
+The Python API's ``Result.to_csv(path)`` and ``to_mat(path)`` write the same
+files through :func:`write_csv` and :func:`write_mat` (wavebed/result.py).
+
 Units are SI; a prismatic joint's q is in m and its torque in N (the table
 says rad and N·m, the revolute case).
 """
@@ -101,7 +104,7 @@ def export(results: Path, fmt: str, out: Path | None = None) -> Path:
     if fmt == "parquet":
         return write_parquet(arrow_table(sig, names, summary), out / "signals.parquet")
     writer = {"csv": write_csv, "mat": write_mat}[fmt]
-    return writer(sig, names, out)
+    return writer(sig, names, out / f"signals.{fmt}")
 
 
 def read_summary(results: Path) -> dict[str, Any]:
@@ -140,9 +143,10 @@ def unit_of(column: str) -> tuple[str, str]:
     return SIGNALS.get(column.split("/", 1)[0], ("", ""))
 
 
-def write_csv(sig: dict[str, np.ndarray], names: list[str], out: Path) -> Path:
+def write_csv(sig: dict[str, np.ndarray], names: list[str], path: Path) -> Path:
+    """The :func:`columns` as CSV at ``path`` and their units beside it, in
+    ``<stem>.units.csv``, atomically (also ``Result.to_csv()``)."""
     cols = columns(sig, names)
-    path = out / "signals.csv"
     table = np.column_stack([c.astype(float) for c in cols.values()])
     data = io.StringIO()
     np.savetxt(data, table, delimiter=",", header=",".join(cols), comments="", fmt="%.17g")
@@ -150,9 +154,14 @@ def write_csv(sig: dict[str, np.ndarray], names: list[str], out: Path) -> Path:
     rows = csv.writer(units, lineterminator="\n")
     rows.writerow(("column", "unit", "description"))
     rows.writerows((name, *unit_of(name)) for name in cols)
-    atomic_write(out / "signals.units.csv", units.getvalue().encode())
+    atomic_write(units_file(path), units.getvalue().encode())
     atomic_write(path, data.getvalue().encode())
     return path
+
+
+def units_file(path: Path) -> Path:
+    """The units sidecar of the CSV file ``path``: ``signals.csv`` → ``signals.units.csv``."""
+    return path.with_name(f"{path.stem}.units.csv")
 
 
 def arrow_table(sig: dict[str, np.ndarray], names: list[str], summary: dict[str, Any]) -> Any:
@@ -193,7 +202,8 @@ def write_parquet(table: Any, path: Path) -> Path:
     return Path(path)
 
 
-def write_mat(sig: dict[str, np.ndarray], names: list[str], out: Path) -> Path:
+def write_mat(sig: dict[str, np.ndarray], names: list[str], path: Path) -> Path:
+    """The signals as a ``.mat`` file at ``path``, atomically (also ``Result.to_mat()``)."""
     try:
         from scipy.io import savemat
     except ImportError:
@@ -207,7 +217,7 @@ def write_mat(sig: dict[str, np.ndarray], names: list[str], out: Path) -> Path:
         "descriptions": {key: unit_of(key)[1] for key in fields},
         "joint_names": np.array(names, dtype=object),
     }
-    path, buffer = out / "signals.mat", io.BytesIO()
+    buffer = io.BytesIO()
     savemat(buffer, content, do_compression=True, oned_as="column")
     atomic_write(path, buffer.getvalue())
     return path
