@@ -9,7 +9,10 @@ reference (``resolved``: :class:`~wavebed.core.resolved.ResolvedScenario`).
 A robot or controller side is a :class:`~wavebed.core.ports.SideBlock`; it
 is checked once, at load, by the block contract checker
 (:func:`wavebed.core.contract.check_block`): a broken rule is one
-:class:`ScenarioError` line naming the key, the class and the rule.
+:class:`ScenarioError` line naming the key, the class, the rule and what to
+do (a step that raised: the tick and the Sample it was given). Then
+:func:`check_link_widths` holds the two sides to each other's widths,
+naming the block the user set and what the shipped side carries.
 
 The module is imported from ``sys.path``: set ``PYTHONPATH`` to the folder
 that holds your package; the working directory is tried last (as
@@ -59,7 +62,8 @@ def check_side(make: Callable[[], SideBlock], spec: str, key: str) -> None:
     try:
         check_block(make)
     except ContractError as err:
-        policy = f", and the scenario's {key.split('.')[0]}.loss_policy if the block reads it there"
+        side = "robot" if key.startswith("robot") else "controller"  # reference: the controller's
+        policy = f", and the scenario's {side}.loss_policy if the block reads it there"
         also = policy if err.rule == "stale tick" and err.fix else ""
         raise ScenarioError(f"{key}: {spec} breaks the {err}{also}") from None
     except StepRaised as err:
