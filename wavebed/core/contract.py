@@ -3,10 +3,13 @@
 In the spirit of Gymnasium's ``gymnasium/utils/env_checker.py``: one call,
 ``check_block(make)``, steps fresh instances of a block (``make()`` returns
 one) with seeded Samples and raises :class:`ContractError` naming the first
-rule broken. Any :class:`~wavebed.core.ports.SideBlock` can be checked: the
-shipped robot and controller sides, or a block a user brings. The rules:
+rule broken, the tick and what to do (wavebed/core/contract_text.py), or
+:class:`StepRaised` when the block's ``step`` raised on a Sample. Any
+:class:`~wavebed.core.ports.SideBlock` can be checked: the shipped robot
+and controller sides, or a block a user brings. The rules:
 
-1. **ports**: the declaration is consistent (the wave fits in the received
+1. **ports**: the block has ``ports``, ``step`` and ``diverged``, and the
+   declaration is consistent (the wave fits in the received
    vector, the loss policy is known, the torque names a per-joint signal);
 2. **widths**: every Output's ``sent`` is a float64 vector of ``ports.sent``
    floats and its ``signals`` a NamedTuple with the declared names, each of
