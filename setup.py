@@ -1,4 +1,4 @@
-"""The optional compiled tick (wavebed/native, DESIGN §8 "The compiled tick").
+"""The optional compiled tick (wavebed/native, docs/decisions/0002-compiled-tick.md).
 
 Built by ``pip install`` against the Pinocchio of the ``pin`` wheel (its headers
 and ``libpinocchio_default.so``, with Eigen from ``cmeel-eigen``: both are build

@@ -9,7 +9,7 @@ Each round runs, back to back on the same machine (so under the same load):
    bridge networks, no Rerun collector);
 2. ``wavebed run SCENARIO --mode realtime`` on the host with the options the
    compose nodes ran with (their ``--spin``, read from their report: compose
-   passes ``--spin 0``, DESIGN §7);
+   passes ``--spin 0``, docs/decisions/0006-realtime-budgets.md);
 3. the same on the host with the default options (``host``);
 4. ``docker/run.sh`` as shipped (the Rerun collector on), unless ``--no-collector``;
 

@@ -1,5 +1,5 @@
-"""How far one netem proxy goes (DESIGN §9): its CPU per forwarded frame, in virtual
-time (as fast as it goes) and in real time (one session at 1 kHz), directly and
+"""How far one netem proxy goes (bench/results/proxy_throughput.md): its CPU per forwarded frame, in
+virtual time (as fast as it goes) and in real time (one session at 1 kHz), directly and
 through `wavebed router`.
 
     python bench/proxy_throughput.py [--t-end 10] [--scenario paper_fig9] [--quick]

@@ -1,4 +1,5 @@
-"""What authenticating every message costs: seal + open, per frame and per batch (DESIGN §5).
+"""What authenticating every message costs: seal + open, per frame and per batch
+(docs/decisions/0012-one-mac-per-message.md).
 
     python bench/seal_cost.py [--repeat 20000]
 

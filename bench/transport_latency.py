@@ -1,4 +1,5 @@
-"""One-way transport latency, Zenoh vs raw UDP, on loopback (DESIGN §5).
+"""One-way transport latency, Zenoh vs raw UDP, on loopback
+(docs/decisions/0007-zenoh-and-the-wire-format.md).
 
     python bench/transport_latency.py [--count 5000] [--quick] [--out PATH]
 

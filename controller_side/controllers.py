@@ -4,7 +4,8 @@ Both are written as y_c = K1·u_c + w, where w is the stiffness term; the
 controller wave end solves the scattering equations against this form.
 Gains are per joint (the paper's diag(...)), N·m·s/rad and N·m/rad.
 The ``...3`` methods are the same for 3 joints in Python floats: the same
-IEEE operations as numpy's element-wise ones, so the same bits (DESIGN §8).
+IEEE operations as numpy's element-wise ones, so the same bits
+(docs/decisions/0002-compiled-tick.md).
 """
 
 from __future__ import annotations

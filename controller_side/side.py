@@ -74,7 +74,8 @@ class ControllerSide:
         self.wave = ControllerWaveEnd(c.b, K1)
         self.loss = Reconstructor(c.loss_policy)
         self.received_any = False
-        self.floats3 = n == 3  # the Python-float path (_step3), DESIGN §8
+        # the Python-float path (_step3), docs/decisions/0002-compiled-tick.md
+        self.floats3 = n == 3
         kind = FeedbackControllerSignals if self.feedback else ControllerSignals
         waves = wave_width(arch, n)
         self.ports = Ports(

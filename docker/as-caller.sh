@@ -8,7 +8,7 @@
 # the daemon has no CAP_SYS_RESOURCE). So the container starts as root and
 # this script drops to the caller at once, keeping the two as ambient
 # capabilities (setpriv, util-linux); every other capability is dropped from
-# the bounding set too. DESIGN §7.
+# the bounding set too. docs/decisions/0006-realtime-budgets.md.
 #
 #   as-caller [--rt] COMMAND [ARGS...]
 #

@@ -1,4 +1,4 @@
-# Your own blocks ("package.module:Class", docs/blocks.md) in the three node
+# Your own blocks ("package.module:Class", docs/guide/writing-a-block.md) in the three node
 # containers: the image holds wavebed, not your code, so this override mounts
 # your package read-only as /blocks/$BLOCKS_PACKAGE and puts /blocks on
 # PYTHONPATH. docker/compose.yaml is left as it is.

@@ -1,7 +1,8 @@
-# A sweep on a Dask cluster in Docker (DESIGN §9): a scheduler, two workers
-# and a `sweep` service, the client, which runs `wavebed sweep --executor
+# A sweep on a Dask cluster in Docker (docs/decisions/0009-sweeps-on-dask.md): a scheduler, two
+# workers and a `sweep` service, the client, which runs `wavebed sweep --executor
 # dask=tcp://scheduler:8786` and writes $RESULTS_DIR/<SCENARIO>_sweep/. On
-# several hosts, run the scheduler and the workers there instead (DESIGN §9).
+# several hosts, run the scheduler and the workers there instead
+# (docs/decisions/0009-sweeps-on-dask.md).
 #
 # The wavebed image holds no Dask; this profile mounts Dask and its
 # dependencies, installed once on the host for the image's Python (3.11,

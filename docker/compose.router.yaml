@@ -1,5 +1,5 @@
-# wavebed through a Zenoh router (DESIGN §9): robot, controller and the netem
-# proxy each on a network of its own, joined only by `wavebed router`, which is
+# wavebed through a Zenoh router (docs/ARCHITECTURE.md "Beyond one machine"): robot, controller and
+# the netem proxy each on a network of its own, joined only by `wavebed router`, which is
 # on all three. The nodes are Zenoh clients of the router (--router), so none
 # of them has a route to another; the router forwards Zenoh messages and
 # nothing else. The session handshake and the MAC on every message are the

@@ -7,7 +7,7 @@
 # (`docker-compose -f docker/compose.yaml port rerun 9876`); it stops by itself
 # once every node has ended (or none started within 30 s: one was refused).
 #
-# Results (README "Results"): nothing is deleted. docker/run.sh gives each run
+# Results (docs/guide/results.md "Result folders"): nothing is deleted. docker/run.sh gives each run
 # a new folder, $RESULTS_DIR/$SCENARIO/<UTC time>-docker (RUN_FOLDER), with the
 # recording in it (run.rrd). Plain compose passes no --out: the three nodes
 # write into their session's own folder, $RESULTS_DIR/$SCENARIO/<UTC
@@ -21,7 +21,7 @@
 #       (after docker/make-secrets.sh, or after docker/run.sh, which makes the
 #       secrets; it ends when the nodes and then the collector have ended)
 #
-# Real time (DESIGN §7): every container starts as root and
+# Real time (docs/decisions/0006-realtime-budgets.md): every container starts as root and
 # docker/as-caller.sh drops it at once to the caller (WAVEBED_UID:WAVEBED_GID,
 # else the owner of the mounted secrets), the nodes keeping only CAP_SYS_NICE and
 # CAP_IPC_LOCK (SCHED_FIFO and mlockall; Docker gives cap_add to root only).
@@ -40,9 +40,9 @@
 # the nodes' loops draw on it (--rt-scope loop: their other threads at normal
 # priority, wavebed/split/realtime.py), and they sleep up to each tick instead
 # of spinning its last 50 µs (--spin 0): a spinning FIFO thread spends its budget
-# waiting, and a side over its budget stalls for the rest of the period (DESIGN §7;
-# WAVEBED_ARGS="--spin 5e-5" spins again: the options there come last). The
-# Rerun collector runs at SCHED_IDLE with the smallest CPU weight: it takes
+# waiting, and a side over its budget stalls for the rest of the period
+# (docs/decisions/0006-realtime-budgets.md; WAVEBED_ARGS="--spin 5e-5" spins again: the options
+# there come last). The Rerun collector runs at SCHED_IDLE with the smallest CPU weight: it takes
 # only what the nodes leave.
 #
 # Variables: SCENARIO (a scenarios/*.toml name, default paper_fig9), MODE

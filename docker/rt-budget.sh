@@ -2,7 +2,7 @@
 # The real-time budget of each node of a compose run: prints "ROBOT CONTROLLER
 # NETEM", µs of SCHED_FIFO time per WAVEBED_RT_PERIOD_US (default 20000) each,
 # for compose.yaml's WAVEBED_RT_ROBOT_US, WAVEBED_RT_CONTROLLER_US and
-# WAVEBED_RT_NETEM_US; docker/run.sh calls it (DESIGN §7).
+# WAVEBED_RT_NETEM_US; docker/run.sh calls it (docs/decisions/0006-realtime-budgets.md).
 #
 #   rt-budget.sh             the shares of what the machine has left
 #   rt-budget.sh PROXY_US    the shares that go with a proxy already given PROXY_US
@@ -18,8 +18,8 @@
 # cgroup what the machine's root group allows (if it has 0 and we may write
 # it: root), then shares what no running container holds 5 : 4 : 5 between
 # robot, controller and proxy, by what each loop needs (measured in the
-# containers with the Rerun collector on, DESIGN §7: the robot's tick loop
-# 27-29 % of a core with its 50 µs spin, the controller's 22 %, the proxy's
+# containers with the Rerun collector on, docs/decisions/0006-realtime-budgets.md: the
+# robot's tick loop 27-29 % of a core with its 50 µs spin, the controller's 22 %, the proxy's
 # 27-31 %; a budget binds per CPU, and a loop is one thread on one CPU; the
 # nodes' other threads run at normal priority, --rt-scope loop). The 20 ms
 # period: a node that overruns its share is held back for less than 20 ms,

@@ -21,7 +21,7 @@
 #   130  interrupted (partial results are still merged),
 #   else the first failing node's exit code (1: a peer timed out, 2: a bad
 #        scenario), or 1 when no summary came out.
-# BLOCKS_DIR (a package folder of your own blocks, docs/blocks.md) adds
+# BLOCKS_DIR (a package folder of your own blocks, docs/guide/writing-a-block.md) adds
 # docker/compose.blocks.yaml: mounted into the nodes as a package of the
 # folder's name, on their PYTHONPATH.
 # Extra arguments go to `docker-compose up --detach`.

@@ -1,1 +1,2 @@
-"""Worked examples of your own blocks (docs/blocks.md): run them from the checkout root."""
+"""Worked examples of your own blocks (docs/guide/writing-a-block.md): run them from the checkout
+root."""

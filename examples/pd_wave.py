@@ -6,7 +6,7 @@ Name it in a scenario (``architecture = "scattering"``)::
     block = "examples.pd_wave:PDWaveController"
 
 and run it as any scenario: ``wavebed sim``, ``wavebed run`` (virtual or real
-time), Docker (docs/blocks.md). It is checked at load by the block contract
+time), Docker (docs/guide/writing-a-block.md). It is checked at load by the block contract
 checker (wavebed/core/contract.py); :class:`LentBufferController` below is
 refused there (rule "handed out").
 

@@ -1,1 +1,2 @@
-"""Network emulation: delay models and the release-time rule (DESIGN §3)."""
+"""Network emulation: delay models and the release-time rule (docs/ARCHITECTURE.md "Time and
+delay")."""

@@ -279,7 +279,7 @@ def check_within_run(model: DelayModel, t_end: float, key: str) -> None:
     A sample delayed that long cannot arrive within the run, and its release
     tick (``netem.release``) takes T/dt steps to find: a constant 1e6 s at
     dt = 1 ms, 1e9 steps, hung a 0.5 s run. So every value of T(t) must stay
-    below t_end (DESIGN §3); the scenario file says how long the run is.
+    below t_end (docs/ARCHITECTURE.md "Time and delay"); the scenario file says how long the run is.
     """
     if not model.max_delay < t_end:
         raise ScenarioError(

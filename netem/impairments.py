@@ -3,7 +3,7 @@
 Every random draw is a pure function of (scenario seed, channel, sequence
 number, purpose) — a counter-based generator (SplitMix64 of the packed key)
 — so the same scenario and seed lose, duplicate and jitter the same packets
-in every mode, on every machine, whatever the arrival order (DESIGN §3).
+in every mode, on every machine, whatever the arrival order (docs/ARCHITECTURE.md "Time and delay").
 The Gilbert-Elliott chain is the one stateful part: it is stepped once per
 sequence number, in order, from draws keyed the same way.
 

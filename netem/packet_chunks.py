@@ -1,4 +1,5 @@
-"""The proxy's packet logs on disk, and the merge's forward reading of them (DESIGN §3).
+"""The proxy's packet logs on disk, and the merge's forward reading of them (docs/ARCHITECTURE.md
+"Streamed signals").
 
 The proxy takes the leading packets of each link's :class:`PacketLog` as it
 grows (:meth:`PacketLog.take`, lists: cheap in its loop) and its writer thread

@@ -1,4 +1,5 @@
-"""What a link decided for every packet, logged as it decides (DESIGN §3).
+"""What a link decided for every packet, logged as it decides (docs/ARCHITECTURE.md "Time and
+delay").
 
 One entry per packet the link saw, in the order it saw them (the order of
 their send ticks): the packet's send tick, the release tick the delay alone

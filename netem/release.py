@@ -1,4 +1,5 @@
-"""The release-time rule (DESIGN §3): from a delay T(t) to a tick per sample.
+"""The release-time rule (docs/ARCHITECTURE.md "Time and delay"): from a delay T(t) to a tick per
+sample.
 
 A sample sent at tick s is released at the first tick r ≥ s + 1 with
 r − T(r)/dt ≥ s: the delay is a function of the receive time, and every

@@ -18,7 +18,7 @@ ABA with τ − Bn·q̇. Integrators:
 RK4 on a 3-joint robot whose joints all integrate as q + v (revolute and
 prismatic: the Omni) runs in :mod:`robot_side.rk4_scalar` (Python floats,
 the same IEEE operations in the same order, so the same bits, at a third of
-the cost: DESIGN §8); other robots use the numpy stages below.
+the cost: docs/decisions/0002-compiled-tick.md); other robots use the numpy stages below.
 
 Ports: in τ (N·m, per joint); state q (rad), v = q̇ (rad/s). ``step``
 rebinds q and v to new arrays, so a caller may keep the old ones.

@@ -5,8 +5,8 @@ operations on 3-vectors, ~0.5 µs each, more than its 4 ABA calls (~3 µs
 each). Here the same combinations are written joint by joint in Python
 floats (~30 ns an operation): each is the same IEEE-754 operation on the same
 operands in the same order as numpy's element-wise one, so the state has the
-same bits (tests/robot_side/test_rk4_scalar.py compares the two; DESIGN §8).
-The ABA inputs go through three preallocated arrays.
+same bits (tests/robot_side/test_rk4_scalar.py compares the two;
+docs/decisions/0002-compiled-tick.md). The ABA inputs go through three preallocated arrays.
 
 It applies where ``pin.integrate(q, dv)`` is ``q + dv`` (joints whose
 configuration is a plain vector: revolute and prismatic) and n = 3 (the

@@ -93,7 +93,8 @@ class RobotSide:
         self.stale_ticks = 0
         self.armed = False  # the watchdog starts with the first sample
         self.rejected_commands = 0
-        self.floats3 = n == 3  # the Python-float path (_finish3), DESIGN §8
+        # the Python-float path (_finish3), docs/decisions/0002-compiled-tick.md
+        self.floats3 = n == 3
         self.limit3 = self.limit.tolist()
         waves = wave_width(arch, n)
         self.ports = Ports(

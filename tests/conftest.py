@@ -40,8 +40,8 @@ OMNI_URDF = ROOT / "robot_side" / "urdf" / "phantom_omni.urdf"
 
 
 # Tests that hold a machine-wide resource run on one pytest-xdist worker, one after the
-# other (README "Tests": the suite runs on two workers): the Docker tests share the
-# image they build and the compose networks, the viewer tests an X display.
+# other (docs/guide/tests-and-benchmarks.md "Tests": the suite runs on two workers): the Docker
+# tests share the image they build and the compose networks, the viewer tests an X display.
 def pytest_collection_modifyitems(config, items):
     for item in items:
         if item.get_closest_marker("docker") is not None:

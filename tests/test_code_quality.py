@@ -34,7 +34,7 @@ def test_mypy_is_clean():
 
 
 def test_import_contracts_hold():
-    """Layers point one way (pyproject.toml [tool.importlinter], DESIGN §1)."""
+    """Layers point one way (pyproject.toml [tool.importlinter], docs/ARCHITECTURE.md "Layers")."""
     result = _run(_tool("lint-imports"))
     assert result.returncode == 0, result.stdout + result.stderr
     assert "0 broken" in result.stdout, result.stdout

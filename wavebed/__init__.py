@@ -3,7 +3,7 @@
 After Liu & Chopra, "Control of Robotic Manipulators under Input/Output
 Communication Delays: Theory and Experiments".
 
-The Python API (docs/api.md) is re-exported here: ``wavebed.load``,
+The Python API (docs/guide/python-api.md) is re-exported here: ``wavebed.load``,
 ``wavebed.run``, ``wavebed.check``, ``wavebed.prepare``, ``wavebed.Result`` and
 ``wavebed.BlockError``
 (from :mod:`wavebed.api`, imported on first use, so ``import wavebed.core``

@@ -1,4 +1,4 @@
-"""The Python API: load a scenario, run it, get arrays back (docs/api.md).
+"""The Python API: load a scenario, run it, get arrays back (docs/guide/python-api.md).
 
     import wavebed
     scenario = wavebed.load("paper_fig9", {"robot.damping": 0.02})
@@ -71,8 +71,8 @@ def prepare(
     (robot.substeps, wavebed/core/work.py), your own blocks under the block contract
     (wavebed/core/user_blocks.py), the sides' widths against each other, the
     delays against t_end and the memory of the run (``streamed_to``: a run
-    streamed to this folder, DESIGN §3: a few chunks of memory, and its
-    signals within the folder's free disk space). t_end = inf only in real
+    streamed to this folder, docs/ARCHITECTURE.md "Streamed signals": a few chunks of memory, and
+    its signals within the folder's free disk space). t_end = inf only in real
     time (``realtime``): it runs until stopped, so no disk bound is checked.
     """
     from controller_side import node as controller_node
@@ -148,7 +148,8 @@ def run(
         raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
     folder = None if out is None else Path(out)
     realtime = mode == "split" and "realtime" in split_options  # ("--mode", "realtime")
-    resolved = prepare(scenario, folder, realtime)  # both modes stream to disk (DESIGN §3)
+    # both modes stream to disk (docs/ARCHITECTURE.md "Streamed signals")
+    resolved = prepare(scenario, folder, realtime)
     if folder is not None:
         from wavebed.split.halves import claim_out
 
@@ -209,7 +210,8 @@ def simulate(
     engine: str = "auto",
 ) -> RawRun:
     """The raw in-process run (before analysis: :func:`finish`), ``progress(tick, steps)``;
-    ``journal``: its signals streamed to chunk files in that folder (DESIGN §3);
+    ``journal``: its signals streamed to chunk files in that folder (docs/ARCHITECTURE.md "Streamed
+    signals");
     ``engine``: auto, compiled or python (wavebed.core.run.ENGINES); Ctrl-C and SIGTERM
     by the rule of wavebed.core.stops (its handlers: the caller's)."""
     from wavebed import inprocess

@@ -5,7 +5,7 @@ the scenario and stepped by the core loop (:mod:`wavebed.core.loop`) over
 in-process channels: the same blocks and the same link as the split
 processes, so every mode gives the same bits. The shipped blocks' ticks run
 compiled when the kernel is built (:mod:`wavebed.native`, the same bits ~10x
-faster, DESIGN §8 "The compiled tick"); ``engine`` chooses. A block that
+faster, docs/decisions/0002-compiled-tick.md); ``engine`` chooses. A block that
 raises mid-run ends it by an error, its ticks so far kept and the block named
 by its scenario key (:func:`name_block`).
 """
@@ -42,8 +42,8 @@ def simulate(
 
     ``journal``: stream the signals to chunk files in this folder as the run
     goes (:class:`wavebed.core.chunks.Journal`: the run's ``journal``, its
-    ``signals`` empty; the memory stays flat, DESIGN §3); else every row
-    stays in memory. Ctrl-C and SIGTERM (:mod:`wavebed.core.stops`): raised at
+    ``signals`` empty; the memory stays flat, docs/ARCHITECTURE.md "Streamed signals"); else every
+    row stays in memory. Ctrl-C and SIGTERM (:mod:`wavebed.core.stops`): raised at
     once while the model and blocks are built (nothing ran), then taken between
     ticks; the ticks so far are the run."""
     with stops_raise():

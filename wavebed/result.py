@@ -1,4 +1,4 @@
-"""A finished run as :func:`wavebed.run` returns it (docs/api.md).
+"""A finished run as :func:`wavebed.run` returns it (docs/guide/python-api.md).
 
 :class:`Result` holds the summary and the signals, and writes what the command
 line writes for the same run: the figure (``wavebed sim``'s ``figure.png``) and
@@ -23,7 +23,7 @@ from wavebed.core.scenario import Scenario
 class Result:
     """A finished run: ``summary`` (summary.json as a dict), ``signals`` (name → array,
     one row per tick: signals.npz), the scenario it ran, its folder ``out`` (None when
-    nothing was written) and ``exit_code`` (0 a complete run, README "Exit codes")."""
+    nothing was written) and ``exit_code`` (0 a complete run, docs/guide/exit-codes.md)."""
 
     scenario: Scenario
     resolved: ResolvedScenario

@@ -1,6 +1,6 @@
 """The fuzz campaign's pieces: the inputs it draws and the property every case must hold.
 
-Property (README "Exit codes"): a command given any input either exits 0 with a result
+Property (docs/guide/exit-codes.md): a command given any input either exits 0 with a result
 that means what it says (a ``--set`` value is the value the run used), or exits 2 with
 exactly one line on stderr, ``wavebed: error: ...``, naming a key, an option or a file;
 never another code, never a traceback, and within :data:`CASE_BOUND_S`.

@@ -136,7 +136,8 @@ def test_a_run_held_in_memory_too_big_for_it_is_refused_with_the_numbers():
 
 @pytest.mark.parametrize("command", ["sim", "run"])
 def test_a_streamed_run_too_big_for_the_disk_is_refused_with_the_numbers(command, capsys, tmp_path):
-    # every command streams its signals to disk (DESIGN §3): memory is bounded, disk not
+    # every command streams its signals to disk (docs/ARCHITECTURE.md "Streamed signals"):
+    # memory is bounded, disk not
     # 3e6 s: within the bound of a run's work (wavebed/core/work.py), 1.6 TiB of signals
     text = refused(capsys, command, FIG6, "--out", str(tmp_path / "o"), "--set", "t_end=3e6")
     assert text.startswith("t_end: a run of 3,000,000,000 ticks (dt = 0.001 s) writes about")

@@ -1,6 +1,6 @@
 """``wavebed run``'s nodes as forks (wavebed.cli.forked): a fork runs the command it
 is given and ends as that command ends, with Popen's conventions; where a fork is
-unsafe the node is a new interpreter (DESIGN §5 "Start-up").
+unsafe the node is a new interpreter (docs/decisions/0003-forked-nodes.md).
 
 The forks are made by a fresh interpreter (``_driver``): this test session has
 imported rerun-sdk, whose threads make a fork unsafe in it.

@@ -42,8 +42,8 @@ def start(cwd: Path, *args: str) -> subprocess.Popen:
 
 
 def two_terminals(cwd: Path) -> dict[str, tuple[int, str]]:
-    """The README's live run in two terminals (proxy and robot, then the controller),
-    on a port of its own and a run name of its own, without --out; the default key
+    """The guide's live run in two terminals (docs/guide/live-runs.md) (proxy and robot, then the
+    controller), on a port of its own and a run name of its own, without --out; the default key
     (tests/conftest.py points XDG_CONFIG_HOME away), made before the three start."""
     resolve_key_file(None)
     endpoint = f"tcp/127.0.0.1:{free_port()}"

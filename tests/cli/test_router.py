@@ -1,5 +1,5 @@
 """`wavebed router`: robot, controller and netem as Zenoh clients of one router
-(``--router``), never reaching each other directly (DESIGN §9)."""
+(``--router``), never reaching each other directly (docs/ARCHITECTURE.md "Beyond one machine")."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""`wavebed run` start-up mechanisms (DESIGN §5 "Start-up"): phase marks, and the
+"""`wavebed run` start-up mechanisms (docs/decisions/0003-forked-nodes.md): phase marks, and the
 nodes forked from the launcher after its imports, so they import no library again."""
 
 from __future__ import annotations

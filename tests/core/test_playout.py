@@ -1,4 +1,5 @@
-"""The receiver's playout buffer: newest released sample wins (DESIGN §3)."""
+"""The receiver's playout buffer: newest released sample wins (docs/ARCHITECTURE.md "Time and
+delay")."""
 
 from __future__ import annotations
 

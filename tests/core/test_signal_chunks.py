@@ -1,5 +1,5 @@
 """Streamed signal logs: chunks of a bounded size, every row once, readable
-after ``kill -9`` (issue #13 item 8, DESIGN §3)."""
+after ``kill -9`` (issue #13 item 8, docs/ARCHITECTURE.md "Streamed signals")."""
 
 from __future__ import annotations
 
@@ -64,7 +64,8 @@ def test_a_log_without_a_sink_keeps_every_row():
 
 
 def test_a_log_in_segments_gives_any_resident_rows_and_forgets_what_was_saved():
-    # the split sides' log (DESIGN §3): rows by run number, across segment bounds
+    # the split sides' log (docs/ARCHITECTURE.md "Streamed signals"): rows by run number, across
+    # segment bounds
     whole = SignalLog(1000, WIDTHS)
     _write(whole, 1000)
     log = SignalLog(10**12, WIDTHS, segment_rows=100)  # steps does not size it

@@ -1,5 +1,5 @@
 """docker/compose.dask.yaml end to end: a scheduler, two workers and a sweep client
-give the rows of a local sweep (DESIGN §9)."""
+give the rows of a local sweep (docs/decisions/0009-sweeps-on-dask.md)."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
-"""Real time in the containers (DESIGN §7): the nodes may raise their priority
-and lock their memory, as the caller and not as root; the Rerun collector
+"""Real time in the containers (docs/decisions/0006-realtime-budgets.md): the nodes may raise their
+priority and lock their memory, as the caller and not as root; the Rerun collector
 runs at the lowest priority; the plain compose path works without docker/.env."""
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """docker/compose.router.yaml end to end: robot, controller and netem on three
-networks joined only by `wavebed router` (DESIGN §9)."""
+networks joined only by `wavebed router` (docs/ARCHITECTURE.md "Beyond one machine")."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The same scenario gives the same bits (virtual time; DESIGN §3, §4)."""
+"""The same scenario gives the same bits (virtual time; docs/ARCHITECTURE.md "Determinism")."""
 
 from __future__ import annotations
 

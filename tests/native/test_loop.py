@@ -1,4 +1,5 @@
-"""The compiled tick gives the Python loop's bits (wavebed/native, DESIGN §8 "The compiled tick").
+"""The compiled tick gives the Python loop's bits (wavebed/native,
+docs/decisions/0002-compiled-tick.md).
 
 Every shipped scenario and a set of variants that reach each branch of the
 kernel (architectures, gravity compensation, torque limits, pushes, loss

@@ -1,4 +1,5 @@
-"""The in-process channel plans the link's decisions up front (DESIGN §8).
+"""The in-process channel plans the link's decisions up front
+(docs/decisions/0002-compiled-tick.md).
 
 The schedule is a pure function of (seed, channel, send tick), so
 ``Link.plan`` decides every send before the run and ``Link.record`` logs and

@@ -1,4 +1,5 @@
-"""The one time-and-delay convention (DESIGN §3): release ticks and what a receiver sees.
+"""The one time-and-delay convention (docs/ARCHITECTURE.md "Time and delay"): release ticks and what
+a receiver sees.
 
 The delay is a function of the receive time: at receive tick k the receiver
 uses the newest sample sent at or before k − T(k·dt)/dt, and every channel

@@ -1,4 +1,5 @@
-"""The live log runs in a logger process off the control loop (DESIGN §6); ``--rerun-every``.
+"""The live log runs in a logger process off the control loop (docs/ARCHITECTURE.md "Rerun");
+``--rerun-every``.
 
 - A split run's recording, made by the three nodes' logger processes, holds
   every entity of the in-process recording of the same run with the same rows.

@@ -193,5 +193,5 @@ def test_sim_connect_streams_to_a_listening_viewer(tmp_path, scenarios_dir):
 
 
 def test_view_says_what_is_missing_when_a_directory_has_no_recording(tmp_path, capsys):
-    assert cli.main(["view", str(tmp_path)]) == 2  # bad input (README "Exit codes")
+    assert cli.main(["view", str(tmp_path)]) == 2  # bad input (docs/guide/exit-codes.md)
     assert "--rerun save" in capsys.readouterr().err

@@ -1,5 +1,5 @@
 """`wavebed sweep --executor dask`: the same rows as local processes, and a dead worker
-loses only its task (DESIGN §9)."""
+loses only its task (docs/decisions/0009-sweeps-on-dask.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""RK4 in Python floats for the 3-joint Omni gives the numpy stages' bits (DESIGN §8)."""
+"""RK4 in Python floats for the 3-joint Omni gives the numpy stages' bits
+(docs/decisions/0002-compiled-tick.md)."""
 
 from __future__ import annotations
 

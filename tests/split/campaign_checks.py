@@ -1,6 +1,7 @@
 """The verdict on one interrupted case: its outcome, and every broken promise in it.
 
-The promises (README "Exit codes", "Outputs", "Split processes"): no process
+The promises (docs/guide/exit-codes.md, docs/guide/results.md "Outputs",
+docs/guide/live-runs.md "Split processes over Zenoh"): no process
 outlives the case; the documented exit code, and each node's code matches how
 its report says it ended; no traceback anywhere; a result that ``wavebed
 merge`` reads whenever both sides ticked and left a part, or, before the first
@@ -263,7 +264,8 @@ def _held_before_epoch(ev: Evidence, folder: Folder) -> bool:
 def _stopped_before_its_first_tick(ev: Evidence, folder: Folder) -> bool:
     """Virtual time: the signalled side said it ran no tick and left no part; the other
     side's ticks were its lookahead alone (it may run ahead by the smallest delay on
-    the zeros of t < 0, DESIGN §4), no run of the session."""
+    the zeros of t < 0, docs/guide/equations.md "Transmission (5), (21), (25)"), no run of the
+    session."""
     case = ev.case
     if case.mode != "virtual" or case.target not in SIDES or case.layout != "two":
         return False

@@ -1,4 +1,4 @@
-"""The exit codes an interrupted case must end with (README "Exit codes").
+"""The exit codes an interrupted case must end with (docs/guide/exit-codes.md).
 
 0 a complete run, 1 an error or a lost peer, 2 bad input, 130 interrupted (Ctrl-C,
 SIGTERM); a process killed with SIGKILL shows -9. Beyond the command's own code,

@@ -1,6 +1,6 @@
 """Clock offsets between a side and the proxy: the join's NTP-style exchange, the
 margin rule, the exchange repeated during a real-time run, and a side whose clock
-is injected off, or drifting (DESIGN §9)."""
+is injected off, or drifting (docs/ARCHITECTURE.md "Beyond one machine")."""
 
 from __future__ import annotations
 

@@ -207,6 +207,7 @@ def test_a_finished_real_time_run_exits_0_and_says_whether_it_equals_virtual_tim
     assert realtime["equals_virtual_time"] == same
     said = "yes" if same else "no"
     assert lines[1].startswith(f"  real time: equals virtual time: {said} ({late} late packets")
-    if same:  # then by design it is the virtual-time run, bit for bit (DESIGN §3)
+    # then by design it is the virtual-time run, bit for bit (docs/ARCHITECTURE.md "Time and delay")
+    if same:
         expected = sim(SCENARIO, tmp_path / "virtual", ["--set", "t_end=0.3"])
         assert load_signals(out)["q"].tobytes() == expected["q"].tobytes()

@@ -1,5 +1,6 @@
 """t_end = inf: a real-time run goes on until it is stopped, in bounded memory
-(issue #13 item 8, DESIGN §3, §4); sim and virtual time refuse it in one line."""
+(issue #13 item 8, docs/ARCHITECTURE.md "The three modes"); sim and virtual time refuse it in one
+line."""
 
 from __future__ import annotations
 

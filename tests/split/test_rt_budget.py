@@ -1,6 +1,6 @@
 """A node's real-time budget read from its cgroup, and the line it says when its
-loop needed most of it (wavebed/split/rt_budget.py, DESIGN §7). The cgroup files
-are written in tmp_path as the kernel lays them out (cgroup v1); the container's
+loop needed most of it (wavebed/split/rt_budget.py, docs/decisions/0006-realtime-budgets.md). The
+cgroup files are written in tmp_path as the kernel lays them out (cgroup v1); the container's
 own view is tested with Docker in tests/docker/test_realtime.py."""
 
 from __future__ import annotations

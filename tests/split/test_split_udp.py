@@ -1,4 +1,5 @@
-"""`wavebed run --transport udp`: the same session over raw UDP (DESIGN §5 "UDP")."""
+"""`wavebed run --transport udp`: the same session over raw UDP (docs/ARCHITECTURE.md "Sessions and
+the wire")."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """How a split run ends when it is stopped, when a block fails, when a node dies.
 
-Every case: no process left, the documented exit code (README "Exit codes"),
+Every case: no process left, the documented exit code (docs/guide/exit-codes.md),
 a result ``wavebed merge`` reads, never a traceback or ``wavebed: interrupted``
 (a stop that escaped), and nothing claimed that did not happen.
 """

@@ -1,5 +1,5 @@
 """The nodes' UDP ends (wavebed/transport/udp_nodes.py): endpoints, routes, what a
-forged source can do (DESIGN §5 "UDP"). Real sockets on loopback."""
+forged source can do (docs/ARCHITECTURE.md "Sessions and the wire"). Real sockets on loopback."""
 
 from __future__ import annotations
 

@@ -26,7 +26,8 @@ def paper_figure(
     """PNG bytes of the two-panel figure."""
     fig = draw(resolved, sig, summary)
     buffer = io.BytesIO()
-    # zlib level 1: a third of the time of the default 6, the file ~1.3x (start-up, DESIGN §5)
+    # zlib level 1: a third of the time of the default 6, the file ~1.3x (start-up,
+    # docs/decisions/0003-forked-nodes.md)
     fig.savefig(buffer, format="png", dpi=110, pil_kwargs={"compress_level": 1})
     plt.close(fig)
     return buffer.getvalue()
@@ -61,6 +62,7 @@ def draw(resolved: ResolvedScenario, sig: dict[str, np.ndarray], summary: dict[s
     for ax in (top, bottom):
         ax.grid(True, alpha=0.3)
     # fixed margins for this layout instead of tight_layout, which draws the whole
-    # figure once more to measure it (~0.15 s of a 20 s run's merge, DESIGN §5)
+    # figure once more to measure it (~0.15 s of a 20 s run's merge,
+    # docs/decisions/0003-forked-nodes.md)
     fig.subplots_adjust(left=0.1, right=0.98, bottom=0.08, top=0.95, hspace=0.08)
     return fig

@@ -1,7 +1,7 @@
 """A run's result directory: summary.json, signals.npz, figure.png.
 
 A run held in memory is analysed whole; a streamed run (``wavebed sim``)
-from its journal of chunks, one at a time (:mod:`.stream`, DESIGN §3).
+from its journal of chunks, one at a time (:mod:`.stream`, docs/ARCHITECTURE.md "Streamed signals").
 
 Every file is written atomically (temporary file, then rename), so a run
 directory never holds half a file.

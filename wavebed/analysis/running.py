@@ -1,4 +1,4 @@
-"""The analysis of a run chunk after chunk, in order (DESIGN §3, streamed signals).
+"""The analysis of a run chunk after chunk, in order (docs/ARCHITECTURE.md "Streamed signals").
 
 Every quantity that needs the past of the run carries it from one chunk to
 the next: the running sums of the port energies and of the energy in flight

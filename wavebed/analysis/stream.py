@@ -1,4 +1,5 @@
-"""A streamed run's analysis and files, one chunk in memory at a time (DESIGN §3).
+"""A streamed run's analysis and files, one chunk in memory at a time (docs/ARCHITECTURE.md
+"Streamed signals").
 
 :class:`Completion` adds to each raw chunk what ``results.complete_signals``
 adds to a whole run (t, the requested delays, the storage terms, the port

@@ -1,7 +1,7 @@
 """Checking the command line before anything starts: options, then the run.
 
 Every bad input ends the command with one line on stderr and exit code 2
-(README "Exit codes"): a bad option value through :class:`OneLineParser`
+(docs/guide/exit-codes.md): a bad option value through :class:`OneLineParser`
 (argparse's own errors included), a bad scenario or run through
 :class:`~wavebed.core.schema.ScenarioError` or :class:`BadOption` raised by
 :func:`check_run` and :func:`check_output_dir`. Nothing is created or
@@ -186,7 +186,7 @@ def check_run(scenario: Scenario, streamed_to: Path | None = None, realtime: boo
     prepare(scenario, streamed_to, realtime)
 
 
-# The option values a run cannot use with its scenario (check_options; README "Exit codes").
+# The option values a run cannot use with its scenario (check_options; docs/guide/exit-codes.md).
 SPIN_FRACTION = 0.25  # --spin at most dt/4: the loop and the receiving threads need the rest
 MAX_WAIT_S = 86_400.0  # --peer-timeout at most a day
 MAX_CLOCK_OFFSET_MS = 3_600_000.0  # --clock-offset-ms within an hour

@@ -129,7 +129,7 @@ def _load_run(args: argparse.Namespace) -> tuple[Scenario, Path]:
     ``--out`` with another result (replaced with ``--force``); ``run`` and the
     nodes claim theirs as they start. A node started by ``wavebed run``
     (hidden ``--joint-names``) skips the run checks: its launcher made them on
-    the same scenario (start-up, DESIGN §5)."""
+    the same scenario (start-up, docs/decisions/0003-forked-nodes.md)."""
     from wavebed.api import load
     from wavebed.split.halves import claim_out
     from wavebed.split.run_folders import reserve

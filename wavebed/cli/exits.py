@@ -3,7 +3,7 @@
 0 a complete run, whatever its status; 1 an error or a peer lost; 2 bad input
 (one line on stderr, :func:`bad_input`); 130 interrupted, by Ctrl-C or by
 SIGTERM, both by the one rule of :mod:`wavebed.core.stops` (its ``Stop`` is a
-KeyboardInterrupt). README "Exit codes" says the same.
+KeyboardInterrupt). docs/guide/exit-codes.md says the same.
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ wavebed modules before it opens its transport; three of them share two
 cores. :class:`ForkedNode` forks ``wavebed run`` instead, once its own imports
 are done and the scenario is checked, and the child runs the very command
 line it would have been given (``wavebed.cli.commands.main(argv)``), its
-stdout and stderr in its log. DESIGN §5 "Start-up".
+stdout and stderr in its log. docs/decisions/0003-forked-nodes.md.
 
 A fork is safe only before any thread with locks exists in the launcher:
 :func:`fork_is_safe` says whether one does (a Python thread, rerun-sdk,

@@ -94,7 +94,7 @@ def _warm_figure() -> None:
     """Import matplotlib (~0.8 s of CPU) in a thread while the children run, so the
     figure at the end starts at once (virtual time only: in real time the nodes
     keep both cores). The thread runs at nice 19 (Linux: a thread's own nice), so
-    it takes only what the three starting children leave. DESIGN §5 "Start-up"."""
+    it takes only what the three starting children leave. docs/decisions/0003-forked-nodes.md."""
 
     def load() -> None:
         with contextlib.suppress(OSError, AttributeError):  # not Linux: full priority
@@ -159,7 +159,7 @@ def _child_commands(
 
 def _joint_names(scenario_path: Path, overrides: list[str]) -> tuple[str, ...]:
     """The robot's joint names, resolved here once (the model was loaded for the checks):
-    the controller and the proxy then need no Pinocchio (DESIGN §5 "Start-up")."""
+    the controller and the proxy then need no Pinocchio (docs/decisions/0003-forked-nodes.md)."""
     from robot_side.robots import load_resolved
 
     return load_resolved(load_scenario(scenario_path, overrides))[1].joint_names

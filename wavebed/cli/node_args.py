@@ -1,5 +1,6 @@
 """The options of the node commands (``run``, ``robot``, ``controller``, ``netem``) and
-their conversion to :class:`wavebed.split.session.NodeOptions` (DESIGN §4).
+their conversion to :class:`wavebed.split.session.NodeOptions` (docs/ARCHITECTURE.md "Blocks and
+nodes").
 
 Split from :mod:`wavebed.cli.parser`, which adds them to those commands.
 """
@@ -119,7 +120,8 @@ def add_node_args(parser: argparse.ArgumentParser, endpoints: bool) -> None:
             type=checks.endpoint,
             metavar="ENDPOINT",
             help="talk only to the `wavebed router` (or zenohd) at ENDPOINT, as a Zenoh "
-            "client, e.g. tcp/10.0.0.5:7447 (instead of --listen/--connect; DESIGN §9)",
+            "client, e.g. tcp/10.0.0.5:7447 (instead of --listen/--connect; "
+            "docs/guide/live-runs.md)",
         )
         parser.add_argument(
             "--clock-offset-ms",
@@ -128,7 +130,7 @@ def add_node_args(parser: argparse.ArgumentParser, endpoints: bool) -> None:
             metavar="MS",
             help="TEST OPTION (robot/controller): run this side's clock MS ms ahead of the "
             "real one (negative: behind), to see the clock-offset measurement and late "
-            "packets (DESIGN §9)",
+            "packets (docs/guide/live-runs.md)",
         )
         parser.add_argument(
             "--clock-drift-ppm",
@@ -137,7 +139,7 @@ def add_node_args(parser: argparse.ArgumentParser, endpoints: bool) -> None:
             metavar="PPM",
             help="TEST OPTION (robot/controller): from tick 0 on, this side's clock gains PPM "
             "µs a second in the stamps of its run-time clock exchange (not its ticks), to "
-            "see the measurement follow a drift (DESIGN §9)",
+            "see the measurement follow a drift (docs/guide/live-runs.md)",
         )
 
 

@@ -1,4 +1,5 @@
-"""``wavebed router``: a Zenoh router that the nodes of live runs join as clients (DESIGN §9).
+"""``wavebed router``: a Zenoh router that the nodes of live runs join as clients
+(docs/ARCHITECTURE.md "Beyond one machine").
 
 wavebed router [--listen ENDPOINT ...] [--zenoh-config FILE] [--quiet]
 

@@ -1,6 +1,6 @@
 """``wavebed sim``: a run in this process that ends as documented whenever it is stopped.
 
-Ctrl-C and SIGTERM (the rule of :mod:`wavebed.core.stops`, README "Exit codes"):
+Ctrl-C and SIGTERM (the rule of :mod:`wavebed.core.stops`, docs/guide/exit-codes.md):
 
 - before the first tick (loading, the model, the checks, building the blocks:
   regions where it may stop): one line says nothing was run or written; exit 130;

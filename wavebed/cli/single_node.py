@@ -1,4 +1,5 @@
-"""One node of a split run: ``wavebed robot|controller|netem`` (DESIGN §4, §5).
+"""One node of a split run: ``wavebed robot|controller|netem`` (docs/ARCHITECTURE.md "Blocks and
+nodes").
 
 ``run_node`` loads the run key, asks for real-time scheduling, builds the
 node's block (a side) or its links (the proxy), joins the session and runs
@@ -19,7 +20,7 @@ from wavebed.split.keyfile import load_key
 from wavebed.split.realtime import apply_scheduling
 from wavebed.split.session import NodeOptions, PeerTimeout, mark_phase, say
 
-EXIT_CODE = {  # how a node's run ended → its exit code (README "Exit codes")
+EXIT_CODE = {  # how a node's run ended → its exit code (docs/guide/exit-codes.md)
     EndedBy.FINISHED: 0,
     EndedBy.DIVERGED: 0,
     EndedBy.PEER_LOST: 1,

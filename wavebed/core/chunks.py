@@ -1,4 +1,4 @@
-"""A run's signals as a journal of chunks on disk (DESIGN §3, streamed signals).
+"""A run's signals as a journal of chunks on disk (docs/ARCHITECTURE.md "Streamed signals").
 
 A chunk is rows [first, first + n) of every signal of the run, one file
 ``chunk-<first>.npz`` (12 digits), written whole or not at all

@@ -5,7 +5,7 @@ uplink and advances its plant; the controller takes the uplink Sample in
 use and sends its downlink (both are :class:`~wavebed.core.ports.SideBlock`).
 Every channel delays by at least one tick, so the order of the two within
 a tick does not matter, and the result is a pure function of the blocks and
-channels: the same scenario gives the same bits (DESIGN §4, mode 1).
+channels: the same scenario gives the same bits (docs/ARCHITECTURE.md "The three modes").
 
 Ctrl-C and SIGTERM (:mod:`wavebed.core.stops`) end the loop at a tick's
 edge (a safe point), or at once inside a block (a region); an exception of a block ends it with
@@ -69,8 +69,8 @@ def run_loop(
 ) -> LoopResult:
     """Step both blocks over their channels for ``steps`` ticks (or to divergence).
 
-    ``chunks``: stream the logs to it (their chunks in order, DESIGN §3), and
-    return no signals; else every row stays in memory. A stop ends it (module
+    ``chunks``: stream the logs to it (their chunks in order, docs/ARCHITECTURE.md "Streamed
+    signals"), and return no signals; else every row stays in memory. A stop ends it (module
     doc; without :func:`wavebed.core.stops.handling`, a Ctrl-C raised anywhere too)."""
     logs = open_logs(robot, controller, steps, chunks)
     ended_by, failure, start = EndedBy.FINISHED, None, time.perf_counter()

@@ -1,8 +1,8 @@
 """The memory a run needs, estimated before anything is allocated.
 
 Every command that writes a result folder streams its signals to disk
-(DESIGN §3): ``wavebed sim``, and the split modes (the sides' chunks, the
-proxy's packet chunks, the merge chunk by chunk). Such a run keeps
+(docs/ARCHITECTURE.md "Streamed signals"): ``wavebed sim``, and the split modes (the sides' chunks,
+the proxy's packet chunks, the merge chunk by chunk). Such a run keeps
 :data:`STREAMED_TICKS` rows at most, whatever t_end (:func:`resident_ticks`),
 and its signals are checked against the free disk space instead
 (:func:`check_run_disk`). A run held whole in memory (the API without a

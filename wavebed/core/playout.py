@@ -1,4 +1,5 @@
-"""The receiver's playout buffer: newest released sample wins (DESIGN §3).
+"""The receiver's playout buffer: newest released sample wins (docs/ARCHITECTURE.md "Time and
+delay").
 
 Samples arrive stamped with their send tick and release tick, in any order.
 At tick t the buffer hands out the newest sample whose release tick ≤ t. A

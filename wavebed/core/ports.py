@@ -8,7 +8,7 @@ by the split runtime (``wavebed.split.side_runtime.SideNode.tick``):
     output = block.step(k, sample)     # an Output: the sent vector and the signals
     send(k, output.sent); log(k, *output.signals)
 
-Ports (DESIGN §4), in the style of Drake's ``@system`` blocks:
+Ports (docs/ARCHITECTURE.md "Blocks and nodes"), in the style of Drake's ``@system`` blocks:
 
     received ──► [ block ] ──► sent
                     └──► signals (named, logged every tick)
@@ -27,7 +27,7 @@ import numpy as np
 
 
 class Sample(NamedTuple):
-    """The received vector a block uses at tick k (DESIGN §3).
+    """The received vector a block uses at tick k (docs/ARCHITECTURE.md "Time and delay").
 
     ``value``: the newest released sample (zeros before the first one; the
     receiver keeps it, a block must not change it). ``fresh``: a newer sample
@@ -91,7 +91,7 @@ def signal_widths(
 
 
 class SideBlock(Protocol):
-    """A side block: pure, no clock reads and no I/O (DESIGN §4).
+    """A side block: pure, no clock reads and no I/O (docs/ARCHITECTURE.md "Blocks and nodes").
 
     ``step(k, sample)`` computes tick k from the sample in use and advances
     the block's state by one period; ``diverged(limit)`` says whether the

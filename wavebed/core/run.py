@@ -36,8 +36,8 @@ class RawRun:
     reads its per-joint vectors; the robot's kinetic energy is a signal, so
     analysis needs no robot model). ``network``: per channel (T1, T2), the
     link counters and the receiver's late and stale counts. ``journal``: a
-    streamed run's signals (``signals`` is then empty, DESIGN §3). ``engine``:
-    what stepped an in-process run's ticks (``compiled``, or ``python (why)``).
+    streamed run's signals (``signals`` is then empty, docs/ARCHITECTURE.md "Streamed signals").
+    ``engine``: what stepped an in-process run's ticks (``compiled``, or ``python (why)``).
     ``failure``: the block's exception that ended an in-process run by an error.
     """
 
@@ -58,8 +58,8 @@ def effective_delay(sent: np.ndarray, dt: float, first_tick: int = 0) -> np.ndar
 
     ``sent[i]`` is the send tick of the sample a receiver used at tick
     ``first_tick + i`` (−1 before the first one): the delay it actually saw
-    (DESIGN §3). The one place this age is computed (loop, merge, status line,
-    Rerun).
+    (docs/ARCHITECTURE.md "Time and delay"). The one place this age is computed (loop, merge,
+    status line, Rerun).
     """
     ticks = np.arange(first_tick, first_tick + sent.shape[0])
     return np.where(sent < 0, np.nan, (ticks - sent) * dt)

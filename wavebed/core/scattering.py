@@ -66,7 +66,7 @@ class WaveImpedance3(WaveImpedance):
     Each float operation is the one numpy performs element by element, on
     the same operands in the same order, so the bits are those of
     :meth:`WaveImpedance.velocity_end` / :meth:`WaveImpedance.affine_end`
-    (tests/core/test_scattering.py; DESIGN §8 "In-process speed"): ~30 ns an
+    (tests/core/test_scattering.py; docs/decisions/0002-compiled-tick.md): ~30 ns an
     operation instead of ~0.5 µs for a numpy one on a 3-vector.
     Arguments and results are sequences of 3 floats.
     """
@@ -110,7 +110,7 @@ def dot(a: np.ndarray, b: np.ndarray) -> float:
 
     Not ``a @ b``: numpy hands 1-D float products to BLAS, whose kernel (and
     with it the order of the sum, so the last bit) depends on the CPU; the
-    same scenario must give the same bits on every machine (DESIGN §8).
+    same scenario must give the same bits on every machine (docs/ARCHITECTURE.md "Determinism").
     """
     total = 0.0
     for x, y in zip(a.tolist(), b.tolist(), strict=True):

@@ -44,7 +44,8 @@ TorqueLimit = float | tuple[float, ...] | str  # N·m: all joints, one per joint
 
 @dataclass(frozen=True)
 class DelayConfig:
-    """One direction's delay T(t), a function of the receive time (DESIGN §3).
+    """One direction's delay T(t), a function of the receive time (docs/ARCHITECTURE.md "Time and
+    delay").
 
     kind: ``constant`` (T = value), ``sinusoid`` (T = offset + amplitude·
     sin(2π·frequency·t + phase)), ``trace`` (piecewise linear from a CSV file
@@ -53,7 +54,7 @@ class DelayConfig:
     |Ṫ| ≤ ``rate`` < 1 so it stays causal), or the paper's presets
     ``paper37`` / ``paper38`` (eqs. (37), (38); the channel picks T1 or T2).
     Every value of T stays below t_end: a longer delay is refused when the
-    delay model is built (``netem.delay.scenario_delay``, DESIGN §3).
+    delay model is built (``netem.delay.scenario_delay``, docs/ARCHITECTURE.md "Time and delay").
     """
 
     kind: str = "constant"
@@ -174,7 +175,8 @@ class RobotConfig:
     external_torque: ExternalTorqueConfig = field(default_factory=ExternalTorqueConfig)
     loss_policy: str = "zero"
     watchdog: float = 0.05
-    block: str = ""  # "package.module:Class": your own robot side (DESIGN §4); "" the shipped one
+    # "package.module:Class": your own robot side (docs/guide/writing-a-block.md); "": shipped
+    block: str = ""
 
 
 @dataclass(frozen=True)

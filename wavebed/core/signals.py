@@ -1,4 +1,5 @@
-"""Per-tick signal logs, whole in memory, in segments, or streamed in chunks (DESIGN §3).
+"""Per-tick signal logs, whole in memory, in segments, or streamed in chunks (docs/ARCHITECTURE.md
+"Streamed signals").
 
 ``write(k, *values)`` keeps references to the tick's arrays (the blocks hand
 out fresh arrays every tick and never change them afterwards) and copies

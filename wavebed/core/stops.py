@@ -1,4 +1,4 @@
-"""SIGINT and SIGTERM: one rule for every command (DESIGN §5, "Stops").
+"""SIGINT and SIGTERM: one rule for every command (docs/ARCHITECTURE.md "Stops").
 
 The first of them is remembered (:func:`stopped`) and raised as :class:`Stop`
 (a KeyboardInterrupt) once:
@@ -35,7 +35,7 @@ from collections.abc import Callable, Iterator
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
 STARTING = b"wavebed: interrupted while starting: nothing was run or written\n"
-INTERRUPTED = 130  # the exit code of a stopped command (README "Exit codes")
+INTERRUPTED = 130  # the exit code of a stopped command (docs/guide/exit-codes.md)
 
 
 class Stop(KeyboardInterrupt):

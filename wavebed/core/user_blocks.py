@@ -1,4 +1,4 @@
-"""Blocks a user brings: ``"package.module:Class"`` in the scenario (DESIGN §4).
+"""Blocks a user brings: ``"package.module:Class"`` in the scenario (docs/guide/writing-a-block.md).
 
 Three keys name one: ``robot.block`` (the robot side: plant and its wave
 end), ``controller.block`` (the controller side) and ``reference.block``

@@ -1,4 +1,4 @@
-"""The compiled tick (``tick_kernel.cpp``, DESIGN §8 "The compiled tick") through ctypes.
+"""The compiled tick (``tick_kernel.cpp``, docs/decisions/0002-compiled-tick.md) through ctypes.
 
 :func:`load` finds the library that ``pip install`` built next to this file
 (``_tick_kernel*.so``; the build is optional: without a C++ compiler the

@@ -1,4 +1,4 @@
-"""The in-process loop on the compiled tick (DESIGN §8 "The compiled tick").
+"""The in-process loop on the compiled tick (docs/decisions/0002-compiled-tick.md).
 
 :func:`run_compiled` is :func:`wavebed.core.loop.run_loop` for the shipped
 blocks over planned loopback channels, with the ticks run by the kernel

@@ -1,7 +1,7 @@
 // What a receiver of the compiled tick (tick_kernel.cpp) does with the samples of its
 // channel: the playout buffer (wavebed/core/playout.py) and the loss policy of a port
 // (wavebed/core/loss.py), with the float helpers they share; each operation the Python
-// one's, in its order (DESIGN §8 "The compiled tick").
+// one's, in its order (docs/decisions/0002-compiled-tick.md).
 #pragma once
 
 #include <algorithm>

@@ -1,6 +1,6 @@
 // The in-process tick, compiled: wavebed.core.loop.run_loop over the shipped
 // RobotSide and ControllerSide and two LoopbackChannels, written once more in C++
-// (DESIGN §8 "The compiled tick"). Each line is the float operation the Python
+// (docs/decisions/0002-compiled-tick.md). Each line is the float operation the Python
 // blocks perform, on the same operands in the same order (built with
 // -ffp-contract=off, no fast-math: IEEE-754 doubles as Python's and numpy's), so
 // the signals have the Python path's bits; tests/native/test_loop.py compares

@@ -1,4 +1,4 @@
-"""Rerun recordings of a run (DESIGN §6).
+"""Rerun recordings of a run (docs/ARCHITECTURE.md "Rerun").
 
 - :mod:`.sinks`: ``--rerun`` sinks, one recording per run, scalar batches
 - :mod:`.live`: the logger process off the control loop, and the pipe that feeds it

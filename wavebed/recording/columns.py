@@ -8,7 +8,7 @@
   position feedback; J), ``/controller/energy/power`` (ycᵀuc, W: out of the
   channel), ``/controller/T1_effective``
 - ``/energy/{S,spring,channel}``: the theorem's storage function and its terms
-  (after the run, from ``signals.npz``; spring with the robot's q, DESIGN §2).
+  (after the run, from ``signals.npz``; spring with the robot's q, docs/guide/equations.md).
 
 The netem entities are in :mod:`wavebed.recording.packets`.
 """

@@ -17,7 +17,8 @@ The logger process (``python -m wavebed.recording.logger``) is spawned with
 and SIGTERM and ends at the pipe's end of file, so a Ctrl-C loses nothing
 the loop handed over. It opens the run's Rerun stream (application
 ``wavebed``, the run's recording id: the same recording as before) and hands
-each message to a sender: ``SideSender`` or ``NetemSender`` (DESIGN §6).
+each message to a sender: ``SideSender`` or ``NetemSender``
+(docs/decisions/0011-rerun-logging-off-the-loop.md).
 """
 
 from __future__ import annotations

@@ -1,9 +1,9 @@
 """The logger process of a node's live Rerun log (``python -m wavebed.recording.logger``).
 
-Started by :class:`wavebed.recording.live.LivePipe` (DESIGN §6): lowers
-itself (SCHED_OTHER, nice 19, every CPU), ignores SIGINT/SIGTERM, reads the
-spec and then the messages from stdin and hands them to the sender until end
-of file; then flushes and closes the sink.
+Started by :class:`wavebed.recording.live.LivePipe`
+(docs/decisions/0011-rerun-logging-off-the-loop.md): lowers itself (SCHED_OTHER, nice 19, every
+CPU), ignores SIGINT/SIGTERM, reads the spec and then the messages from stdin and hands them to the
+sender until end of file; then flushes and closes the sink.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The proxy's live Rerun log: what its links decided, read from their packet logs.
 
-Two ends (DESIGN §6). In the proxy, :class:`NetemRecorder`: each
+Two ends (docs/ARCHITECTURE.md "Rerun"). In the proxy, :class:`NetemRecorder`: each
 ``Direction`` calls ``poll`` after it stamped packets (``Direction.watch``);
 every ``WINDOW`` new packets of the links' logs go to the logger process in
 one message (:class:`wavebed.recording.live.LivePipe`, non-blocking), so no

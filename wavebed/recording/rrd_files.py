@@ -51,7 +51,7 @@ def open_viewer(path: Path) -> int:
         files = sorted(path.glob("*.rrd"))
     if not files:
         print(f"wavebed view: no .rrd in {path} (run with --rerun save)", file=sys.stderr)
-        return 2  # bad input (README "Exit codes")
+        return 2  # bad input (docs/guide/exit-codes.md)
     from wavebed.recording.sinks import viewer_path
 
     viewer = viewer_path()

@@ -1,6 +1,6 @@
 """A side node's live Rerun log: its signals, its packet counters, the 3D arm.
 
-Two ends (DESIGN §6). In the node, :class:`SideRecorder`: ``poll(node)``
+Two ends (docs/ARCHITECTURE.md "Rerun"). In the node, :class:`SideRecorder`: ``poll(node)``
 after each published tick hands every ``WINDOW`` new rows of the node's
 signal log, the send tick of the sample it used each tick and its counters
 to the logger process (:class:`wavebed.recording.live.LivePipe`, one

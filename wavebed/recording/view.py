@@ -1,6 +1,6 @@
 """What a run looks like in Rerun: the default layout, one name and colour per series.
 
-The layout (DESIGN §6) fills a 1920×1080 screen: side panels collapsed, four
+The layout (docs/ARCHITECTURE.md "Rerun") fills a 1920×1080 screen: side panels collapsed, four
 columns of equal width (``COLUMN_SHARES``), each a stack of views with the
 row shares in ``ROWS``. Every view lists its entities by full path (Rerun's
 entity path filters accept no ``*`` but a trailing ``/**``), so a view shows

@@ -1,4 +1,5 @@
-"""Where a sweep's runs execute: local worker processes or a Dask cluster (DESIGN §9).
+"""Where a sweep's runs execute: local worker processes or a Dask cluster
+(docs/decisions/0009-sweeps-on-dask.md).
 
 ``--executor local`` (the default) runs the tasks in a ``spawn`` pool of
 ``--jobs`` processes on this machine. ``--executor dask`` starts a Dask

@@ -17,8 +17,8 @@ stopped by Ctrl-C (or a crash) resumes where it was. A grid is
 (TOML values, e.g. ``architecture=scattering,position_feedback``).
 
 The runs execute in local worker processes or on a Dask cluster
-(``wavebed.research.executors``, DESIGN §9); the rows are the same either way
-(bar ``wall_s`` and ``pid``), in the order the runs finished.
+(``wavebed.research.executors``, docs/decisions/0009-sweeps-on-dask.md); the rows are the same
+either way (bar ``wall_s`` and ``pid``), in the order the runs finished.
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ from wavebed.research.sweep_task import RESULT_COLUMNS, Task
 
 log = logging.getLogger(__name__)
 
-# The bounds of a sweep, checked before it starts (README "Research workflow"): runs
+# The bounds of a sweep, checked before it starts (docs/guide/research.md "Sweeps"): runs
 # (points x seeds) and ticks in all (each run's steps x robot.substeps; 10^9 is hours of
 # one core at the compiled engine's ~15 µs per tick of paper_fig9).
 MAX_SWEEP_RUNS = 10_000

@@ -1,8 +1,8 @@
 """One run of a sweep: the task (a grid point and a seed) and the CSV row it yields.
 
 ``run_task`` loads the point's scenario and runs it; ``run_point`` runs an
-already loaded scenario (what a Dask worker gets, DESIGN §9). Both run the
-in-process engine, so a row does not depend on where it ran.
+already loaded scenario (what a Dask worker gets, docs/decisions/0009-sweeps-on-dask.md). Both run
+the in-process engine, so a row does not depend on where it ran.
 """
 
 from __future__ import annotations

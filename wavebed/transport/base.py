@@ -6,14 +6,15 @@ data)``, ``subscribe(key)`` giving a :class:`Subscription` it polls with
 time), and ``close()``. Backends:
 
 - :class:`wavebed.transport.zenoh_transport.ZenohTransport`: Eclipse Zenoh peer with
-  explicit endpoints (DESIGN §5), the one the split modes use.
+  explicit endpoints (docs/ARCHITECTURE.md "Sessions and the wire"), the one the split modes use.
 - :class:`wavebed.transport.udp_transport.UdpTransport`: plain UDP sockets, the
   latency baseline.
 - :mod:`wavebed.transport.udp_nodes`: the nodes' ends over plain UDP
-  (``--transport udp``): the proxy's hub, a side's spoke (DESIGN §5 "UDP").
+  (``--transport udp``): the proxy's hub, a side's spoke (docs/ARCHITECTURE.md "Sessions and the
+  wire").
 
 Keys are opaque here; the split runtime names them
-(:func:`wavebed.split.session.key`, DESIGN §5).
+(:func:`wavebed.split.session.key`, docs/ARCHITECTURE.md "Sessions and the wire").
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The nodes over raw UDP: ``--transport udp`` (DESIGN §5 "UDP").
+"""The nodes over raw UDP: ``--transport udp`` (docs/ARCHITECTURE.md "Sessions and the wire").
 
 UDP has no discovery and no keys, so the endpoints are fixed by role:
 

@@ -1,4 +1,5 @@
-"""The Zenoh session config and opening, errors as one line (DESIGN §5).
+"""The Zenoh session config and opening, errors as one line (docs/ARCHITECTURE.md "Sessions and the
+wire").
 
 Split from :mod:`wavebed.transport.zenoh_transport` (whose module doc says
 what the settings buy): :func:`zenoh_config` builds the config, a json5 file
@@ -21,7 +22,7 @@ from wavebed.transport.base import TransportSetupError
 
 # A peer that connects before the other listens retries after 50 ms, then every
 # 100 ms, not Zenoh's default 1 s (the three nodes of `wavebed run` start at once:
-# DESIGN §5 "Start-up"); doubling to 1 s made a side that missed the proxy's first
+# docs/decisions/0003-forked-nodes.md); doubling to 1 s made a side that missed the proxy's first
 # 350 ms wait until 750 ms: the nodes' phase took 0.48 s or 0.84-0.92 s, bimodal.
 CONNECT_RETRY = '{"period_init_ms": 50, "period_max_ms": 100, "period_increase_factor": 2}'
 
@@ -37,8 +38,8 @@ def zenoh_config(
 
     ``mode``: ``peer`` (nodes reaching each other directly), ``client`` (a node
     that talks only to the router it connects to) or ``router`` (``wavebed
-    router``, DESIGN §9). Each of our settings (mode, listen/connect endpoints, multicast
-    scouting off, a connect retry every 50 ms at first and, if
+    router``, docs/ARCHITECTURE.md "Beyond one machine"). Each of our settings (mode,
+    listen/connect endpoints, multicast scouting off, a connect retry every 50 ms at first and, if
     ``low_latency``, lowlatency on with QoS off) is applied unless the file
     sets that key to something other than Zenoh's default; the file wins
     there, so TLS, authentication, access control and even other endpoints
@@ -65,7 +66,8 @@ def zenoh_config(
         "connect/retry": CONNECT_RETRY,
         # open() returns once our own endpoints are connected, not after waiting up to
         # Zenoh's scouting delay (0.5 s) for the peers gossip tells of: a node needs
-        # only the proxy it connects to (1 start-up in 4 took 0.5 s longer, DESIGN §5)
+        # only the proxy it connects to (1 start-up in 4 took 0.5 s longer,
+        # docs/decisions/0003-forked-nodes.md)
         "open/return_conditions/connect_scouted": "false",
     }
     for k, value in ours.items():

@@ -1,4 +1,5 @@
-"""Eclipse Zenoh backend of :class:`wavebed.transport.base.Transport` (DESIGN §5).
+"""Eclipse Zenoh backend of :class:`wavebed.transport.base.Transport`
+(docs/decisions/0007-zenoh-and-the-wire-format.md).
 
 A peer-mode session with explicit endpoints (e.g. ``tcp/127.0.0.1:7447``),
 multicast scouting off (Docker carries no multicast), and
