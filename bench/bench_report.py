@@ -311,7 +311,7 @@ def memory_bounded(r: dict) -> list[Figure]:
 
 
 def docker_realtime(r: dict) -> list[Figure]:
-    """Each compose kind against the host in the same rounds (issue #13 item 6)."""
+    """Each compose kind against the host in the same rounds."""
     out: list[Figure] = []
     target, rounds = r["targets"], len(r["rounds"])
     for kind, s in r["summary"].items():

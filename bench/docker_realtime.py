@@ -1,4 +1,4 @@
-"""Docker real time against the host, in the same run (issue #13 item 6).
+"""Docker real time against the host, in the same run.
 
     python bench/docker_realtime.py [--runs 3] [--t-end 10] [--scenario paper_fig9]
                                     [--image wavebed:latest] [--no-collector] [--out FILE]

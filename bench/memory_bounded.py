@@ -12,7 +12,7 @@ summary.json) and reads the child's peak resident set size (``ru_maxrss``
 from ``os.wait4``, KiB on Linux: the child's, or the largest of the
 processes it waited for: for ``run`` the largest of the launcher, its
 three nodes and the merge). Reports both peaks and their ratio beside the
-issue's target (long ≤ 1.2 × short, issue #13 item 8), the wall time of each
+target (long ≤ 1.2 × short), the wall time of each
 run and the load average.
 """
 

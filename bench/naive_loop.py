@@ -7,7 +7,7 @@ ring buffer per direction for the delays T(t) of the scenario (the sample
 used at tick k is the one sent round(T(k·dt)/dt) ticks earlier, at least 1).
 No impairments, no loss policy, no watchdog, no packet log: numpy arrays
 throughout, q, q̇ and τs logged per tick. bench/sim_speed.py times it beside
-``wavebed.inprocess.simulate`` in the same run (issue #13 item 4).
+``wavebed.inprocess.simulate`` in the same run.
 
     python bench/naive_loop.py [scenarios/paper_fig9.toml] [--t-end 10]
 """

@@ -1,4 +1,4 @@
-"""Live runs against the machine's own timer jitter, measured in the same run (issue #13).
+"""Live runs against the machine's own timer jitter, measured in the same run.
 
     python bench/realtime_vs_rtcheck.py [--runs 10] [--t-end 20] [--seconds 10]
                                         [--spin-runs 3] [--scenario paper_fig9] [--out FILE]

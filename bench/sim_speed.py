@@ -16,7 +16,7 @@ same bits, reported as the compiled/Python speed ratio. Reports the
 real-time factor beside the issue's target (>= 50x), the speed relative to
 the naive loop (target >= 1.75x), the ratio of each substep count to 1, CPU
 time beside wall time, and the load average at the start and the end
-(issue #13 item 4; docs/decisions/0002-compiled-tick.md).
+(docs/decisions/0002-compiled-tick.md).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Live runs over UDP beside live runs over Zenoh, in the same benchmark run (issue #13 item 7).
+"""Live runs over UDP beside live runs over Zenoh, in the same benchmark run.
 
     python bench/transport_realtime.py [--runs 5] [--t-end 20] [--scenario paper_fig9]
                                        [--out FILE]

@@ -2,7 +2,7 @@
 
 The reference hashes (``tests/reference/signal_hashes.json``) were recorded by
 ``tests/reference/record_signal_hashes.py`` before the architecture was
-reshaped (issue #10), in-process and in split virtual time over Zenoh. A
+reshaped, in-process and in split virtual time over Zenoh. A
 deliberate numeric change re-records them in its own commit and says why.
 """
 

@@ -2,7 +2,7 @@
 
 ``channel_energy`` (the wave energy in flight) was computed by replaying a
 netem ``Link`` after the run; it now reads the release ticks the link logged
-while the run was going (issue #10). The reference hashes
+while the run was going. The reference hashes
 (``tests/reference/energy_hashes.json``) were taken from ``signals.npz`` of
 full runs made with the replaying code, in-process and in split virtual
 time, for the paper's Fig. 9 scenario and the lossy one (losses, duplicates,

@@ -1,5 +1,5 @@
 """The analysis of a streamed run, chunk after chunk, gives the bits of the
-analysis of the run held whole (issue #13 item 8, docs/ARCHITECTURE.md "Streamed signals")."""
+analysis of the run held whole (docs/ARCHITECTURE.md "Streamed signals")."""
 
 from __future__ import annotations
 

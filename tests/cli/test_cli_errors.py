@@ -1,6 +1,6 @@
 """Bad input ends every command at once with one line on stderr and exit code 2.
 
-Each case is a finding of issue #11 ("clear errors") or one of the command-line
+Each case is a finding of the "clear errors" audit or one of the command-line
 options; before the fix most were a traceback, an exit 0 with RuntimeWarnings,
 or a failure after the whole run. Nothing is written before the checks pass.
 """
@@ -52,7 +52,7 @@ def refused(capsys, *argv: str) -> str:
     return one_line_error(capsys)
 
 
-# -- scenario values: finite, bounded by the run (issue #11) ------------------
+# -- scenario values: finite, bounded by the run -----------------------------
 
 
 @pytest.mark.parametrize(

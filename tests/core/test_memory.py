@@ -1,4 +1,4 @@
-"""The memory estimate of a run, checked before anything is allocated (issue #11)."""
+"""The memory estimate of a run, checked before anything is allocated."""
 
 from __future__ import annotations
 
@@ -56,7 +56,7 @@ def test_a_normal_run_passes_and_returns_its_estimate():
 
 
 def test_a_run_above_the_limit_is_refused_with_the_numbers():
-    # issue #11: t_end = 1e9 s at dt = 1 ms failed allocating 21.8 TiB for one column
+    # found by an audit: t_end = 1e9 s at dt = 1 ms failed allocating 21.8 TiB for one column
     with pytest.raises(ScenarioError) as info:
         check_run_memory(10**12, 0.001, ROBOT, CONTROLLER)
     text = str(info.value)

@@ -137,7 +137,7 @@ BAD_VALUES = [
     ("architecture", "wave", "architecture: must be one of"),
     ("dt", 0.0, "dt: must be a finite number > 0 s"),
     ("t_end", -math.inf, "t_end: must be a number > 0 s (inf: until stopped, in real time)"),
-    # issue #11: inf was accepted for these (exit 0 with RuntimeWarnings)
+    # found by an audit: inf was accepted for these (exit 0 with RuntimeWarnings)
     ("controller.K2", math.inf, "controller.K2: must be a finite number, got inf"),
     ("controller.K2", [0.4, math.inf, 0.6], "controller.K2[1]: must be a finite number, got inf"),
     ("controller.qd", [math.inf], "controller.qd[0]: must be a finite number, got inf"),
@@ -148,9 +148,9 @@ BAD_VALUES = [
     ("robot.damping", 10**400, "robot.damping: must be a finite number, got inf"),
     ("evaluation.divergence_limit", -math.inf, "evaluation.divergence_limit: must be > 0"),
     ("robot.torque_limit", 0.0, "robot.torque_limit: must be > 0 N·m (inf: no limit)"),
-    # issue #11: t_end = 1e-6 gave an IndexError (zero ticks)
+    # found by an audit: t_end = 1e-6 gave an IndexError (zero ticks)
     ("t_end", 1e-6, "t_end: must be >= dt (0.001 s): a run has at least one tick"),
-    # issue #11: blackout end = inf gave an OverflowError traceback
+    # found by an audit: blackout end = inf gave an OverflowError traceback
     (
         "impairments.T1.blackout",
         [{"start": 1.0, "end": math.inf}],

@@ -1,5 +1,5 @@
 """Streamed signal logs: chunks of a bounded size, every row once, readable
-after ``kill -9`` (issue #13 item 8, docs/ARCHITECTURE.md "Streamed signals")."""
+after ``kill -9`` (docs/ARCHITECTURE.md "Streamed signals")."""
 
 from __future__ import annotations
 

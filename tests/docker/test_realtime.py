@@ -241,7 +241,7 @@ def _rerun_server(container: str, tries: int = 40) -> tuple[int, list[str]]:
 
 @pytest.mark.slow
 def test_plain_compose_up_works_without_docker_env_as_the_owner_of_the_secrets(project, tmp_path):
-    """Issue #14: with SECRETS_DIR set and no WAVEBED_UID/GID (no docker/.env),
+    """With SECRETS_DIR set and no WAVEBED_UID/GID (no docker/.env),
     the nodes used to run as uid 1000 and crash on their secrets (mode 700)."""
     uid, gid = _caller()
     secrets = tmp_path / "secrets-of-caller"

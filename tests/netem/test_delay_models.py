@@ -158,7 +158,7 @@ def test_looped_trace_needs_a_positive_period():
         TraceDelay([0.0], [0.1], loop=True)
 
 
-# -- a delay is bounded by the run (issue #11) -----------------------------
+# -- a delay is bounded by the run -----------------------------------------
 
 
 @pytest.mark.parametrize(

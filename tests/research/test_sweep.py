@@ -95,7 +95,7 @@ def test_tiny_sweep_writes_one_row_per_run_and_a_map(tmp_path, capsys):
 def test_sweep_and_compare_take_a_shipped_scenario_by_name_from_any_folder(
     tmp_path, monkeypatch, capsys
 ):
-    # found by the issue #14 audit: `sweep paper_fig6` said "no such scenario file"
+    # found by an audit: `sweep paper_fig6` said "no such scenario file"
     monkeypatch.chdir(tmp_path)
     sweep = ["sweep", "paper_fig6", "--set=t_end=0.5", "--grid=controller.K2=0.2:0.4:2"]
     assert main([*sweep, "--jobs=1", "--out=s"]) == 0
@@ -157,7 +157,7 @@ def test_sigint_mid_sweep_keeps_finished_rows_and_a_rerun_only_runs_the_rest(tmp
 
 
 def test_a_grid_point_whose_delay_reaches_t_end_fails_before_any_run(tmp_path, capsys):
-    # issue #11: such a delay hung the run; in a sweep it must fail up front, not mid-sweep
+    # such a delay once hung the run; in a sweep it must fail up front, not mid-sweep
     out = tmp_path / "sweep"
     argv = ["sweep", str(FIG6), "--set=t_end=1", "--grid=delay.T1.value=0.1,1e6", f"--out={out}"]
     assert main(argv) == 2

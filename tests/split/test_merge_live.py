@@ -51,7 +51,7 @@ def check_one_complete_result(out: Path, results: dict[str, tuple[int, str]], st
 
 @pytest.mark.slow
 def test_twenty_two_terminal_real_time_runs_each_end_with_one_complete_result(tmp_path):
-    # issue #11: in 20 such runs the summary never had netem's counters and 4
+    # before the fix, in 20 such runs the summary never had netem's counters and 4
     # said ended_by "error"; here every one must be whole. Four sessions at a
     # time (12 processes), and no figure (matplotlib: 60 % of a merge's CPU),
     # keep the test under a minute on a 2-core machine.

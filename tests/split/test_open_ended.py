@@ -1,5 +1,5 @@
 """t_end = inf: a real-time run goes on until it is stopped, in bounded memory
-(issue #13 item 8, docs/ARCHITECTURE.md "The three modes"); sim and virtual time refuse it in one
+(docs/ARCHITECTURE.md "The three modes"); sim and virtual time refuse it in one
 line."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Opening a Zenoh transport fails with one line that says what to change (issue #11)."""
+"""Opening a Zenoh transport fails with one line that says what to change."""
 
 from __future__ import annotations
 
