@@ -40,14 +40,14 @@ from robot_side.rigid_body_kernels import (
 )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _dot6(x, y):
     """x·y in the order of Eigen's vectorized reduction (pairs of lanes, then the two lanes)."""
     even = x[0] * y[0] + (x[2] * y[2] + x[4] * y[4])
     return even + (x[1] * y[1] + (x[3] * y[3] + x[5] * y[5]))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _forward_velocities(m, w, q, v):
     """Pass 1 of ABA: placements, body velocities, c_i, I^A_i = I_i, p^A_i."""
     for j in range(1, m.kind.shape[0]):
@@ -67,7 +67,7 @@ def _forward_velocities(m, w, q, v):
         motion_cross_force(vel, w.h[j], w.f[j])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _calc_aba(m, j, w, update):
     """U_j = I^A_j S_j, D_j⁻¹, U_j D_j⁻¹; I^A_j −= U D⁻¹ Uᵀ when ``update``."""
     kind, ax, ia, u = m.kind[j], m.axis[j], w.ia[j], w.U[j]
@@ -90,7 +90,7 @@ def _calc_aba(m, j, w, update):
                 ia[r, c] -= w.udinv[j, r] * u[c]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _backward(m, w):
     """Pass 2 of ABA: articulated inertias and bias forces, leaf to root."""
     for j in range(m.kind.shape[0] - 1, 0, -1):
@@ -110,7 +110,7 @@ def _backward(m, w):
             force_act_add(w.rot[j], w.pos[j], pa, w.f[parent])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def aba(m, w, q, v, tau, out):
     """q̈ = ABA(q, q̇, τ) into ``out`` (rad/s², m/s²), as pinocchio.aba (LOCAL)."""
     w.u[:] = tau
@@ -137,7 +137,7 @@ def aba(m, w, q, v, tau, out):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def gravity(m, w, q, out):
     """g(q) into ``out`` (N·m), RNEA with q̇ = q̈ = 0, as computeGeneralizedGravity."""
     for k in range(6):
@@ -154,7 +154,7 @@ def gravity(m, w, q, out):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _forward_kinematics(m, w, q, v):
     """Placements, world poses (oMi) and body velocities, as forwardKinematics."""
     for j in range(1, m.kind.shape[0]):
@@ -177,7 +177,7 @@ def _forward_kinematics(m, w, q, v):
             w.vel[j, :] = w.jv
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def kinetic_energy(m, w, q, v):
     """½ q̇ᵀ M(q) q̇ (J), as computeKineticEnergy: Σ_i ½ v_iᵀ I_i v_i + ½ armature q̇²."""
     _forward_kinematics(m, w, q, v)
@@ -203,7 +203,7 @@ def kinetic_energy(m, w, q, v):
     return ke * 0.5
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def potential_energy(m, w, q):
     """−Σ_i m_i g·c_i (J), c_i each body's centre of mass in the world, as
     computePotentialEnergy (zero at the model's origin heights)."""
@@ -216,7 +216,7 @@ def potential_energy(m, w, q):
     return pe
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def mass_matrix(m, w, q, out):
     """M(q) into ``out`` (n x n, both triangles), the composite-rigid-body algorithm
     (Featherstone 2008, Table 6.2; Pinocchio's crba adds the armature on the diagonal)."""

@@ -4,7 +4,7 @@ Each kernel follows Pinocchio's LOCAL-convention algorithm (the default of its
 Python bindings) operation by operation, so that most results carry the same
 bits (bench/dynamics_speed.py counts them). Spatial vectors are 6 floats,
 linear part first (Pinocchio's order); joint frames are numbered 1..n, joint j
-drives velocity index j − 1. ``@njit(cache=True)``, no fastmath: IEEE operations
+drives velocity index j − 1. ``@njit(cache=True, error_model="numpy")``, no fastmath: IEEE operations
 in the written order. Units: q rad or m, v rad/s or m/s, τ N·m or N, energies J.
 """
 
@@ -15,12 +15,12 @@ import math
 import numpy as np
 from numba import njit
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def mv(r, x0, x1, x2):
     """R·x (3x3 times 3); the last row summed as a0 + (a1 + a2), the order of
     Eigen's fixed-size product (two rows in a packet, the third coefficient-wise)."""
@@ -31,7 +31,7 @@ def mv(r, x0, x1, x2):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _mtv(r, x0, x1, x2):
     """Rᵀ·x."""
     return (
@@ -41,7 +41,7 @@ def _mtv(r, x0, x1, x2):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def joint_placement(m, j, qj, rot, pos):
     """liMi = jointPlacements[j]·M_j(q_j) into rot[j] (3x3) and pos[j] (m)."""
     kind, rp, pp, ax = m.kind[j], m.rot[j], m.pos[j], m.axis[j]
@@ -78,7 +78,7 @@ def joint_placement(m, j, qj, rot, pos):
     p[0], p[1], p[2] = pp[0] + t0, pp[1] + t1, pp[2] + t2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def motion_act_inv(r, p, x, out):
     """out = liMi⁻¹ · x for a motion x (Pinocchio's se3ActionInverse)."""
     c0, c1, c2 = _cross(p[0], p[1], p[2], x[3], x[4], x[5])
@@ -86,7 +86,7 @@ def motion_act_inv(r, p, x, out):
     out[3], out[4], out[5] = _mtv(r, x[3], x[4], x[5])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def force_act_add(r, p, f, out):
     """out += liMi · f for a force f (Pinocchio's se3Action, then +=)."""
     l0, l1, l2 = mv(r, f[0], f[1], f[2])
@@ -100,7 +100,7 @@ def force_act_add(r, p, f, out):
     out[5] += a2 + c2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def inertia_times(m, j, x, out):
     """out = Y_j · x (body inertia times a motion: a force, N or N·m)."""
     mass, c, sym = m.mass[j], m.lever[j], m.inertia[j]
@@ -115,7 +115,7 @@ def inertia_times(m, j, x, out):
     out[3], out[4], out[5] = i0 + d0, i1 + d1, i2 + d2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def inertia_matrix(m, j, out):
     """out = the 6x6 spatial inertia of body j about its joint frame (kg, kg·m, kg·m²)."""
     mass, c, sym = m.mass[j], m.lever[j], m.inertia[j]
@@ -136,7 +136,7 @@ def inertia_matrix(m, j, out):
     out[5, 4] = out[4, 5] = sym[2, 1] - mass * y * z
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def joint_motion(m, j, rate, out):
     """out = S_j · rate (the joint's own spatial velocity or acceleration)."""
     out[:] = 0.0
@@ -148,7 +148,7 @@ def joint_motion(m, j, rate, out):
         out[kind - 4 if kind >= 4 else 3 + kind] = rate
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def s_transpose(m, j, f):
     """S_jᵀ · f (the joint's share of a force: N·m or N)."""
     kind, ax = m.kind[j], m.axis[j]
@@ -158,7 +158,7 @@ def s_transpose(m, j, f):
     return f[kind - 4 if kind >= 4 else 3 + kind]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def motion_cross_joint(m, j, x, rate, out):
     """out = x × (S_j·rate), the velocity-product acceleration of joint j (Pinocchio's
     motionAction of the joint's motion: aligned axes exactly as alphaCross)."""
@@ -183,7 +183,7 @@ def motion_cross_joint(m, j, x, rate, out):
         out[3], out[4], out[5] = _cross(x[3], x[4], x[5], e0, e1, e2)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def motion_cross_force(x, f, out):
     """out = x ×* f (a motion acting on a force)."""
     out[0], out[1], out[2] = _cross(x[3], x[4], x[5], f[0], f[1], f[2])
@@ -192,7 +192,7 @@ def motion_cross_force(x, f, out):
     out[3], out[4], out[5] = a0 + b0, a1 + b1, a2 + b2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _mm(a, b, out, bt):
     """out = a·b (3x3 blocks), or a·bᵀ when ``bt``; rows summed as in :func:`mv`."""
     for k in range(3):
@@ -203,7 +203,7 @@ def _mm(a, b, out, bt):
         out[0, k], out[1, k], out[2, k] = mv(a, x0, x1, x2)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def inertia_act_add(r, p, ia, out, tmp):
     """out += X*·Ia·X⁻¹, the 6x6 inertia ``ia`` moved to the parent frame (Pinocchio's
     internal::SE3actOn, block by block); ``tmp`` is 6x6 scratch."""
