@@ -94,7 +94,7 @@ def prepare(
     robot_node.check_block(resolved, model)
     controller_node.check_block(resolved)
     robot, controller = robot_node.make_block(resolved, model), controller_node.make_block(resolved)
-    user_blocks.check_link_widths(resolved, robot.ports, controller.ports)
+    user_blocks.check_sides(resolved, robot.ports, controller.ports)
     for channel in ("T1", "T2"):
         scenario_delay(scenario, channel)
     widths = robot.ports.widths(), controller.ports.widths()

@@ -135,6 +135,59 @@ class ReceivesTwiceAsMuch(HoldingPD):
         self.ports = Ports(2 * p.received, p.sent, p.signals, p.wave, p.loss_policy)
 
 
+class ClashSignals(NamedTuple):
+    v2: np.ndarray
+    uc: np.ndarray
+    yc: np.ndarray
+    z2: np.ndarray
+    q: np.ndarray  # the robot side's name
+
+
+class NamesItsStateQ(HoldingPD):
+    """Logs its state xc as q, the robot side's name."""
+
+    def __init__(self, resolved: ResolvedScenario):
+        super().__init__(resolved)
+        widths = signal_widths(ClashSignals._fields, self.n)
+        self.ports = Ports(self.n, self.n, widths, wave=self.n, loss_policy=self.ports.loss_policy)
+
+    def step(self, tick: int, received: Sample) -> Output:
+        out = super().step(tick, received)
+        return Output(out.sent, ClashSignals(*out.signals))
+
+
+class OnlyZ2(NamedTuple):
+    z2: np.ndarray
+
+
+class LogsOnlyWhatItSends(HoldingPD):
+    """Logs z2 alone: the analysis has no uc, yc, v2 or xc to read."""
+
+    def __init__(self, resolved: ResolvedScenario):
+        super().__init__(resolved)
+        widths = signal_widths(OnlyZ2._fields, self.n)
+        self.ports = Ports(self.n, self.n, widths, wave=self.n, loss_policy=self.ports.loss_policy)
+
+    def step(self, tick: int, received: Sample) -> Output:
+        return Output(super().step(tick, received).sent.copy(), OnlyZ2(np.zeros(self.n)))
+
+
+class PerJointKineticEnergy(FrictionRobotSide):
+    """Declares kinetic_energy per joint (the analysis sums a scalar)."""
+
+    def __init__(self, resolved, model):
+        super().__init__(resolved, model)
+        p, n = self.ports, resolved.n
+        signals = tuple((name, n if name == "kinetic_energy" else w) for name, w in p.signals)
+        self.ports = Ports(p.received, p.sent, signals, p.wave, p.loss_policy, p.torque)
+        self.n = n
+
+    def step(self, tick: int, received: Sample) -> Output:
+        out = super().step(tick, received)
+        energy = np.full(self.n, out.signals.kinetic_energy / self.n)
+        return Output(out.sent, out.signals._replace(kinetic_energy=energy))
+
+
 def _refused(tmp_path, capsys, *sets: str, scenario: str = "paper_fig6") -> str:
     """The one line ``wavebed sim`` prints refusing the scenario with ``sets`` (exit 2)."""
     argv = ["sim", scenario, "--set", "t_end=1", "--out", str(tmp_path / "out")]
@@ -272,3 +325,51 @@ def test_a_wrong_block_is_one_line_saying_what_to_do(tmp_path, capsys, key, cls,
     assert line.startswith(f"wavebed: error: {key}.block: {HERE}:{cls.__name__}")
     for text in says:
         assert text in line
+
+
+def test_a_controller_missing_what_the_analysis_reads_is_refused_before_it_runs(tmp_path, capsys):
+    # was: the whole run, then a KeyError: 'xc' traceback in the analysis
+    line = _refused(tmp_path, capsys, _block("controller", LogsOnlyWhatItSends))
+    assert line == (
+        f"wavebed: error: controller.block: {HERE}:LogsOnlyWhatItSends lacks signals the "
+        "analysis reads: uc, yc, v2, xc (under architecture = 'scattering' a controller side "
+        "logs uc, yc, v2, z2, xc); add them to ports.signals and to the signals it returns"
+    )
+
+
+def test_a_controller_naming_a_signal_as_the_robot_does_is_refused(tmp_path, capsys):
+    # was: the whole run, then a KeyError: 'xc' traceback in the analysis
+    line = _refused(tmp_path, capsys, _block("controller", NamesItsStateQ))
+    assert line == (
+        f"wavebed: error: controller.block: {HERE}:NamesItsStateQ names signals q as the robot "
+        "side does: the two sides' signals are merged into one signals.npz; rename them"
+    )
+
+
+def test_a_robot_signal_of_the_wrong_width_for_the_analysis_is_refused(tmp_path, capsys):
+    line = _refused(tmp_path, capsys, _block("robot", PerJointKineticEnergy))
+    assert line.endswith(
+        "declares signal kinetic_energy of width 3; the analysis reads it as a scalar "
+        "(width 0): declare and return it so"
+    )
+
+
+def test_a_controller_class_named_as_the_robot_says_how_a_robot_side_is_built(tmp_path, capsys):
+    line = _refused(tmp_path, capsys, _block("robot", HoldingPD))
+    assert line.startswith(f"wavebed: error: robot.block: {HERE}:HoldingPD(...) failed: TypeError")
+    assert line.endswith("(robot.block is built as Class(resolved, model))")
+
+
+@pytest.mark.parametrize(
+    "sets",
+    [
+        ('controller.block="examples.pd_wave:PDWaveController"',),
+        ('robot.block="examples.friction_plant:FrictionRobotSide"', 'architecture="direct"'),
+        ('controller.block="examples.pd_wave:PDWaveController"', 'reference.kind="step"'),
+    ],
+)
+def test_the_shipped_examples_keep_what_the_analysis_reads(tmp_path, capsys, sets):
+    argv = ["sim", "paper_fig6", "--set", "t_end=0.5", "--out", str(tmp_path / "o"), "--quiet"]
+    for item in sets:
+        argv += ["--set", item]
+    assert main([*argv, "--no-figure"]) == 0, capsys.readouterr().err

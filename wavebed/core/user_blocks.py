@@ -54,7 +54,13 @@ def build(spec: str, key: str, *args: Any) -> Any:
     except ScenarioError:
         raise
     except Exception as err:
-        raise ScenarioError(f"{key}: {spec}(...) failed: {type(err).__name__}: {err}") from None
+        line = f"{key}: {spec}(...) failed: {type(err).__name__}: {err}"
+        if isinstance(err, TypeError):  # often the wrong constructor
+            line += f" ({key} is built as Class({CONSTRUCTORS.get(key, 'resolved')}))"
+        raise ScenarioError(line) from None
+
+
+CONSTRUCTORS = {"robot.block": "resolved, model", "controller.block": "resolved"}
 
 
 def check_side(make: Callable[[], SideBlock], spec: str, key: str) -> None:
@@ -123,6 +129,17 @@ CONTENTS = {
 }
 
 
+def check_sides(resolved: ResolvedScenario, robot: Ports, controller: Ports) -> None:
+    """The two sides fit each other and the analysis: :func:`check_link_widths`, then
+    :func:`check_signals` on each side the user set."""
+    check_link_widths(resolved, robot, controller)
+    scenario = resolved.scenario
+    for side, ports, other in (("robot", robot, controller), ("controller", controller, robot)):
+        spec = getattr(scenario, side).block
+        if spec:
+            check_signals(resolved, side, spec, ports, other)
+
+
 def check_link_widths(resolved: ResolvedScenario, robot: Ports, controller: Ports) -> None:
     """What each side sends is what the other receives (floats a tick); ScenarioError
     naming the block the user set, what the other side expects and why."""
@@ -170,3 +187,49 @@ def _shipped(resolved: ResolvedScenario, side: str, link: str, verb: str) -> str
         f"the shipped {side} side under architecture = {arch!r} with {n} joints {verb} "
         f"{contents} (wavebed/core/messages.py)"
     )
+
+
+def needed_signals(resolved: ResolvedScenario, side: str) -> dict[str, int]:
+    """Name → width (0: a scalar) of the signals the analysis reads from ``side``
+    (wavebed/analysis/metrics.py, stream.py): the shipped sides' own, less the
+    waves under ``direct`` and, under position feedback, the controller's xc
+    (the spring is the robot's q there)."""
+    arch, n = resolved.scenario.architecture, resolved.n
+    waves = arch != "direct"
+    if side == "robot":
+        names = ("q", "qdot", "tau_s", "tau_motor", *(("v1", "z1") if waves else ()))
+        return {**dict.fromkeys(names, n), "kinetic_energy": 0, "safe_mode": 0}
+    names = ("uc", "yc", *(("v2", "z2") if waves else ()))
+    return dict.fromkeys((*names, *(() if arch == "position_feedback" else ("xc",))), n)
+
+
+def check_signals(
+    resolved: ResolvedScenario, side: str, spec: str, ports: Ports, other: Ports
+) -> None:
+    """A user's ``side`` declares the signals the analysis reads, of their widths, and
+    no name of the other side's (the two are merged into one signals.npz)."""
+    key, declared = f"{side}.block", ports.widths()
+    twice = [name for name in declared if name in other.widths()]
+    if twice:
+        raise ScenarioError(
+            f"{key}: {spec} names signals {', '.join(twice)} as the "
+            f"{'controller' if side == 'robot' else 'robot'} side does: the two sides' signals "
+            "are merged into one signals.npz; rename them"
+        )
+    needed = needed_signals(resolved, side)
+    missing = [name for name in needed if name not in declared]
+    arch = resolved.scenario.architecture
+    if missing:
+        raise ScenarioError(
+            f"{key}: {spec} lacks signals the analysis reads: {', '.join(missing)} (under "
+            f"architecture = {arch!r} a {side} side logs {', '.join(needed)}); add them to "
+            "ports.signals and to the signals it returns"
+        )
+    wrong = [name for name, width in needed.items() if declared[name] != width]
+    if wrong:
+        name, width = wrong[0], needed[wrong[0]]
+        what = "a scalar (width 0)" if width == 0 else f"{width} floats, one per joint"
+        raise ScenarioError(
+            f"{key}: {spec} declares signal {name} of width {declared[name]}; the analysis "
+            f"reads it as {what}: declare and return it so"
+        )
