@@ -250,3 +250,14 @@ def test_a_step_that_raises_is_reported_with_the_tick_and_the_sample():
         check_block(Raises)
     assert (err.value.method, err.value.tick, err.value.sample.value.size) == ("step", 3, 2)
     assert str(err.value) == "RuntimeError: no sensor"
+
+
+def test_a_diverged_that_is_not_a_bool_says_what_to_return():
+    class NumpyFlag(Damper):
+        def diverged(self, limit: float) -> bool:
+            return np.bool_(False)  # type: ignore[return-value]
+
+    with pytest.raises(
+        ContractError, match=r"diverged\(limit\) returned bool_? of shape \(\), not a bool"
+    ):
+        check_block(NumpyFlag)
