@@ -32,10 +32,10 @@ from robot_side.rigid_body_kernels import (
     inertia_times,
     joint_motion,
     joint_placement,
-    mv,
     motion_act_inv,
     motion_cross_force,
     motion_cross_joint,
+    mv,
     s_transpose,
 )
 
@@ -187,8 +187,9 @@ def kinetic_energy(m, w, q, v):
         k0 = c[1] * x[5] - c[2] * x[4]
         k1 = c[2] * x[3] - c[0] * x[5]
         k2 = c[0] * x[4] - c[1] * x[3]
-        res = mass * ((x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
-                      - 2.0 * (x[0] * k0 + x[1] * k1 + x[2] * k2))
+        res = mass * (
+            (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]) - 2.0 * (x[0] * k0 + x[1] * k1 + x[2] * k2)
+        )
         nm = -mass
         d0 = nm * (c[1] * k2 - c[2] * k1)
         d1 = nm * (c[2] * k0 - c[0] * k2)

@@ -4,8 +4,8 @@ Each kernel follows Pinocchio's LOCAL-convention algorithm (the default of its
 Python bindings) operation by operation, so that most results carry the same
 bits (bench/dynamics_speed.py counts them). Spatial vectors are 6 floats,
 linear part first (Pinocchio's order); joint frames are numbered 1..n, joint j
-drives velocity index j − 1. ``@njit(cache=True, error_model="numpy")``, no fastmath: IEEE operations
-in the written order. Units: q rad or m, v rad/s or m/s, τ N·m or N, energies J.
+drives velocity index j − 1. ``@njit(cache=True, error_model="numpy")``, no fastmath:
+IEEE operations in the written order (a division by zero is inf or nan, as in C++). Units: q rad or m, v rad/s or m/s, τ N·m or N, energies J.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 from numba import njit
+
 
 @njit(cache=True, error_model="numpy")
 def _cross(a0, a1, a2, b0, b1, b2):
