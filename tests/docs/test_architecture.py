@@ -43,3 +43,22 @@ def test_the_architecture_has_no_dates():
     text = DOC.read_text(encoding="utf-8")
     assert not re.search(r"\b20\d\d-\d\d-\d\d\b", text)
     assert len(text.splitlines()) <= 400
+
+
+def test_the_layers_row_is_the_layers_contract_of_pyproject():
+    import tomllib
+
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+    contracts = config["tool"]["importlinter"]["contracts"]
+    layers = next(c["layers"] for c in contracts if c["type"] == "layers")
+    short = [
+        " | ".join(part.strip().removeprefix("wavebed.") for part in layer.split("|"))
+        for layer in layers
+    ]
+    expected = " > ".join(f"({s})" if "|" in s else s for s in short)
+    row = next(
+        line
+        for line in DOC.read_text(encoding="utf-8").splitlines()
+        if "the ring is layered" in line
+    )
+    assert expected.replace("|", "\\|") in row
