@@ -78,6 +78,7 @@ class Work(NamedTuple):
     jv: np.ndarray  # (6,)
     tmp: np.ndarray  # (6,)
     tmp66: np.ndarray  # (6, 6)
+    s33: np.ndarray  # (3, 3)
     zero_v: np.ndarray  # (n,) zeros
 
 
@@ -135,6 +136,7 @@ def work_for(arrays: Arrays) -> Work:
         jv=np.zeros(6),
         tmp=np.zeros(6),
         tmp66=np.zeros((6, 6)),
+        s33=np.zeros((3, 3)),
         zero_v=np.zeros(n),
     )
 

@@ -1,27 +1,27 @@
-"""Compiled rigid-body kernels over a :class:`robot_side.rigid_body.Arrays` model.
+"""Compiled rigid-body kernels: one joint or body at a time, over plain arrays.
 
 Each kernel follows Pinocchio's LOCAL-convention algorithm (the default of its
 Python bindings) operation by operation, so that most results carry the same
 bits (bench/dynamics_speed.py counts them). Spatial vectors are 6 floats,
 linear part first (Pinocchio's order); joint frames are numbered 1..n, joint j
 drives velocity index j − 1. ``@njit(cache=True, error_model="numpy")``, no fastmath:
-IEEE operations in the written order (a division by zero is inf or nan, as in C++). Units: q rad or m, v rad/s or m/s, τ N·m or N, energies J.
+IEEE operations in the written order (a division by zero is inf or nan, as in C++).
+Units: q rad or m, v rad/s or m/s, τ N·m or N, energies J.
 """
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def mv(r, x0, x1, x2):
     """R·x (3x3 times 3); the last row summed as a0 + (a1 + a2), the order of
     Eigen's fixed-size product (two rows in a packet, the third coefficient-wise)."""
@@ -32,7 +32,7 @@ def mv(r, x0, x1, x2):
     )
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _mtv(r, x0, x1, x2):
     """Rᵀ·x."""
     return (
@@ -43,15 +43,13 @@ def _mtv(r, x0, x1, x2):
 
 
 @njit(cache=True, error_model="numpy")
-def joint_placement(m, j, qj, rot, pos):
-    """liMi = jointPlacements[j]·M_j(q_j) into rot[j] (3x3) and pos[j] (m)."""
-    kind, rp, pp, ax = m.kind[j], m.rot[j], m.pos[j], m.axis[j]
-    r, p = rot[j], pos[j]
+def joint_placement(kind, ax, rp, pp, qj, r, p, rj):
+    """liMi = jointPlacement (rp, pp)·M_j(q_j) into r (3x3) and p (m); ``kind`` and
+    ``ax`` the joint's code and unit axis; ``rj`` (3x3) is scratch."""
     if kind <= 3:
         s, c = math.sin(qj), math.cos(qj)
-        p[:] = pp
+        p[0], p[1], p[2] = pp[0], pp[1], pp[2]
         if kind == 3:  # Rodrigues, as pinocchio::toRotationMatrix, then R_p·R_j
-            rj = np.empty((3, 3))
             sa0, sa1, sa2 = s * ax[0], s * ax[1], s * ax[2]
             ca0, ca1, ca2 = (1.0 - c) * ax[0], (1.0 - c) * ax[1], (1.0 - c) * ax[2]
             t = ca0 * ax[1]
@@ -70,7 +68,9 @@ def joint_placement(m, j, qj, rot, pos):
             r[i, k] = rp[i, k]
         r[0, b], r[1, b], r[2, b] = _cross(r[0, k], r[1, k], r[2, k], r[0, a], r[1, a], r[2, a])
         return
-    r[:, :] = rp
+    for a in range(3):
+        for b in range(3):
+            r[a, b] = rp[a, b]
     if kind == 7:
         t0, t1, t2 = mv(rp, ax[0] * qj, ax[1] * qj, ax[2] * qj)
     else:
@@ -102,9 +102,9 @@ def force_act_add(r, p, f, out):
 
 
 @njit(cache=True, error_model="numpy")
-def inertia_times(m, j, x, out):
-    """out = Y_j · x (body inertia times a motion: a force, N or N·m)."""
-    mass, c, sym = m.mass[j], m.lever[j], m.inertia[j]
+def inertia_times(mass, c, sym, x, out):
+    """out = Y·x, the body inertia (mass, lever c, inertia sym about c) times a
+    motion: a force (N, N·m)."""
     k0, k1, k2 = _cross(c[0], c[1], c[2], x[3], x[4], x[5])
     l0, l1, l2 = mass * (x[0] - k0), mass * (x[1] - k1), mass * (x[2] - k2)
     w0, w1, w2 = x[3], x[4], x[5]
@@ -117,11 +117,12 @@ def inertia_times(m, j, x, out):
 
 
 @njit(cache=True, error_model="numpy")
-def inertia_matrix(m, j, out):
-    """out = the 6x6 spatial inertia of body j about its joint frame (kg, kg·m, kg·m²)."""
-    mass, c, sym = m.mass[j], m.lever[j], m.inertia[j]
+def inertia_matrix(mass, c, sym, out):
+    """out = the 6x6 spatial inertia of a body about its joint frame (kg, kg·m, kg·m²)."""
     x, y, z = c[0], c[1], c[2]
-    out[:, :] = 0.0
+    for a in range(6):
+        for b in range(6):
+            out[a, b] = 0.0
     for i in range(3):
         out[i, i] = mass
     mx, my, mz = mass * x, mass * y, mass * z
@@ -138,10 +139,10 @@ def inertia_matrix(m, j, out):
 
 
 @njit(cache=True, error_model="numpy")
-def joint_motion(m, j, rate, out):
-    """out = S_j · rate (the joint's own spatial velocity or acceleration)."""
-    out[:] = 0.0
-    kind, ax = m.kind[j], m.axis[j]
+def joint_motion(kind, ax, rate, out):
+    """out = S·rate (the joint's own spatial velocity or acceleration)."""
+    for k in range(6):
+        out[k] = 0.0
     if kind == 3 or kind == 7:
         o = 3 if kind == 3 else 0
         out[o], out[o + 1], out[o + 2] = ax[0] * rate, ax[1] * rate, ax[2] * rate
@@ -150,9 +151,8 @@ def joint_motion(m, j, rate, out):
 
 
 @njit(cache=True, error_model="numpy")
-def s_transpose(m, j, f):
-    """S_jᵀ · f (the joint's share of a force: N·m or N)."""
-    kind, ax = m.kind[j], m.axis[j]
+def s_transpose(kind, ax, f):
+    """Sᵀ·f (the joint's share of a force: N·m or N)."""
     if kind == 3 or kind == 7:
         o = 3 if kind == 3 else 0
         return ax[0] * f[o] + ax[1] * f[o + 1] + ax[2] * f[o + 2]
@@ -160,10 +160,9 @@ def s_transpose(m, j, f):
 
 
 @njit(cache=True, error_model="numpy")
-def motion_cross_joint(m, j, x, rate, out):
-    """out = x × (S_j·rate), the velocity-product acceleration of joint j (Pinocchio's
+def motion_cross_joint(kind, ax, x, rate, out):
+    """out = x × (S·rate), the velocity-product acceleration of a joint (Pinocchio's
     motionAction of the joint's motion: aligned axes exactly as alphaCross)."""
-    kind, ax = m.kind[j], m.axis[j]
     if kind == 3 or kind == 7:
         w0, w1, w2 = _cross(x[3], x[4], x[5], ax[0], ax[1], ax[2])
         if kind == 7:
@@ -194,42 +193,45 @@ def motion_cross_force(x, f, out):
 
 
 @njit(cache=True, error_model="numpy")
-def _mm(a, b, out, bt):
-    """out = a·b (3x3 blocks), or a·bᵀ when ``bt``; rows summed as in :func:`mv`."""
+def _rxr(r, src, r0, c0, s33, out, o0, p0):
+    """out[o0:, p0:] (3x3) = (R·src[r0:, c0:])·Rᵀ, Eigen's two products in turn
+    (rows summed as in :func:`mv`); ``s33`` holds R·src."""
     for k in range(3):
-        if bt:
-            x0, x1, x2 = b[k, 0], b[k, 1], b[k, 2]
-        else:
-            x0, x1, x2 = b[0, k], b[1, k], b[2, k]
-        out[0, k], out[1, k], out[2, k] = mv(a, x0, x1, x2)
+        s33[0, k], s33[1, k], s33[2, k] = mv(
+            r, src[r0, c0 + k], src[r0 + 1, c0 + k], src[r0 + 2, c0 + k]
+        )
+    for k in range(3):
+        out[o0, p0 + k], out[o0 + 1, p0 + k], out[o0 + 2, p0 + k] = mv(
+            s33, r[k, 0], r[k, 1], r[k, 2]
+        )
 
 
 @njit(cache=True, error_model="numpy")
-def inertia_act_add(r, p, ia, out, tmp):
+def inertia_act_add(r, p, ia, out, tmp, s33):
     """out += X*·Ia·X⁻¹, the 6x6 inertia ``ia`` moved to the parent frame (Pinocchio's
-    internal::SE3actOn, block by block); ``tmp`` is 6x6 scratch."""
-    a, b, d = ia[0:3, 0:3], ia[0:3, 3:6], ia[3:6, 3:6]
-    ao, bo, co, do = tmp[0:3, 0:3], tmp[0:3, 3:6], tmp[3:6, 0:3], tmp[3:6, 3:6]
-    _mm(r, a, do, False)
-    _mm(do.copy(), r, ao, True)
-    _mm(r, b, do, False)
-    _mm(do.copy(), r, bo, True)
-    _mm(r, d, co, False)
-    _mm(co.copy(), r, do, True)
-    for i in range(3):
-        c0, c1, c2 = _cross(p[0], p[1], p[2], bo[0, i], bo[1, i], bo[2, i])
-        do[i, 0] += c0
-        do[i, 1] += c1
-        do[i, 2] += c2
-    for i in range(3):
-        co[0, i], co[1, i], co[2, i] = _cross(p[0], p[1], p[2], ao[0, i], ao[1, i], ao[2, i])
-    for i in range(3):
+    internal::SE3actOn, block by block: A, B, D the linear, coupling and angular
+    blocks); ``tmp`` (6x6) and ``s33`` (3x3) are scratch."""
+    _rxr(r, ia, 0, 0, s33, tmp, 0, 0)  # Ao = R A Rᵀ
+    _rxr(r, ia, 0, 3, s33, tmp, 0, 3)  # Bo = R B Rᵀ
+    _rxr(r, ia, 3, 3, s33, tmp, 3, 3)  # Do = R D Rᵀ
+    for i in range(3):  # Do.row(i) += t × Bo.col(i)
+        c0, c1, c2 = _cross(p[0], p[1], p[2], tmp[0, 3 + i], tmp[1, 3 + i], tmp[2, 3 + i])
+        tmp[3 + i, 3] += c0
+        tmp[3 + i, 4] += c1
+        tmp[3 + i, 5] += c2
+    for i in range(3):  # Co.col(i) = t × Ao.col(i)
+        tmp[3, i], tmp[4, i], tmp[5, i] = _cross(p[0], p[1], p[2], tmp[0, i], tmp[1, i], tmp[2, i])
+    for i in range(3):  # Co += Boᵀ
         for k in range(3):
-            co[i, k] += bo[k, i]
-    bo[:, :] = co.T
-    for i in range(3):
-        c0, c1, c2 = _cross(p[0], p[1], p[2], bo[0, i], bo[1, i], bo[2, i])
-        do[0, i] += c0
-        do[1, i] += c1
-        do[2, i] += c2
-    out += tmp
+            tmp[3 + i, k] += tmp[k, 3 + i]
+    for i in range(3):  # Bo = Coᵀ
+        for k in range(3):
+            tmp[i, 3 + k] = tmp[3 + k, i]
+    for i in range(3):  # Do.col(i) += t × Bo.col(i)
+        c0, c1, c2 = _cross(p[0], p[1], p[2], tmp[0, 3 + i], tmp[1, 3 + i], tmp[2, 3 + i])
+        tmp[3, 3 + i] += c0
+        tmp[4, 3 + i] += c1
+        tmp[5, 3 + i] += c2
+    for i in range(6):
+        for k in range(6):
+            out[i, k] += tmp[i, k]
