@@ -18,7 +18,8 @@ Pinocchio on the Omni, the UR5 and the Panda:
   gravity and energies swapped for ours in robot_side.plant, .rk4_scalar and .gravity:
   max |Δq| over the run (rad).
 
-Each timing is the fastest of ``--repeat`` (the least disturbed by other load).
+Timings (a) and (b) are this process's CPU time (``time.process_time``: the machine is
+shared, and wall time counts the others' load), each the fastest of ``--repeat``.
 Writes bench/results/dynamics_speed.json and .md, with the load average at the start.
 """
 
@@ -33,6 +34,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT)]
@@ -53,6 +55,7 @@ from wavebed import api  # noqa: E402
 ROBOTS = ("omni", "ur5", "panda")
 SCENARIOS = ("paper_fig9", "paper_fig6", "lossy_fig8")
 SUBSTEPS = 100_000
+CLOCK = time.process_time
 H = 1e-3  # s, the paper scenarios' dt at one substep
 DAMPING = 0.12
 
@@ -63,7 +66,7 @@ def bit_identity(model: pin.Model, states: int) -> dict:
     same: dict[str, list[float]] = {}
     for _ in range(states):
         q, v, tau = rng.uniform(-3, 3, n), rng.uniform(-3, 3, n), rng.uniform(-5, 5, n)
-        pairs = {
+        pairs: dict[str, tuple[Any, Any]] = {
             "aba": (body.aba(q, v, tau), pin.aba(model, data, q, v, tau)),
             "gravity": (body.gravity(q), pin.computeGeneralizedGravity(model, data, q)),
             "kinetic_energy": (
@@ -91,10 +94,10 @@ def best_ns(call, calls: int, repeat: int) -> float:
     """Fastest of ``repeat`` loops of ``calls`` calls, ns a call."""
     best = float("inf")
     for _ in range(repeat):
-        start = time.perf_counter()
+        start = CLOCK()
         for _ in range(calls):
             call()
-        best = min(best, (time.perf_counter() - start) / calls * 1e9)
+        best = min(best, (CLOCK() - start) / calls * 1e9)
     return best
 
 
@@ -151,15 +154,15 @@ def per_substep(model: pin.Model, repeat: int) -> dict:
     njit_ns, py_ns = float("inf"), float("inf")
     for _ in range(repeat):
         q, v = q0.copy(), v0.copy()
-        start = time.perf_counter()
+        start = CLOCK()
         rk4_substeps(body.arrays, body.work, q, v, tau, H, DAMPING, SUBSTEPS)
-        njit_ns = min(njit_ns, (time.perf_counter() - start) / SUBSTEPS * 1e9)
+        njit_ns = min(njit_ns, (CLOCK() - start) / SUBSTEPS * 1e9)
     for _ in range(min(repeat, 3)):
         plant = Plant(model, H, 1, DAMPING, q0, v0)
-        start = time.perf_counter()
+        start = CLOCK()
         for _ in range(SUBSTEPS):
             plant.step(tau)
-        py_ns = min(py_ns, (time.perf_counter() - start) / SUBSTEPS * 1e9)
+        py_ns = min(py_ns, (CLOCK() - start) / SUBSTEPS * 1e9)
     return {
         "substeps": SUBSTEPS,
         "njit_ns_per_substep": njit_ns,
@@ -244,10 +247,10 @@ def trajectory(name: str, t_end: float | None) -> dict:
     start = time.perf_counter()
     base = api.simulate(scenario, engine="python")
     base_wall = time.perf_counter() - start
-    modules = (plant_module, rk4_module, gravity_module)
+    modules: tuple[Any, ...] = (plant_module, rk4_module, gravity_module)
     saved = [m.pin for m in modules]
     for m in modules:
-        m.pin = SwappedPinocchio()  # type: ignore[assignment]
+        m.pin = SwappedPinocchio()
     try:
         start = time.perf_counter()
         ours = api.simulate(scenario, engine="python")

@@ -50,7 +50,7 @@ def _dot6(x, y):
     return even + (x[1] * y[1] + (x[3] * y[3] + x[5] * y[5]))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _forward_velocities(m, w, q, v):
     """Pass 1 of ABA: placements, body velocities, c_i, I^A_i = I_i, p^A_i."""
     parent, kind, axis, rot, pos = m.parent, m.kind, m.axis, m.rot, m.pos
@@ -97,7 +97,7 @@ def _calc_aba(kind, ax, armature, ia, u, udinv, update):
     return dinv
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _backward(m, w):
     """Pass 2 of ABA: articulated inertias and bias forces, leaf to root."""
     parent, kind, axis, armature = m.parent, m.kind, m.axis, m.armature
@@ -120,7 +120,7 @@ def _backward(m, w):
             force_act_add(lrot[j], lpos[j], pa, f[par])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _forward_accelerations(m, w, out):
     """Pass 3 of ABA: q̈ into ``out`` and the body accelerations (a_gf), root to leaf."""
     parent, kind, axis, gravity = m.parent, m.kind, m.axis, m.gravity
@@ -184,7 +184,7 @@ def gravity(m, w, q, out):
     return out
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _forward_kinematics(m, w, q, v):
     """Placements, world poses (oMi) and body velocities, as forwardKinematics."""
     parent, kind, axis, rot, pos = m.parent, m.kind, m.axis, m.rot, m.pos
