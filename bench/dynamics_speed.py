@@ -355,6 +355,19 @@ def markdown(result: dict) -> str:
             f"{', '.join(r['signals_differing']) or 'none'} | {r['pin_wall_s']:.2f} s | "
             f"{r['numba_wall_s']:.2f} s |"
         )
+    lines += [
+        "",
+        "Reading: the bits columns count elements equal to Pinocchio's to the last bit. ABA,",
+        "g(q) and the energies follow Pinocchio's LOCAL-convention code with Eigen's summation",
+        "orders; M(q) is Featherstone's CRBA over 6x6 inertias, not Pinocchio's inertia-form",
+        "composite sums, hence its last-bit differences. (d) compares every signal of the run,",
+        "tick by tick. Times are CPU time of one process on a shared 2-core machine (load",
+        "above), so absolute figures are inflated; the ratios are the finding. A call from",
+        "Python pays numba's unboxing of the model's and scratch's 28 arrays, which is why",
+        "(a) and the swapped Python blocks of (d) are slower than Pinocchio, while the",
+        "compiled loop of (b), where no call crosses into Python, is faster than today's",
+        "per-tick Python plant.",
+    ]
     return "\n".join(lines) + "\n"
 
 

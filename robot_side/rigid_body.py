@@ -17,7 +17,11 @@ Ports (RigidBody): ``aba(q, v, tau)`` q̈ (rad/s², m/s²); ``gravity(q)`` g(q)
 (N·m, N); ``kinetic_energy(q, v)`` ½q̇ᵀM(q)q̇ (J); ``potential_energy(q)`` (J,
 zero at the model's origin heights); ``mass_matrix(q)`` M(q) (kg·m²). q in rad
 (m), q̇ in rad/s (m/s), τ in N·m (N). Array results are the object's own
-buffers, overwritten by the next call (pass ``out`` to keep one).
+buffers, overwritten by the next call (pass ``out`` to keep one). A call from
+Python spends most of its time unboxing the two tuples (bench/dynamics_speed.py:
+several times ``pinocchio.aba``'s whole call); compiled code calls
+:mod:`robot_side.rigid_body_algorithms` with ``(arrays, work, ...)`` directly.
+A massless chain (M(q) singular) gives inf or nan, as Pinocchio does.
 """
 
 from __future__ import annotations

@@ -4,9 +4,10 @@ Each follows the LOCAL-convention algorithm of Pinocchio (aba.hxx, rnea.hxx,
 energy.hxx, crba.hxx) over ``m`` (:class:`robot_side.rigid_body.Arrays`) with
 the scratch ``w`` (:class:`robot_side.rigid_body.Work`); outputs go into
 caller-owned arrays. Spatial vectors: (linear, angular), in each joint's frame.
-Each public function takes the two tuples once and hands their arrays to flat
-inner loops (an array read from a tuple field inside a loop costs an atomic
-reference count each time: ~50x slower on a 3-joint ABA).
+Each public function reads its tuples' arrays once, its passes inlined into it
+(``inline="always"``), and calls the per-joint kernels with plain arrays: a
+compiled call that takes the two tuples passes every array's descriptor (28
+arrays), ~0.3 µs a call, measured.
 
 ABA (Featherstone, *Rigid Body Dynamics Algorithms*, 2008, Table 7.1), per
 joint i with parent λ(i), motion subspace S_i, placement ᵢXλ:
