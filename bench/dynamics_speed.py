@@ -101,13 +101,32 @@ def best_ns(call, calls: int, repeat: int) -> float:
     return best
 
 
+@njit(cache=True)
+def _no_op(m, w, q, v, tau, out):
+    return 0
+
+
+@njit(cache=True)
+def _no_op_flat(q, v, tau, out):
+    return 0
+
+
 def per_call(model: pin.Model, repeat: int) -> dict:
-    """(a) ns per ABA call from Python, Pinocchio's and ours."""
+    """(a) ns per ABA call from Python, Pinocchio's and ours; and what numba's dispatch
+    alone costs: a compiled no-op taking the model's and scratch's tuples, or 4 arrays."""
     n, data, body = model.nv, model.createData(), RigidBody(model)
     q, v, tau = np.linspace(-1, 1, n), np.linspace(0.5, -0.5, n), np.linspace(-1, 1, n)
+    m, w, out = body.arrays, body.work, np.zeros(n)
+    _no_op(m, w, q, v, tau, out), _no_op_flat(q, v, tau, out)
     pin_ns = best_ns(lambda: pin.aba(model, data, q, v, tau), 20_000, repeat)
     ours_ns = best_ns(lambda: body.aba(q, v, tau), 20_000, repeat)
-    return {"pin_aba_ns": pin_ns, "numba_aba_ns": ours_ns, "ratio_numba_to_pin": ours_ns / pin_ns}
+    return {
+        "pin_aba_ns": pin_ns,
+        "numba_aba_ns": ours_ns,
+        "ratio_numba_to_pin": ours_ns / pin_ns,
+        "dispatch_two_tuples_ns": best_ns(lambda: _no_op(m, w, q, v, tau, out), 20_000, repeat),
+        "dispatch_four_arrays_ns": best_ns(lambda: _no_op_flat(q, v, tau, out), 20_000, repeat),
+    }
 
 
 @njit(cache=True, error_model="numpy")
@@ -300,13 +319,16 @@ def markdown(result: dict) -> str:
         "",
         "## (a) One ABA call from Python, dispatch included",
         "",
-        "| robot | pin.aba | numba aba | ratio |",
-        "|---|---|---|---|",
+        "| robot | pin.aba | numba aba | ratio | of which dispatch (a no-op on the tuples) "
+        "| a no-op on 4 arrays |",
+        "|---|---|---|---|---|---|",
     ]
     for robot, r in result["per_call"].items():
         lines.append(
             f"| {robot} | {r['pin_aba_ns'] / 1e3:.2f} µs | "
-            f"{r['numba_aba_ns'] / 1e3:.2f} µs | {r['ratio_numba_to_pin']:.2f} |"
+            f"{r['numba_aba_ns'] / 1e3:.2f} µs | {r['ratio_numba_to_pin']:.2f} | "
+            f"{r['dispatch_two_tuples_ns'] / 1e3:.2f} µs | "
+            f"{r['dispatch_four_arrays_ns'] / 1e3:.2f} µs |"
         )
     lines += [
         "",
@@ -361,12 +383,14 @@ def markdown(result: dict) -> str:
         "g(q) and the energies follow Pinocchio's LOCAL-convention code with Eigen's summation",
         "orders; M(q) is Featherstone's CRBA over 6x6 inertias, not Pinocchio's inertia-form",
         "composite sums, hence its last-bit differences. (d) compares every signal of the run,",
-        "tick by tick. Times are CPU time of one process on a shared 2-core machine (load",
-        "above), so absolute figures are inflated; the ratios are the finding. A call from",
-        "Python pays numba's unboxing of the model's and scratch's 28 arrays, which is why",
-        "(a) and the swapped Python blocks of (d) are slower than Pinocchio, while the",
-        "compiled loop of (b), where no call crosses into Python, is faster than today's",
-        "per-tick Python plant.",
+        "tick by tick. (a), (b) are CPU time of one process, (c), (d) wall time, on a shared",
+        "2-core machine (load above): absolute figures are inflated; the ratios are the",
+        "finding. A call from",
+        "Python pays numba's typing and unboxing of the model's and scratch's tuples (28",
+        "arrays: the no-op column), which is why (a) and the swapped Python blocks of (d) are",
+        "slower than Pinocchio; a flat layout (a few arrays) would dispatch as the last",
+        "column. The compiled loop of (b), where no call crosses into Python, is faster than",
+        "today's per-tick Python plant.",
     ]
     return "\n".join(lines) + "\n"
 
