@@ -14,7 +14,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 SUFFIXES = {".py", ".toml", ".sh", ".yaml", ".yml", ".cpp", ".hpp", ".md", ".json5", ".cfg"}
-SKIP = {".git", ".venv", "wheels", "results", "__pycache__", ".pytest_cache", ".ruff_cache"}
+# not the project's text: environments, caches, build and run outputs, fetched wheels
+SKIP = {".git", ".venv", ".mypy_cache", ".pytest_cache", ".ruff_cache", ".hypothesis"}
+SKIP |= {"__pycache__", "build", "results", "quick", "wheels"}
 # the section may run on to the next line of a comment or docstring
 CITATION = re.compile(r"(?<![\w/.])(docs/[\w./-]+\.md)(?:\s+(?:#\s*)?\"([^\"]+)\")?")
 LINK = re.compile(r"\]\(([^)\s]+?\.md)?(#[\w-]+)?\)")
@@ -86,3 +88,9 @@ def test_the_reader_finds_the_files_it_checks():
     names = {p.relative_to(ROOT).as_posix() for p in sources()}
     assert {"README.md", "docs/ARCHITECTURE.md", "wavebed/api.py", "pyproject.toml"} <= names
     assert "docker/compose.yaml" in names and ".ci/run" in names
+
+
+def test_no_citation_of_the_old_design_notes_remains():
+    design = "DESIGN" + " §"  # split so that this file does not cite it
+    stale = [str(p.relative_to(ROOT)) for p in sources() if design in p.read_text(errors="replace")]
+    assert stale == []

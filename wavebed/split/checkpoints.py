@@ -1,4 +1,5 @@
-"""A side's checkpoints, written off its tick loop (DESIGN §4 "Checkpoints").
+"""A side's checkpoints, written off its tick loop
+(docs/decisions/0005-checkpoints-off-the-loop.md).
 
 Every 5 s of real-time ticks a side leaves what a ``kill -9`` should not
 lose: the rows since its last checkpoint as one chunk of ``<role>.chunks/``
@@ -16,7 +17,7 @@ Measured, 16–40 s real-time fig9 runs on the 2-core VM (max tick lateness,
 deadline misses): the whole ``.npz`` rewritten in the loop, 45 ms and ~220 in
 40 s (the file grows with the run); the chunk encoded and written in the loop,
 9 ms and ~57; the chunk encoded in the loop, written here, 2.5–3.7 ms and 8–15; all
-of it here, 0.8–1.0 ms and 0–1 in 16 s (DESIGN §4).
+of it here, 0.8–1.0 ms and 0–1 in 16 s (docs/decisions/0005-checkpoints-off-the-loop.md).
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""The clock offset between a side and the proxy, measured at join (DESIGN §9).
+"""The clock offset between a side and the proxy, measured at join (docs/ARCHITECTURE.md "Beyond one
+machine").
 
 In real time each process ticks on its own wall clock: tick k is due at
 epoch + k·dt by *its* ``time.time()``. On one host the clocks are one; across

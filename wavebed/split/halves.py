@@ -1,4 +1,5 @@
-"""The parts of a split run on disk, and the session each belongs to (DESIGN §4, §5).
+"""The parts of a split run on disk, and the session each belongs to (docs/ARCHITECTURE.md "Ending
+and results").
 
 Every process of a session writes its part into its ``--out`` folder: the
 robot ``robot.chunks/`` + ``robot.json``, the controller ``controller.chunks/`` +

@@ -1,4 +1,5 @@
-"""The session handshake's messages and the scenario fingerprint (DESIGN §5).
+"""The session handshake's messages and the scenario fingerprint (docs/ARCHITECTURE.md "Sessions and
+the wire").
 
 Handshake bodies are UTF-8 JSON objects, sealed like every message
 (:mod:`wavebed.split.seal`, kind HANDSHAKE). ``type`` says which:

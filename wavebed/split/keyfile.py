@@ -1,4 +1,5 @@
-"""The run key: a per-user secret every process of a run shares (DESIGN §5).
+"""The run key: a per-user secret every process of a run shares (docs/ARCHITECTURE.md "Sessions and
+the wire").
 
 ``--key-file PATH`` names it; by default it is ``$XDG_CONFIG_HOME/wavebed/key``
 (``~/.config/wavebed/key``), created on first use: 32 random bytes written as

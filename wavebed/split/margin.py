@@ -1,4 +1,4 @@
-"""The default playout margin of a real-time run (DESIGN §3, §4).
+"""The default playout margin of a real-time run (docs/decisions/0004-margin-rule.md).
 
 The proxy forwards a sample ``margin`` s before its release instant
 epoch + r·dt; the receiver's playout buffer holds it until tick r whenever
@@ -14,7 +14,7 @@ as the scenario allows:
   forward a sample before the tick after it was sent; a smaller delay gives
   the proxy no time to receive it first.
 - at most 50 ms: the longest stalls measured on the 2-core CI VMs
-  (issue #13: ``--margin 0.035`` gave 0 late packets where 5 ms gave 3–15
+  (``--margin 0.035`` gave 0 late packets where 5 ms gave 3–15
   in 20 s); a bound keeps a large-delay scenario's packets from sitting in
   the receiver for seconds.
 - at least one tick, for scenarios whose delay is below two ticks.

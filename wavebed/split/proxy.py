@@ -1,7 +1,8 @@
-"""The netem proxy node: the only path between robot and controller (DESIGN §4, §5).
+"""The netem proxy node: the only path between robot and controller (docs/ARCHITECTURE.md "Blocks
+and nodes").
 
 One job per class: :class:`Direction` stamps one direction's samples with
-their release ticks (``ReleaseSchedule``, DESIGN §3); the admission
+their release ticks (``ReleaseSchedule``, docs/ARCHITECTURE.md "Time and delay"); the admission
 (:mod:`wavebed.split.proxy_join`) decides who is in the session; the inbox
 (:mod:`wavebed.split.proxy_inbox`) opens and checks what the sides send; the
 forwarding loops (:mod:`wavebed.split.proxy_relay`) relay in virtual or real
@@ -66,7 +67,8 @@ class Direction:
     (``watch``: the Rerun recorder) is called after each stamping and reads
     the new entries of that log, saying how far it has read. With ``chunks``
     (the proxy's), every :data:`PACKET_CHUNK` packets every watcher has read
-    go to disk off the loop and leave the log (DESIGN §3): memory stays flat.
+    go to disk off the loop and leave the log (docs/ARCHITECTURE.md "Streamed signals"): memory
+    stays flat.
     """
 
     link: Link
@@ -257,7 +259,8 @@ class Proxy:
         member = self.admission.members.get(role) == opened.instance
         pin = getattr(self.postman.transport if self.postman else None, "pin", None)
         if member and pin is not None and source is not None:
-            pin(inbox(self.options.run, role), source)  # the first pin stays (DESIGN §5)
+            # the first pin stays (docs/ARCHITECTURE.md "Sessions and the wire")
+            pin(inbox(self.options.run, role), source)
         if self.admission.started and member:
             self.send_start(role)  # its START was missed: say it again
 

@@ -1,4 +1,5 @@
-"""The proxy's inbox: sealed messages from the sides in; checked samples out (DESIGN §5).
+"""The proxy's inbox: sealed messages from the sides in; checked samples out (docs/ARCHITECTURE.md
+"Sessions and the wire").
 
 Port: ``open(data)`` → the authentic message (or None, counted), then
 ``frames(opened)`` → the :class:`Incoming` samples and END of a member of
@@ -18,7 +19,8 @@ counter (``replay``); each frame decoded with this session's id (``length``,
 (``length``), a send tick in [last sent, steps) (``tick``); nothing after a
 side's END (``tick``); on the CONTROL channel only a CLOCK request of one value
 (``flags``; its latest one per side waits in ``clock_requests`` for the next
-HEARTBEAT, DESIGN §9); no other control frame from a side (``flags``).
+HEARTBEAT, docs/ARCHITECTURE.md "Beyond one machine"); no other control frame from a side
+(``flags``).
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""The proxy's admission: one robot and one controller, with its scenario (DESIGN §5).
+"""The proxy's admission: one robot and one controller, with its scenario (docs/ARCHITECTURE.md
+"Sessions and the wire").
 
 Port: ``on_hello(opened, hello)`` → the replies (role, handshake body) to
 publish on that role's inbox. The proxy has a random session id from its

@@ -1,4 +1,5 @@
-"""The proxy's two forwarding loops: virtual time and real time (DESIGN §3, §4).
+"""The proxy's two forwarding loops: virtual time and real time (docs/ARCHITECTURE.md "The three
+modes").
 
 Both take the checked samples of a member (:mod:`wavebed.split.proxy_inbox`),
 stamp them with their release ticks (the direction's link, T1 for robot →
@@ -16,7 +17,7 @@ controller, T2 for controller → robot) and send them to the other side.
   then forwarded alone; the receiver's buffer releases it at the tick. The
   proxy wakes once a tick (WAKE_PHASE into it), takes what has arrived and
   forwards what falls due before its next wake, up to a tick early (one wake
-  a tick instead of one per packet and per due time: DESIGN §4). The
+  a tick instead of one per packet and per due time: docs/decisions/0004-margin-rule.md). The
   proxy sends each member a HEARTBEAT every HEARTBEAT_S (0.05 s, so a side
   hears from it at least every 100 ms even when the link drops everything),
   and a member silent since the epoch for longer than the liveness rule allows

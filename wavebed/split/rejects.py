@@ -1,4 +1,5 @@
-"""Why a received message or frame was refused, and the counters of it (DESIGN §5).
+"""Why a received message or frame was refused, and the counters of it (docs/ARCHITECTURE.md
+"Sessions and the wire").
 
 Every check of the split runtime ends in one :class:`Reason`; receivers count
 each refusal in a :class:`RejectCounter`, which the node reports write as

@@ -1,4 +1,5 @@
-"""The real-time budget of this process's cgroup, and whether a loop fits it (DESIGN §7).
+"""The real-time budget of this process's cgroup, and whether a loop fits it
+(docs/decisions/0006-realtime-budgets.md).
 
 With cgroup v1 and CONFIG_RT_GROUP_SCHED the kernel gives each cgroup
 ``cpu.rt_runtime_us`` µs of SCHED_FIFO time per ``cpu.rt_period_us`` on each
@@ -73,5 +74,5 @@ def budget_warning(
         f"{role}: its loop used {100 * loop_share:.0f} % of a core, nearly all of its "
         f"real-time budget ({100 * budget:.0f} % per period): a loop over it is held back "
         f"until the next period and its ticks start late (in Docker, "
-        f"WAVEBED_RT_{role.upper()}_US gives it more; DESIGN §7)"
+        f"WAVEBED_RT_{role.upper()}_US gives it more; docs/guide/docker.md)"
     )

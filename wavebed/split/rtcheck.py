@@ -10,8 +10,8 @@ Two measurements, one after the other, for ``seconds`` each:
   ``cyclictest -m -p 80 -i <dt µs> -l <ticks> -q -h 10000``, the C baseline;
   p50/p99 come from its histogram (1 µs buckets up to 10 ms).
 
-What a live run can expect (DESIGN §4): tick lateness p99 within 2× the own
-loop's p99 + 100 µs (a tick's work and the transport on top of the wait),
+What a live run can expect (docs/guide/live-runs.md "Real time"): tick lateness p99 within 2× the
+own loop's p99 + 100 µs (a tick's work and the transport on top of the wait),
 about the same fraction of ticks within 0.5 ms, and with playout margin M
 (wavebed.split.margin) a packet is late only when a stall exceeds M: the
 number of such stalls in the loop's run is reported.
@@ -34,7 +34,7 @@ from wavebed.split.tick_timing import LATE_TICK_S, timing_report
 
 HISTOGRAM_US = 10_000  # cyclictest -h: 1 µs buckets up to 10 ms
 START_AFTER_S = 0.1  # the loop's tick 0 is this long after it is set up
-P99_BOUND_FACTOR, P99_BOUND_US = 2.0, 100.0  # node p99 <= 2 x loop p99 + 100 µs (issue #13)
+P99_BOUND_FACTOR, P99_BOUND_US = 2.0, 100.0  # node p99 <= 2 x loop p99 + 100 µs
 
 
 def measure_loop(seconds: float, dt: float, spin: float) -> np.ndarray:

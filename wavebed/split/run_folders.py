@@ -1,4 +1,4 @@
-"""A result folder per run, when no ``--out`` is given (README "Results").
+"""A result folder per run, when no ``--out`` is given (docs/guide/results.md "Result folders").
 
 Every run without ``--out`` gets a new folder under ``results/<scenario>/``:
 

@@ -1,4 +1,5 @@
-"""Sealed messages: every message on the wire carries a MAC under the run key (DESIGN §5).
+"""Sealed messages: every message on the wire carries a MAC under the run key (docs/ARCHITECTURE.md
+"Sessions and the wire").
 
 A message is a body (frames, :mod:`wavebed.split.wire`, or a handshake,
 :mod:`wavebed.split.handshake`) followed by a 40-byte trailer, little-endian:

@@ -1,9 +1,10 @@
-"""What every node shares: options, keys, sealed sending, liveness (DESIGN §5).
+"""What every node shares: options, keys, sealed sending, liveness (docs/ARCHITECTURE.md "Sessions
+and the wire").
 
 SIGINT and SIGTERM: the one rule of :mod:`wavebed.core.stops`.
 
-Topology (DESIGN §4): the robot and the controller each talk to the netem
-proxy only. Each process has one inbox key and one outbox key:
+Topology (docs/ARCHITECTURE.md "Blocks and nodes"): the robot and the controller each talk to the
+netem proxy only. Each process has one inbox key and one outbox key:
 
     robot      publishes wavebed/<run>/robot/out,      reads wavebed/<run>/robot/in
     controller publishes wavebed/<run>/controller/out, reads wavebed/<run>/controller/in
@@ -58,11 +59,11 @@ class NodeOptions:
 
     mode: ``virtual`` (deterministic, as fast as possible) or ``realtime``.
     run: the run name; keys and the recording id derive from it.
-    transport: ``zenoh`` or ``udp`` (wavebed.transport.udp_nodes, DESIGN §5).
-    listen / connect: endpoints (Zenoh locators; ``udp/HOST:PORT`` over UDP).
+    transport: ``zenoh`` or ``udp`` (wavebed.transport.udp_nodes, docs/ARCHITECTURE.md "Sessions and
+    the wire"). listen / connect: endpoints (Zenoh locators; ``udp/HOST:PORT`` over UDP).
     zenoh_config: a json5 file applied first.
     zenoh_mode: ``peer``, or ``client`` to talk only to a ``wavebed router``
-    at ``connect`` (``--router``, DESIGN §9).
+    at ``connect`` (``--router``, docs/ARCHITECTURE.md "Beyond one machine").
     key_file: the run key (None: the per-user default, wavebed.split.keyfile).
     peer_timeout: s to wait for the peers to join (and, virtual time, between
     messages). margin: real time, how long before its release tick the proxy
@@ -183,9 +184,9 @@ def transport_id(transport) -> str:
 
 
 def peer_lost(silent: float, transport, peer: str) -> bool:
-    """Real-time liveness (DESIGN §5): a peer that sent nothing for ``silent`` s is
-    lost after SILENCE_S when its transport session is gone (a killed process: its
-    socket closes at once), or after STALLED_S when it is still connected or the
+    """Real-time liveness (docs/ARCHITECTURE.md "Sessions and the wire"): a peer that sent nothing
+    for ``silent`` s is lost after SILENCE_S when its transport session is gone (a killed process:
+    its socket closes at once), or after STALLED_S when it is still connected or the
     transport cannot tell (UDP has no connection)."""
     if silent <= SILENCE_S:
         return False

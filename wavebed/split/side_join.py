@@ -1,9 +1,10 @@
-"""A side joins a session: HELLO until the proxy's START, or its REFUSE (DESIGN §5).
+"""A side joins a session: HELLO until the proxy's START, or its REFUSE (docs/ARCHITECTURE.md
+"Sessions and the wire").
 
 The side says HELLO (its role, scenario and fingerprint,
 :mod:`wavebed.split.handshake`) on its outbox every 0.1 s; over Zenoh the
 first one waits (up to that period) until the proxy's subscription is known,
-so it is not lost to a link still being set up (DESIGN §5 start-up). The proxy
+so it is not lost to a link still being set up (docs/decisions/0003-forked-nodes.md). The proxy
 answers each with READY, addressed to the side's instance id and carrying the
 proxy's session id; the side *binds* to the first session it is offered and
 says HELLO again at once with that session id, which is what makes the proxy

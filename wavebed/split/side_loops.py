@@ -1,4 +1,5 @@
-"""The two ways a side node steps its block: virtual time and real time (DESIGN §4).
+"""The two ways a side node steps its block: virtual time and real time (docs/ARCHITECTURE.md "The
+three modes").
 
 Virtual time (conservative synchronisation): the proxy sends a HORIZON h with
 every batch (no frame released at or before h will come later), so the side
@@ -9,8 +10,8 @@ silent for 0.45 s whose process is gone (Zenoh: its session closed).
 
 Real time: tick k starts at epoch + k·dt, the loop's thread one SCHED_FIFO
 step above the node's other threads and the proxy (realtime.raise_this_thread,
-DESIGN §4); the inbox is drained before each tick; a frame whose release tick
-has already passed is counted late. The proxy sends at least every 100 ms
+docs/ARCHITECTURE.md "The three modes"); the inbox is drained before each tick; a frame whose
+release tick has already passed is counted late. The proxy sends at least every 100 ms
 (samples or a HEARTBEAT); a side that hears nothing authentic from it ends
 with ``peer lost`` by the liveness rule
 (:func:`wavebed.split.session.peer_lost`, checked every 20 ms): 0.45 s of

@@ -1,7 +1,7 @@
 """What a side node writes: ``<role>.chunks/`` (signals), ``<role>.json`` (report), status lines.
 
 A side's signals go to disk as they are made, so its memory does not grow
-with the run (DESIGN §3, §4): every :func:`checkpoint_rows` ticks (5 s of
+with the run (docs/ARCHITECTURE.md "Streamed signals"): every :func:`checkpoint_rows` ticks (5 s of
 ticks) the segment of rows just completed is one chunk of ``<role>.chunks/``
 (:class:`wavebed.core.chunks.Journal`), with a report (``final: False``),
 written off the tick loop (:mod:`wavebed.split.checkpoints`), and the log

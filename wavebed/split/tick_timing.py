@@ -1,4 +1,5 @@
-"""A side's tick lateness over a run of any length, in bounded memory (DESIGN §4).
+"""A side's tick lateness over a run of any length, in bounded memory (docs/ARCHITECTURE.md "The
+three modes").
 
 The real-time loop adds each tick's lateness (s, ``TickClock.wait``) to a
 :class:`TickTiming`: exact counts (ticks, within 0.5 ms, deadline misses) and
@@ -81,7 +82,8 @@ class TickTiming:
 def loop_cpu(cpu_s: float | None, ticks: int, dt: float) -> dict[str, float]:
     """A loop thread's CPU time (``time.thread_time()`` over its ``ticks``) per
     tick (µs) and as a share of one core: what the loop draws on a real-time
-    budget (Docker, DESIGN §7), its spin included; {} before it is known."""
+    budget (Docker, docs/decisions/0006-realtime-budgets.md), its spin included; {} before it is
+    known."""
     if cpu_s is None or ticks <= 0:
         return {}
     return {"loop_cpu_us_per_tick": cpu_s / ticks * 1e6, "loop_cpu_share": cpu_s / (ticks * dt)}
