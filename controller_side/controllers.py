@@ -3,14 +3,27 @@
 Both are written as y_c = K1·u_c + w, where w is the stiffness term; the
 controller wave end solves the scattering equations against this form.
 Gains are per joint (the paper's diag(...)), N·m·s/rad and N·m/rad.
-The ``...3`` methods are the same for 3 joints in Python floats: the same
-IEEE operations as numpy's element-wise ones, so the same bits
-(docs/decisions/0002-compiled-tick.md).
+The arithmetic is compiled (``@njit(cache=True)``, no fastmath):
+:func:`stiffness` and :func:`advance`, which the controller tick
+(controller_side/tick.py) calls from compiled code and the classes below from Python.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def stiffness(K2, x, qd):
+    """w = K2·(x − qd) (N·m): x = xc for (3), the received q(t − T1) for (24) (rad)."""
+    return K2 * (x - qd)
+
+
+@njit(cache=True)
+def advance(xc, uc, dt):
+    """xc + uc·dt: forward Euler of ẋc = uc over one period dt (s) (3)."""
+    return xc + uc * dt
 
 
 class StateController:
@@ -21,25 +34,15 @@ class StateController:
     """
 
     def __init__(self, K1: np.ndarray, K2: np.ndarray, qd: np.ndarray, xc0: np.ndarray):
-        self.K1, self.K2, self.qd = K1, K2, qd
+        self.K1, self.K2 = K1, np.ascontiguousarray(K2, dtype=float)
+        self.qd = np.ascontiguousarray(qd, dtype=float)
         self.xc = np.array(xc0, dtype=float)
-        self._K2 = K2.tolist()
 
     def stiffness(self) -> np.ndarray:
-        return self.K2 * (self.xc - self.qd)
-
-    def stiffness3(self) -> tuple[float, float, float]:
-        """:meth:`stiffness` for 3 joints, in floats."""
-        (x0, x1, x2), (r0, r1, r2), (k0, k1, k2) = self.xc.tolist(), self.qd.tolist(), self._K2
-        return k0 * (x0 - r0), k1 * (x1 - r1), k2 * (x2 - r2)
+        return stiffness(self.K2, self.xc, self.qd)
 
     def advance(self, uc: np.ndarray, dt: float) -> None:
-        self.xc = self.xc + uc * dt
-
-    def advance3(self, uc, dt: float) -> None:
-        """:meth:`advance` for 3 joints, ``uc`` 3 floats."""
-        (x0, x1, x2), (u0, u1, u2) = self.xc.tolist(), uc
-        self.xc = np.array((x0 + u0 * dt, x1 + u1 * dt, x2 + u2 * dt))
+        self.xc = advance(self.xc, uc, dt)
 
 
 class PositionFeedbackController:
@@ -50,12 +53,6 @@ class PositionFeedbackController:
 
     def __init__(self, K1: np.ndarray, K2: np.ndarray, qd: np.ndarray):
         self.K1, self.K2, self.qd = K1, K2, qd
-        self._K2 = K2.tolist()
 
     def stiffness(self, q_delayed: np.ndarray) -> np.ndarray:
-        return self.K2 * (q_delayed - self.qd)
-
-    def stiffness3(self, q_delayed) -> tuple[float, float, float]:
-        """:meth:`stiffness` for 3 joints, ``q_delayed`` 3 floats."""
-        (q0, q1, q2), (r0, r1, r2), (k0, k1, k2) = q_delayed, self.qd.tolist(), self._K2
-        return k0 * (q0 - r0), k1 * (q1 - r1), k2 * (q2 - r2)
+        return stiffness(self.K2, q_delayed, self.qd)

@@ -8,6 +8,9 @@
 
 A tick without a new uplink sample uses the controller's loss policy for the
 wave part v2 (wavebed/core/loss.py); the q(t − T1) of position feedback is held.
+
+The arithmetic is controller_side/tick.py's, compiled; this class holds the
+config and the state (xc, the loss policy's budget) and calls it once a tick.
 """
 
 from __future__ import annotations
@@ -16,8 +19,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+from controller_side import tick as compiled
 from controller_side.controllers import PositionFeedbackController, StateController
 from controller_side.wave_end import ControllerWaveEnd
+from wavebed.core.compiled import announce
 from wavebed.core.loss import Reconstructor
 from wavebed.core.messages import downlink_width, uplink_width, wave_width
 from wavebed.core.ports import Output, Ports, Sample, signal_widths
@@ -73,9 +78,12 @@ class ControllerSide:
         self.position = PositionFeedbackController(K1, K2, qd)
         self.wave = ControllerWaveEnd(c.b, K1)
         self.loss = Reconstructor(c.loss_policy)
-        self.received_any = False
-        # the Python-float path (_step3), docs/decisions/0002-compiled-tick.md
-        self.floats3 = n == 3
+        self.flags = np.zeros(1, dtype=np.int64)  # received any
+        self.ints = np.array(
+            [compiled.ARCHITECTURES.index(arch), self.loss.code], dtype=np.int64
+        )
+        impedance = self.wave.impedance
+        self.floats = np.array([self.d1, impedance.b, impedance.root, self.dt], dtype=float)
         kind = FeedbackControllerSignals if self.feedback else ControllerSignals
         waves = wave_width(arch, n)
         self.ports = Ports(
@@ -89,66 +97,39 @@ class ControllerSide:
         self.signals: ControllerSignals | FeedbackControllerSignals = kind(
             zero, zero, zero, zero, self.state.xc
         )
+        self._load()
+
+    def _load(self) -> None:
+        """Compile or load the compiled tick now, not on the first tick (one tick on
+        copies of the state)."""
+        announce(compiled.tick)
+        state, wave = self.state, self.wave
+        compiled.tick(
+            self.ints, self.floats, wave.K1, state.K2, wave.inv_gain, state.qd,
+            self.loss.state.copy(), self.flags.copy(), state.xc, np.zeros(self.ports.received),
+            False, 0.0,
+        )  # fmt: skip
 
     def step(self, tick: int, received: Sample) -> Output:
-        """Controller output at tick k from the uplink sample in use.
+        """Controller output at tick k from the uplink sample in use
+        (controller_side.tick.tick).
 
         A stale ``received`` (not fresh) takes the loss policy on v2; its
         ``unused_energy`` (½|v1|² superseded unused) feeds the passive hold.
         """
-        uplink, fresh = received.value, received.fresh
-        self.loss.feed(self.d1 * self.d1 * received.unused_energy)  # v2 = d1·v1, (21)
-        n = self.n
-        if self.architecture == "direct":
-            return self._direct(uplink)
-        self.received_any |= fresh
-        v2 = uplink[:n] * self.d1 if self.d1 != 1.0 else uplink[:n]  # v2 = d1·v1(t − T1), (21)
-        if self.floats3:
-            return self._step3(uplink, v2, fresh)
-        if self.feedback:
-            q_fb = uplink[n:]
-            w = self.position.stiffness(q_fb)
-        else:
-            xc = self.state.xc
-            w = self.state.stiffness()
-        if not fresh and self.received_any:
-            v2 = self.loss.wave(v2, lambda v: self.wave.step(v, w)[2])
-        uc, yc, z2 = self.wave.step(v2, w)
-        if self.feedback:
-            self.signals = FeedbackControllerSignals(v2, uc, yc, z2, q_fb)
-        else:
-            self.state.advance(uc, self.dt)
-            self.signals = ControllerSignals(v2, uc, yc, z2, xc)
-        return Output(z2, self.signals)
-
-    def _step3(self, uplink: np.ndarray, v2: np.ndarray, fresh: bool) -> Output:
-        """:meth:`step` after v2 for 3 joints, in Python floats: the same
-        operations on the same operands as the numpy path, so the same bits."""
-        if self.feedback:
-            q_fb = uplink[3:]
-            w = self.position.stiffness3(q_fb.tolist())
-        else:
-            xc = self.state.xc
-            w = self.state.stiffness3()
-        if not fresh and self.received_any:
-            w_array = np.array(w)
-            v2 = self.loss.wave(v2, lambda v: self.wave.step(v, w_array)[2])
-        uc, yc, z2 = self.wave.step3(v2.tolist(), w)
-        sent = np.array(z2)
-        if self.feedback:
-            self.signals = FeedbackControllerSignals(v2, np.array(uc), np.array(yc), sent, q_fb)
-        else:
-            self.state.advance3(uc, self.dt)
-            self.signals = ControllerSignals(v2, np.array(uc), np.array(yc), sent, xc)
+        state, wave = self.state, self.wave
+        sent, v2, uc, yc, z2, last, state.xc = compiled.tick(
+            self.ints, self.floats, wave.K1, state.K2, wave.inv_gain, state.qd, self.loss.state,
+            self.flags, state.xc, received.value, bool(received.fresh),
+            float(received.unused_energy),
+        )  # fmt: skip
+        kind = FeedbackControllerSignals if self.feedback else ControllerSignals
+        self.signals = kind(v2, uc, yc, z2, last)
         return Output(sent, self.signals)
 
-    def _direct(self, uplink: np.ndarray) -> Output:
-        """uc = q̇(t − T1); yc = K1·uc + K2(xc − qd), sent as is (Sec. III)."""
-        state, xc, uc = self.state, self.state.xc, uplink
-        yc = state.K1 * uc + state.stiffness()
-        state.advance(uc, self.dt)
-        self.signals = ControllerSignals(np.zeros(self.n), uc, yc, np.zeros(self.n), xc)
-        return Output(yc, self.signals)
+    @property
+    def received_any(self) -> bool:
+        return bool(self.flags[0])
 
     def set_qd(self, qd: np.ndarray) -> None:
         """Follow q_d(t): the set point of (3)/(24) from this tick on (rad; core/reference.py)."""

@@ -2,14 +2,14 @@
 
 From the received v2 = (yc + b·uc)/√(2b) and yc = K1·uc + w:
     uc = (√(2b)·v2 − w)/(K1 + b),  yc = K1·uc + w,  z2 = (yc − b·uc)/√(2b)
-(wavebed.core.scattering.WaveImpedance.affine_end).
+(wavebed.core.scattering.affine_end, compiled; the controller tick calls it too).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from wavebed.core.scattering import WaveImpedance3
+from wavebed.core.scattering import WaveImpedance
 
 
 class ControllerWaveEnd:
@@ -17,15 +17,9 @@ class ControllerWaveEnd:
     out uc (rad/s), yc (N·m), z2 (wave sent back)."""
 
     def __init__(self, b: float, K1: np.ndarray):
-        self.impedance, self.K1 = WaveImpedance3(b), K1
-        self.inv_gain = self.impedance.affine_gain(K1)
-        self._floats = (K1.tolist(), self.inv_gain.tolist())
+        self.impedance, self.K1 = WaveImpedance(b), np.ascontiguousarray(K1, dtype=float)
+        self.inv_gain = self.impedance.affine_gain(self.K1)
 
     def step(self, v2: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(uc, yc, z2) for this tick."""
         return self.impedance.affine_end(v2, w, self.K1, self.inv_gain)
-
-    def step3(self, v2, w) -> tuple[tuple[float, ...], ...]:
-        """:meth:`step` for 3 joints in Python floats, same bits (sequences of 3 floats)."""
-        K1, inv_gain = self._floats
-        return self.impedance.affine_end3(v2, w, K1, inv_gain)

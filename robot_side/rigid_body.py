@@ -155,6 +155,10 @@ class RigidBody:
         self._qdd, self._g = np.zeros(self.nv), np.zeros(self.nv)
         self._m = np.zeros((self.nv, self.nv))
 
+    def model(self) -> tuple[Arrays, Work]:
+        """(arrays, scratch): what compiled code takes."""
+        return self.arrays, self.work
+
     def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, out=None) -> np.ndarray:
         """q̈ (rad/s²) under τ (N·m), as ``pinocchio.aba``."""
         return alg.aba(self.arrays, self.work, q, v, tau, self._qdd if out is None else out)

@@ -12,20 +12,27 @@ the robot is in safe mode — zero incoming wave, so τs = b·q̇, damping only 
 until samples flow again. A command that is not finite never reaches the
 plant: the tick runs in safe mode instead (counted in ``rejected_commands``;
 for ``direct``, a non-finite yc likewise gives τs = b·q̇ for that tick).
+
+The arithmetic is robot_side/tick.py's, compiled; this class holds the config
+and the state (the plant's q, q̇, the loss policy's budget, the watchdog's
+counters) and calls it once a tick (twice with a plant of your own: the
+command, then :meth:`Plant.step`).
 """
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
+from robot_side import tick as compiled
 from robot_side.gravity import make_compensation
 from robot_side.plant import Plant
+from robot_side.rigid_body import RigidBody
 from robot_side.robots import torque_limits
 from robot_side.wave_end import ExternalTorque, RobotWaveEnd
+from wavebed.core.compiled import announce
 from wavebed.core.loss import Reconstructor
 from wavebed.core.messages import downlink_width, uplink_width, wave_width
 from wavebed.core.ports import Output, Ports, Sample, signal_widths
@@ -51,11 +58,6 @@ class RobotSignals(NamedTuple):
 SCALARS = ("kinetic_energy", "fresh", "safe_mode")
 
 
-def _finite(x: np.ndarray) -> bool:
-    """Every element finite (``np.isfinite(x).all()`` at a fifth of the cost for a few joints)."""
-    return all(map(math.isfinite, x.tolist()))
-
-
 class RobotSide:
     """The robot side block (a SideBlock, wavebed/core/ports.py).
 
@@ -74,7 +76,7 @@ class RobotSide:
         if model.nv != n:
             raise ValueError(f"the robot model has {model.nv} joints, the scenario {n}")
         arch = scenario.architecture
-        self.n, self.architecture = n, arch
+        self.n, self.architecture, self.model = n, arch, model
         self.direct = arch == "direct"
         self.feedback = arch == "position_feedback"
         self.d2 = scenario.controller.d2 if arch == "scattering_gains" else 1.0
@@ -85,17 +87,14 @@ class RobotSide:
         self.external = ExternalTorque(
             resolved.external_torque, push.start, push.duration, scenario.dt
         )
-        self.limit = torque_limits(cfg, model)  # per joint, N·m (inf: none)
+        self.limit = np.ascontiguousarray(torque_limits(cfg, model), dtype=float)  # N·m
         self.limited = bool(np.isfinite(self.limit).any())
         self.wave = RobotWaveEnd(scenario.controller.b)
         self.loss = Reconstructor(cfg.loss_policy)
         self.watchdog_ticks = max(1, round(cfg.watchdog / scenario.dt))
-        self.stale_ticks = 0
-        self.armed = False  # the watchdog starts with the first sample
-        self.rejected_commands = 0
-        # the Python-float path (_finish3), docs/decisions/0002-compiled-tick.md
-        self.floats3 = n == 3
-        self.limit3 = self.limit.tolist()
+        self.counters = np.zeros(3, dtype=np.int64)  # stale ticks, armed, rejected commands
+        self.body = RigidBody(model)  # g(q) and the kinetic energy
+        self._config: tuple[np.ndarray, np.ndarray] | None = None  # built on the first step
         waves = wave_width(arch, n)
         self.ports = Ports(
             received=downlink_width(arch, n),
@@ -107,82 +106,92 @@ class RobotSide:
         )
         zero = np.zeros(n)
         self.signals = RobotSignals(q0, v0, zero, zero, zero, zero, 0.0, 0.0, 0.0)
+        self._load()
+
+    def _load(self) -> None:
+        """Compile or load the compiled tick now, not on the first tick: one tick on
+        copies of the state (the block's own state is left as it is)."""
+        announce(compiled.tick)
+        ints, floats = self.config()
+        arrays, work = self.body.model()
+        compiled.tick(
+            ints, floats, self.limit, self.external.push, arrays, work, self.loss.state.copy(),
+            self.counters.copy(), self.plant.q, self.plant.v, np.zeros(self.ports.received),
+            False, 0.0, 0,
+        )  # fmt: skip
+
+    def config(self) -> tuple[np.ndarray, np.ndarray]:
+        """The compiled tick's ``ints`` and ``floats`` (robot_side/tick.py) from the block
+        as it is now (its plant, compensation, push and gains)."""
+        plant, push, wave = self.plant, self.external, self.wave.impedance
+        ints = dict(
+            architecture=compiled.ARCHITECTURES.index(self.architecture),
+            loss=self.loss.code,
+            gravity=self.compensation.code,
+            limited=int(self.limited),
+            push_active=int(push.active),
+            push_first=push.first,
+            push_last=push.last,
+            watchdog_ticks=self.watchdog_ticks,
+            substeps=plant.substeps,
+            integrator=plant.code,
+        )
+        floats = dict(
+            d2=self.d2,
+            b=wave.b,
+            root=wave.root,
+            h=plant.h,
+            damping=plant.damping,
+            forearm=self.compensation.forearm,
+            upper_arm=self.compensation.upper_arm,
+        )
+        return (
+            np.array([ints[k] for k in compiled.INTS], dtype=np.int64),
+            np.array([floats[k] for k in compiled.FLOATS], dtype=float),
+        )
+
+    @property
+    def stale_ticks(self) -> int:
+        return int(self.counters[compiled.STALE_TICKS])
+
+    @property
+    def armed(self) -> bool:
+        """The watchdog starts with the first sample."""
+        return bool(self.counters[compiled.ARMED])
+
+    @property
+    def rejected_commands(self) -> int:
+        """Ticks whose command was not finite (run in safe mode instead)."""
+        return int(self.counters[compiled.REJECTED])
 
     def step(self, tick: int, received: Sample) -> Output:
-        """Compute τs and the uplink from the state at tick k, then advance.
+        """Compute τs and the uplink from the state at tick k, then advance
+        (robot_side.tick.command, then the plant).
 
         A stale ``received`` (not fresh) takes the loss policy; its
         ``unused_energy`` (½|z2|² superseded unused) feeds the passive hold.
         """
-        downlink, fresh = received.value, received.fresh
-        self.loss.feed(self.d2 * self.d2 * received.unused_energy)  # z1 = d2·z2, (21)
-        plant = self.plant
+        plant, (arrays, work) = self.plant, self.body.model()
         q, qdot = plant.q, plant.v  # the plant rebinds these on step
-        safe = self._watch(fresh)
-        if self.direct:
-            z1 = v1 = np.zeros(self.n)
-            tau_s, uplink = downlink, qdot  # τs(t) = yc(t − T2), Sec. III
-            if not _finite(tau_s):  # never a non-finite command: damping only
-                self.rejected_commands += 1
-                safe, tau_s = True, self.wave.step(z1, qdot)[0]
+        ints, floats = self._config or self._configure()
+        value, fresh, unused = received.value, bool(received.fresh), float(received.unused_energy)
+        args = (ints, floats, self.limit, self.external.push, arrays, work, self.loss.state)
+        state = (self.counters, q, qdot, value, fresh, unused, tick)
+        if plant.compiled and plant.model is self.model:
+            out, plant.q, plant.v = compiled.tick(*args, *state)
         else:
-            z1 = downlink * self.d2 if self.d2 != 1.0 else downlink  # (21)
-            if safe:
-                z1 = np.zeros(self.n)
-            elif not fresh and self.armed:
-                z1 = self.loss.wave(z1, lambda w: self.wave.step(w, qdot)[1])
-            if self.floats3:
-                return self._finish3(tick, q, qdot, z1, safe, fresh)
-            tau_s, v1 = self.wave.step(z1, qdot)
-            if not _finite(tau_s):
-                self.rejected_commands += 1
-                safe, z1 = True, np.zeros(self.n)
-                tau_s, v1 = self.wave.step(z1, qdot)
-            uplink = np.concatenate((v1, q)) if self.feedback else v1  # Fig. 5
-        tau_motor = self.compensation(q) - tau_s
-        if self.limited:
-            tau_motor = np.clip(tau_motor, -self.limit, self.limit)
-        return self._advance(tick, q, qdot, tau_s, tau_motor, z1, v1, uplink, fresh, safe)
-
-    def _finish3(self, tick, q, qdot, z1, safe, fresh) -> Output:
-        """The wave end, τ_motor and the uplink for 3 joints in Python floats:
-        the operations of the numpy path on the same operands, same bits
-        (min(max(x, −L), L) is np.clip's value for every float x, NaN too)."""
-        v = qdot.tolist()
-        tau, wave_out = self.wave.step3(z1.tolist(), v)
-        if not all(map(math.isfinite, tau)):
-            self.rejected_commands += 1
-            safe, z1 = True, np.zeros(3)
-            tau, wave_out = self.wave.step3((0.0, 0.0, 0.0), v)
-        g0, g1, g2 = self.compensation(q).tolist()
-        motor = (g0 - tau[0], g1 - tau[1], g2 - tau[2])
-        if self.limited:
-            motor = tuple(min(max(x, -L), L) for x, L in zip(motor, self.limit3, strict=True))
-        v1 = np.array(wave_out)
-        uplink = np.array((*wave_out, *q.tolist())) if self.feedback else v1  # Fig. 5
-        tau_s, tau_motor = np.array(tau), np.array(motor)
-        return self._advance(tick, q, qdot, tau_s, tau_motor, z1, v1, uplink, fresh, safe)
-
-    def _advance(self, tick, q, qdot, tau_s, tau_motor, z1, v1, uplink, fresh, safe) -> Output:
-        """Kinetic energy of the state at t_k, the plant one period on, the signals."""
-        plant = self.plant
-        kinetic = plant.kinetic_energy(q, qdot)
-        if self.external.applies(tick):
-            plant.step(tau_motor + self.external.push)
-        else:
-            plant.step(tau_motor)
+            out = compiled.command(*args, *state)
+            plant.step(out[7])
+        uplink, tau_s, tau_motor, z1, v1, kinetic, safe, _ = out
         self.signals = RobotSignals(
             q, qdot, tau_s, tau_motor, z1, v1, kinetic, float(fresh), float(safe)
         )
         return Output(uplink, self.signals)
 
-    def _watch(self, fresh: bool) -> bool:
-        """Watchdog: True (safe mode) after watchdog_ticks without a new sample."""
-        if fresh:
-            self.armed, self.stale_ticks = True, 0
-            return False
-        self.stale_ticks += 1
-        return self.armed and self.stale_ticks > self.watchdog_ticks
+    def _configure(self) -> tuple[np.ndarray, np.ndarray]:
+        """The config, built on the first step (after a subclass set its plant)."""
+        self._config = self.config()
+        return self._config
 
     def diverged(self, limit: float) -> bool:
         """True once |q|∞ of the last tick's state exceeds ``limit`` or is not finite."""

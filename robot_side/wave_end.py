@@ -1,14 +1,11 @@
-"""The robot's end of the channel: scattering (4) or direct transmission.
-
-Blocks return fresh small arrays: for 3- to 7-vectors numpy's ``out=`` path
-costs more than a new array (measured 0.9 µs vs 0.5 µs per operation).
-"""
+"""The robot's end of the channel: scattering (4) (wavebed.core.scattering.velocity_end,
+compiled; the robot tick calls it too) and the external push τe."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from wavebed.core.scattering import WaveImpedance3
+from wavebed.core.scattering import WaveImpedance
 
 
 class RobotWaveEnd:
@@ -19,15 +16,11 @@ class RobotWaveEnd:
     """
 
     def __init__(self, b: float):
-        self.impedance = WaveImpedance3(b)
+        self.impedance = WaveImpedance(b)
 
     def step(self, z1: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(τs, v1) for this tick."""
         return self.impedance.velocity_end(z1, qdot)
-
-    def step3(self, z1, qdot) -> tuple[tuple[float, ...], tuple[float, ...]]:
-        """:meth:`step` for 3 joints in Python floats, same bits (sequences of 3 floats)."""
-        return self.impedance.velocity_end3(z1, qdot)
 
 
 class ExternalTorque:
@@ -36,7 +29,7 @@ class ExternalTorque:
     def __init__(self, torque: np.ndarray, start: float, duration: float, dt: float):
         self.first = int(round(start / dt))
         self.last = int(round((start + duration) / dt))
-        self.push = np.asarray(torque, dtype=float)
+        self.push = np.ascontiguousarray(torque, dtype=float)
         self.active = bool(np.any(self.push)) and self.last > self.first
 
     def applies(self, tick: int) -> bool:

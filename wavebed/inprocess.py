@@ -28,8 +28,7 @@ from wavebed.core.ports import SideBlock
 from wavebed.core.run import EndedBy, RawRun, effective_delays
 from wavebed.core.scenario import Scenario
 from wavebed.core.stops import stops_raise
-from wavebed.native.kernel import Unavailable
-from wavebed.native.loop import run_compiled, unsupported
+from wavebed.native.loop import Unavailable, run_compiled, unsupported
 
 
 def simulate(

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from wavebed.core.scattering import WaveImpedance3, power_pair, wave_power, waves
+from wavebed.core.scattering import power_pair, wave_power, waves
 
 # Wave impedances from tiny to large; the paper uses b = 40 and 50 mN·m·s/rad (Sec. V).
 IMPEDANCES = [1e-3, 0.04, 0.05, 1.0, 50.0]
@@ -70,20 +70,3 @@ def test_a_matched_load_tau_equals_b_qdot_sends_no_returning_wave():
     np.testing.assert_allclose(z, 0.0, atol=1e-15)
     assert 0.5 * np.sum(v**2) == pytest.approx(b * np.sum(qdot**2), rel=1e-14)
     assert math.isclose(float(wave_power(v, z)), b * float(qdot @ qdot), rel_tol=1e-14)
-
-
-def test_three_joint_float_ends_give_the_numpy_ends_bits():
-    # random waves and flows over many magnitudes: the float path must be bit for bit numpy's
-    rng = np.random.default_rng(13)
-    end = WaveImpedance3(0.04)  # b of paper_fig6 (Sec. V)
-    K1, w = np.array([0.3, 0.5, 0.2]), rng.normal(size=3) * 10.0 ** rng.integers(-6, 3, 3)
-    inv_gain = end.affine_gain(K1)
-    for _ in range(200):
-        z, qdot = rng.normal(size=3) * 10.0 ** rng.integers(-8, 4, (2, 3))
-        tau, v = end.velocity_end(z, qdot)
-        tau3, v3 = end.velocity_end3(z.tolist(), qdot.tolist())
-        assert np.array(tau3).tobytes() == tau.tobytes() and np.array(v3).tobytes() == v.tobytes()
-        u, y, back = end.affine_end(z, w, K1, inv_gain)
-        u3, y3, back3 = end.affine_end3(z.tolist(), w.tolist(), K1.tolist(), inv_gain.tolist())
-        for a, b in ((u, u3), (y, y3), (back, back3)):
-            assert np.array(b).tobytes() == a.tobytes()

@@ -1,12 +1,16 @@
-"""The compiled tick gives the Python loop's bits (wavebed/native,
-docs/decisions/0002-compiled-tick.md).
+"""The compiled loop gives the Python loop's bits (wavebed/native,
+docs/decisions/0013-one-implementation-in-numba.md).
 
-Every shipped scenario and a set of variants that reach each branch of the
-kernel (architectures, gravity compensation, torque limits, pushes, loss
-policies, impairments with duplicates and reordering, the watchdog's safe mode,
-divergence, other robots, substeps, a reference q_d(t), streamed chunks) run twice, once on the
-Python blocks and once compiled; every signal, the links' counters and how
-the run ended must be equal, bit for bit.
+Both loops call the same compiled tick functions (robot_side/tick.py,
+controller_side/tick.py, wavebed/core/playout.py), but their drivers differ:
+the Python loop steps the block classes and their playout buffers tick by
+tick, the compiled one runs segments of ticks over the blocks' arrays. Every
+shipped scenario and a set of variants that reach each branch (architectures,
+gravity compensation, torque limits, pushes, loss policies, impairments with
+duplicates and reordering, the watchdog's safe mode, divergence, other robots,
+substeps, both integrators, a reference q_d(t), streamed chunks) run twice, once
+on the Python loop and once compiled; every signal, the links' counters and
+how the run ended must be equal, bit for bit.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ import pytest
 from wavebed.core.run import EndedBy
 from wavebed.core.scenario_load import load_scenario
 from wavebed.inprocess import simulate
-from wavebed.native.kernel import Unavailable
+from wavebed.native.loop import Unavailable
 
 ROOT = Path(__file__).resolve().parents[2]
 COMPILED_SCENARIOS = [
@@ -38,6 +42,7 @@ VARIANTS = {
         ["robot.gravity_compensation=paper36", "robot.damping=0.02", "robot.substeps=2"],
     ),
     "no gravity compensation": ("paper_fig7", ["robot.gravity_compensation=none"]),
+    "semi-implicit Euler": ("paper_fig9", ["robot.integrator=semi_implicit_euler"]),
     "zero loss policy": ("lossy_fig8", ["robot.loss_policy=zero", "controller.loss_policy=zero"]),
     "hold loss policy": ("lossy_fig8", ["robot.loss_policy=hold", "controller.loss_policy=hold"]),
     "torque limit 0.05": ("paper_fig6", ["robot.torque_limit=0.05"]),
@@ -70,7 +75,7 @@ def test_every_shipped_scenario_runs_compiled_with_the_python_loops_bits(name):
 
 
 @pytest.mark.parametrize("variant", VARIANTS)
-def test_each_branch_of_the_kernel_gives_the_python_loops_bits(variant):
+def test_each_branch_of_the_compiled_loop_gives_the_python_loops_bits(variant):
     name, overrides = VARIANTS[variant]
     python, compiled = run_both(name, overrides)
     assert_same_run(python, compiled)
@@ -102,10 +107,10 @@ def test_a_streamed_run_writes_the_same_chunks(tmp_path):
             np.testing.assert_array_equal(a[name], b[name], err_msg=name)
 
 
-def test_a_scenario_the_kernel_does_not_run_steps_the_python_blocks_and_says_why():
+def test_a_scenario_the_compiled_loop_does_not_run_steps_the_python_blocks_and_says_why():
     for name, overrides, why in [
         ("paper_fig6", ['controller.block="examples.pd_wave:PDWaveController"'], "your own"),
-        ("paper_fig9", ["robot.integrator=semi_implicit_euler"], "RK4"),
+        ("paper_fig9", ['robot.block="examples.friction_plant:FrictionRobotSide"'], "your own"),
     ]:
         scenario = load_scenario(ROOT / "scenarios" / f"{name}.toml", ["t_end=1", *overrides])
         run = simulate(scenario)

@@ -73,7 +73,7 @@ def sim(args: argparse.Namespace, load_run: LoadRun) -> tuple[int, Path | None]:
 def _loop(args: argparse.Namespace, scenario: Scenario, out: Path) -> RawRun:
     from wavebed import api
     from wavebed.core.chunks import JOURNAL
-    from wavebed.native.kernel import Unavailable
+    from wavebed.native.loop import Unavailable
 
     show = sys.stderr.isatty() and not args.quiet and log.isEnabledFor(logging.INFO)
     try:

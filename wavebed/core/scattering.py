@@ -5,10 +5,14 @@ For a power pair (τ, q̇) and wave impedance b > 0:
 so that ½(|v|² − |z|²) = τᵀq̇ (the power identity), and, given the incoming
 wave z and the velocity, τ = √(2b)·z + b·q̇.
 
-Both wave ends call :class:`WaveImpedance` (robot_side/wave_end.py: the end
-that knows q̇; controller_side/wave_end.py: the end whose effort is affine in
-its flow, y = K1·u + w), and analysis calls :func:`wave_power`. Each formula
-is written in the float operations the run uses, so the bits are the run's.
+The two ends a tick computes are compiled functions over n joints
+(``@njit(cache=True)``, no fastmath: each + − × ÷ is the IEEE operation
+written, in the written order): :func:`velocity_end` (the robot's end, which
+knows q̇) and :func:`affine_end` (the controller's, whose effort is affine in
+its flow, y = K1·u + w). The robot and controller ticks call them from
+compiled code (robot_side/tick.py, controller_side/tick.py), and
+:class:`WaveImpedance` from Python: one implementation. Analysis calls
+:func:`wave_power`.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 
 class WaveImpedance:
@@ -43,7 +48,9 @@ class WaveImpedance:
     def velocity_end(self, z: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The end that imposes q̇ (the robot): from the incoming z and q̇,
         τ = √(2b)·z + b·q̇ and v = (τ + b·q̇)/√(2b) = z + √(2b)·q̇."""
-        return self.root * z + self.b * qdot, z + self.root * qdot
+        tau, v = np.empty(len(z)), np.empty(len(z))
+        velocity_end(self.root, self.b, z, qdot, tau, v)
+        return tau, v
 
     def affine_gain(self, K1: np.ndarray) -> np.ndarray:
         """1/(K1 + b), per joint: the constant of :meth:`affine_end`."""
@@ -55,44 +62,29 @@ class WaveImpedance:
         """The end whose effort is y = K1·u + w (controllers (3), (24)): from the
         incoming v = (y + b·u)/√(2b), u = (√(2b)·v − w)/(K1 + b), y = K1·u + w,
         and the wave sent back z = (y − b·u)/√(2b). ``inv_gain``: 1/(K1 + b)."""
-        u = (self.root * v - w) * inv_gain
-        y = K1 * u + w
-        return u, y, self.returned_wave(y, u)
-
-
-class WaveImpedance3(WaveImpedance):
-    """:class:`WaveImpedance`'s two ends for 3 joints in Python floats.
-
-    Each float operation is the one numpy performs element by element, on
-    the same operands in the same order, so the bits are those of
-    :meth:`WaveImpedance.velocity_end` / :meth:`WaveImpedance.affine_end`
-    (tests/core/test_scattering.py; docs/decisions/0002-compiled-tick.md): ~30 ns an
-    operation instead of ~0.5 µs for a numpy one on a 3-vector.
-    Arguments and results are sequences of 3 floats.
-    """
-
-    __slots__ = ()
-
-    def velocity_end3(self, z, qdot) -> tuple[tuple[float, ...], tuple[float, ...]]:
-        """(τ, v) of :meth:`WaveImpedance.velocity_end`."""
-        s, b = self.root, self.b
-        z0, z1, z2 = z
-        v0, v1, v2 = qdot
-        tau = (s * z0 + b * v0, s * z1 + b * v1, s * z2 + b * v2)
-        return tau, (z0 + s * v0, z1 + s * v1, z2 + s * v2)
-
-    def affine_end3(self, v, w, K1, inv_gain) -> tuple[tuple[float, ...], ...]:
-        """(u, y, z) of :meth:`WaveImpedance.affine_end`."""
-        s, b = self.root, self.b
-        v0, v1, v2 = v
-        w0, w1, w2 = w
-        k0, k1, k2 = K1
-        g0, g1, g2 = inv_gain
-        u0, u1, u2 = (s * v0 - w0) * g0, (s * v1 - w1) * g1, (s * v2 - w2) * g2
-        y0, y1, y2 = k0 * u0 + w0, k1 * u1 + w1, k2 * u2 + w2
-        u, y = (u0, u1, u2), (y0, y1, y2)
-        z = ((y0 - b * u0) / s, (y1 - b * u1) / s, (y2 - b * u2) / s)
+        u, y, z = np.empty(len(v)), np.empty(len(v)), np.empty(len(v))
+        affine_end(self.root, self.b, v, w, K1, inv_gain, u, y, z)
         return u, y, z
+
+
+@njit(cache=True)
+def velocity_end(root, b, z, qdot, tau, v):
+    """The robot's end of (4), into ``tau`` and ``v``: τ = √(2b)·z + b·q̇ (N·m) and
+    v = z + √(2b)·q̇ from the incoming z and q̇ (rad/s); ``root`` = √(2b)."""
+    for i in range(z.shape[0]):
+        tau[i] = root * z[i] + b * qdot[i]
+        v[i] = z[i] + root * qdot[i]
+
+
+@njit(cache=True)
+def affine_end(root, b, v, w, K1, inv_gain, u, y, z):
+    """The end whose effort is y = K1·u + w (controllers (3), (24)), into u, y, z: from
+    the incoming v, u = (√(2b)·v − w)/(K1 + b) (rad/s), y = K1·u + w (N·m), and the wave
+    sent back z = (y − b·u)/√(2b). ``inv_gain``: 1/(K1 + b) per joint."""
+    for i in range(v.shape[0]):
+        ui = (root * v[i] - w[i]) * inv_gain[i]
+        yi = K1[i] * ui + w[i]
+        u[i], y[i], z[i] = ui, yi, (yi - b * ui) / root
 
 
 def waves(tau: np.ndarray, qdot: np.ndarray, b: float) -> tuple[np.ndarray, np.ndarray]:
@@ -105,16 +97,17 @@ def power_pair(v: np.ndarray, z: np.ndarray, b: float) -> tuple[np.ndarray, np.n
     return WaveImpedance(b).power_pair(v, z)
 
 
-def dot(a: np.ndarray, b: np.ndarray) -> float:
-    """aᵀb of two short vectors, summed left to right in Python floats.
+@njit(cache=True)
+def dot(a, b):
+    """aᵀb of two short vectors (the first ``len(a)`` of ``b``), summed left to right.
 
     Not ``a @ b``: numpy hands 1-D float products to BLAS, whose kernel (and
     with it the order of the sum, so the last bit) depends on the CPU; the
     same scenario must give the same bits on every machine (docs/ARCHITECTURE.md "Determinism").
     """
     total = 0.0
-    for x, y in zip(a.tolist(), b.tolist(), strict=True):
-        total += x * y
+    for i in range(a.shape[0]):
+        total += a[i] * b[i]
     return total
 
 

@@ -1,4 +1,3 @@
-"""The compiled tick: the in-process loop of the shipped blocks in C++, the same bits
-(docs/decisions/0002-compiled-tick.md). ``tick_kernel.cpp`` and ``dynamics.cpp`` are built by
-``pip install`` (setup.py); :mod:`wavebed.native.kernel` loads and checks the library,
-:mod:`wavebed.native.loop` runs it."""
+"""The in-process loop compiled: :mod:`wavebed.native.segment` steps the shipped blocks'
+compiled ticks (numba) in segments, :mod:`wavebed.native.loop` drives them from Python
+(docs/decisions/0013-one-implementation-in-numba.md)."""
