@@ -35,7 +35,8 @@ ENV PATH=/opt/wavebed/bin:$PATH \
     MPLBACKEND=Agg \
     MPLCONFIGDIR=/var/cache/matplotlib \
     PYTHONUNBUFFERED=1 \
-    PYTHONDONTWRITEBYTECODE=1
+    PYTHONDONTWRITEBYTECODE=1 \
+    NUMBA_CACHE_DIR=/var/cache/numba
 RUN python3 -c "import matplotlib.pyplot" && chmod -R a+rwX /var/cache/matplotlib \
  && rerun analytics disable >/dev/null && chmod -R a+rwX /tmp/.config
 COPY rerun-collector.sh /usr/local/bin/rerun-collector
@@ -49,4 +50,9 @@ RUN pip install --no-index --no-cache-dir --disable-pip-version-check --no-deps 
  && rm /wavebed/*.whl \
  && pip check \
  && wavebed check scenarios/paper_fig9.toml >/dev/null \
- && rerun --version >/dev/null
+ && rerun --version >/dev/null \
+ && echo "the blocks' compiled ticks, compiled once here: no node compiles at its start" \
+ && wavebed sim scenarios/paper_fig9.toml --set t_end=0.05 --out /tmp/warm --no-figure --quiet \
+ && wavebed sim scenarios/paper_fig9.toml --set t_end=0.05 --out /tmp/warm --force --no-figure \
+        --quiet --engine python \
+ && rm -rf /tmp/warm && chmod -R a+rwX /var/cache/numba

@@ -8,6 +8,9 @@ other names are looked up among the URDFs of the example-robot-data package
 - Continuous joints (unbounded revolute, common in ROS URDFs; Pinocchio's
   RUBX with nq = 2, nv = 1) are read as revolute joints without position
   limits: the same dynamics in the joint angle, and q stays a plain vector.
+- Only revolute, continuous and prismatic joints on a fixed base: a URDF with
+  a floating, planar or spherical joint is refused at load, naming the joint
+  (no robot the project ships or names has one).
 - ``robot.lock_joints`` freezes joints by URDF name (Pinocchio's reduced
   model), each at 0 clipped into its limits; the rest are the scenario's joints.
 - The URDF's position limits are checked for q0, qd and a ``[reference]``'s
@@ -119,16 +122,29 @@ def _read_cached(path: Path, mtime: float) -> pin.Model:
     continuous = set(_continuous_to_revolute(root))
     xml = ET.tostring(root, encoding="unicode")
     model = quiet_build(lambda: pin.buildModelFromXML(xml), f"robot.urdf {path}")
-    if model.nq != model.nv or model.nv == 0:
-        raise ScenarioError(
-            f"robot.urdf: {path.name} has nq={model.nq}, nv={model.nv}; only revolute, "
-            "continuous and prismatic joints on a fixed base are supported"
-        )
+    _vector_joints(model, path.name)
     for jid in range(1, model.njoints):
         if model.names[jid] in continuous:
             i = model.joints[jid].idx_q
             model.lowerPositionLimit[i], model.upperPositionLimit[i] = -np.inf, np.inf
     return model
+
+
+def _vector_joints(model: pin.Model, name: str) -> None:
+    """ScenarioError naming the first joint that is not revolute or prismatic on a
+    fixed base (one q, integrated as q + v: what robot_side.rigid_body and the plant
+    step; a floating, planar or spherical joint is not), or a model with no joint."""
+    from robot_side.rigid_body import KINDS  # numba: imported where a model is built
+
+    if model.nv == 0:
+        raise ScenarioError(f"robot.urdf: {name} has no joint to control")
+    for jid in range(1, model.njoints):
+        joint = model.joints[jid]
+        if joint.shortname() not in KINDS or joint.nq != 1 or joint.nv != 1:
+            raise ScenarioError(
+                f"robot.urdf: {name}: joint {model.names[jid]!r} is a {joint.shortname()}; "
+                "only revolute, continuous and prismatic joints on a fixed base are supported"
+            )
 
 
 def _read(path: Path) -> pin.Model:

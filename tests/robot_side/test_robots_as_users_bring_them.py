@@ -166,3 +166,10 @@ def test_panda_with_locked_fingers_converges_as_the_readme_says(scenarios_dir):
     summary = summarize(raw, complete_signals(raw))
     assert summary["status"] == "converged", summary["final_error"]
     assert summary["joint_names"] == [f"panda_joint{i}" for i in range(1, 8)]
+
+
+def test_a_floating_joint_is_refused_at_load_naming_it(tmp_path):
+    path = tmp_path / "floating.urdf"
+    path.write_text(TWO_LINK.replace('name="spin" type="continuous"', 'name="spin" type="floating"'))
+    with pytest.raises(ScenarioError, match=r"joint 'spin' is a JointModelFreeFlyer; only revolute"):
+        load_model(str(path))

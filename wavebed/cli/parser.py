@@ -63,8 +63,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--engine",
         choices=ENGINES,
         default="auto",
-        help="what steps the ticks: the compiled kernel (same bits, ~10x faster), the Python "
-        "blocks, or auto: compiled where it runs the scenario (default: auto)",
+        help="what steps the ticks: the compiled loop over the blocks' compiled ticks (same "
+        "bits, faster), the Python loop over the block classes, or auto: compiled where it "
+        "runs the scenario (default: auto)",
     )
     sim.add_argument("--quiet", action="store_true", help="print nothing but errors")
     _rerun_arg(sim, "OUT/run.rrd")
