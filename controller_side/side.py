@@ -79,9 +79,7 @@ class ControllerSide:
         self.wave = ControllerWaveEnd(c.b, K1)
         self.loss = Reconstructor(c.loss_policy)
         self.flags = np.zeros(1, dtype=np.int64)  # received any
-        self.ints = np.array(
-            [compiled.ARCHITECTURES.index(arch), self.loss.code], dtype=np.int64
-        )
+        self.ints = np.array([compiled.ARCHITECTURES.index(arch), self.loss.code], dtype=np.int64)
         impedance = self.wave.impedance
         self.floats = np.array([self.d1, impedance.b, impedance.root, self.dt], dtype=float)
         kind = FeedbackControllerSignals if self.feedback else ControllerSignals

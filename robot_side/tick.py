@@ -42,7 +42,8 @@ STALE_TICKS, ARMED, REJECTED = range(3)
 
 @njit(cache=True)
 def _finite(x):
-    for i in range(x.shape[0]):
+    """Every element finite (a loop: numba compiles no generator inside all())."""
+    for i in range(x.shape[0]):  # noqa: SIM110
         if not math.isfinite(x[i]):
             return False
     return True

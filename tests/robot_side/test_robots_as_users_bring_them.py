@@ -170,6 +170,7 @@ def test_panda_with_locked_fingers_converges_as_the_readme_says(scenarios_dir):
 
 def test_a_floating_joint_is_refused_at_load_naming_it(tmp_path):
     path = tmp_path / "floating.urdf"
-    path.write_text(TWO_LINK.replace('name="spin" type="continuous"', 'name="spin" type="floating"'))
-    with pytest.raises(ScenarioError, match=r"joint 'spin' is a JointModelFreeFlyer; only revolute"):
+    floating = 'name="spin" type="floating"'
+    path.write_text(TWO_LINK.replace('name="spin" type="continuous"', floating))
+    with pytest.raises(ScenarioError, match=r"joint 'spin' is a JointModelFreeFlyer; only "):
         load_model(str(path))

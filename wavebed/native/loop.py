@@ -27,6 +27,7 @@ from robot_side.gravity import Compensation
 from robot_side.plant import Plant
 from robot_side.side import RobotSide
 from wavebed.core.chunks import ChunkJoin
+from wavebed.core.compiled import announce
 from wavebed.core.failure import BlockFailure
 from wavebed.core.loop import DIVERGENCE_CHECK_TICKS, PROGRESS_TICKS, LoopResult, loop_result
 from wavebed.core.loop import open_logs as open_loop_logs
@@ -35,7 +36,6 @@ from wavebed.core.reference import ReferenceFeed
 from wavebed.core.run import EndedBy
 from wavebed.core.stops import check_stop
 from wavebed.native import segment as compiled
-from wavebed.core.compiled import announce
 
 SEGMENT = 1000  # ticks a kernel call at most (~7 ms of wall time at 1 substep, the Omni)
 SEGMENT_S = 0.05  # s a kernel call aims at: a signal waits at most about this long
