@@ -82,7 +82,8 @@ class ControllerSide:
         self.ints = np.array([compiled.ARCHITECTURES.index(arch), self.loss.code], dtype=np.int64)
         impedance = self.wave.impedance
         self.floats = np.array([self.d1, impedance.b, impedance.root, self.dt], dtype=float)
-        kind = FeedbackControllerSignals if self.feedback else ControllerSignals
+        kind = self.kind = FeedbackControllerSignals if self.feedback else ControllerSignals
+        self.direct = arch == "direct"
         waves = wave_width(arch, n)
         self.ports = Ports(
             received=uplink_width(arch, n),
@@ -100,9 +101,9 @@ class ControllerSide:
     def _load(self) -> None:
         """Compile or load the compiled tick now, not on the first tick (one tick on
         copies of the state)."""
-        announce(compiled.tick)
+        announce(compiled.step)
         state, wave = self.state, self.wave
-        compiled.tick(
+        compiled.step(
             self.ints, self.floats, wave.K1, state.K2, wave.inv_gain, state.qd,
             self.loss.state.copy(), self.flags.copy(), state.xc, np.zeros(self.ports.received),
             False, 0.0,
@@ -116,13 +117,22 @@ class ControllerSide:
         ``unused_energy`` (½|v1|² superseded unused) feeds the passive hold.
         """
         state, wave = self.state, self.wave
-        sent, v2, uc, yc, z2, last, state.xc = compiled.tick(
+        flat = compiled.step(
             self.ints, self.floats, wave.K1, state.K2, wave.inv_gain, state.qd, self.loss.state,
             self.flags, state.xc, received.value, bool(received.fresh),
             float(received.unused_energy),
         )  # fmt: skip
-        kind = FeedbackControllerSignals if self.feedback else ControllerSignals
-        self.signals = kind(v2, uc, yc, z2, last)
+        n = self.n
+        sent, v2, uc, yc, last = (
+            flat[:n],
+            flat[n : 2 * n],
+            flat[2 * n : 3 * n],
+            flat[3 * n : 4 * n],
+            flat[4 * n : 5 * n],
+        )
+        state.xc = flat[5 * n : 6 * n]
+        z2 = flat[6 * n :] if self.direct else sent
+        self.signals = self.kind(v2, uc, yc, z2, last)
         return Output(sent, self.signals)
 
     @property

@@ -56,3 +56,13 @@ def tick(ints, floats, K1, K2, inv_gain, qd, budget, flags, xc, received, fresh,
         reconstruct(ints[LOSS], budget, v2.copy(), out_zero, out_held, v2)
     affine_end(root, b, v2, w, K1, inv_gain, uc, yc, z2)
     return z2, v2, uc, yc, z2, last, xc if feedback else advance(xc, uc, floats[DT])
+
+
+@njit(cache=True)
+def step(ints, floats, K1, K2, inv_gain, qd, budget, flags, xc, received, fresh, unused_energy):
+    """:func:`tick` for a Python caller: one new array [sent, v2, uc, yc, the last signal,
+    xc at t_{k+1}] (z2 is the sent part but for direct: then z2 = 0, appended last)."""
+    out = tick(ints, floats, K1, K2, inv_gain, qd, budget, flags, xc, received, fresh,
+               unused_energy)  # fmt: skip
+    sent, v2, uc, yc, z2, last, xc_next = out
+    return np.concatenate((sent, v2, uc, yc, last, xc_next, z2))

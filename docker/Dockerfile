@@ -52,7 +52,7 @@ RUN pip install --no-index --no-cache-dir --disable-pip-version-check --no-deps 
  && wavebed check scenarios/paper_fig9.toml >/dev/null \
  && rerun --version >/dev/null \
  && echo "the blocks' compiled ticks, compiled once here: no node compiles at its start" \
- && wavebed sim scenarios/paper_fig9.toml --set t_end=0.05 --out /tmp/warm --no-figure --quiet \
- && wavebed sim scenarios/paper_fig9.toml --set t_end=0.05 --out /tmp/warm --force --no-figure \
+ && wavebed sim scenarios/paper_fig9.toml --set t_end=0.5 --out /tmp/warm --no-figure --quiet \
+ && wavebed sim scenarios/paper_fig9.toml --set t_end=0.5 --out /tmp/warm --force --no-figure \
         --quiet --engine python \
  && rm -rf /tmp/warm && chmod -R a+rwX /var/cache/numba

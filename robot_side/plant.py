@@ -36,7 +36,7 @@ import numpy as np
 from numba import njit
 
 from robot_side import rigid_body_algorithms as alg
-from robot_side.rigid_body import RigidBody
+from robot_side.rigid_body import RigidBody, unpack, work_in
 from wavebed.core.scenario import INTEGRATORS
 
 if TYPE_CHECKING:
@@ -91,6 +91,20 @@ def advance(model, work, integrator, substeps, h, damping, q, v, tau):
     return q, v
 
 
+@njit(cache=True)
+def packed_advance(model_floats, model_ints, scratch, integrator, substeps, h, damping, q, v, tau):
+    """:func:`advance` for a packed model (robot_side.rigid_body.pack) and scratch."""
+    model, work = unpack(model_floats, model_ints), work_in(scratch, model_ints.shape[0] // 2)
+    return advance(model, work, integrator, substeps, h, damping, q, v, tau)
+
+
+@njit(cache=True)
+def packed_acceleration(model_floats, model_ints, scratch, damping, q, v, tau):
+    """:func:`acceleration` for a packed model and scratch."""
+    model, work = unpack(model_floats, model_ints), work_in(scratch, model_ints.shape[0] // 2)
+    return acceleration(model, work, damping, q, v, tau)
+
+
 class Plant:
     """A model's arrays (robot_side.rigid_body); ``step(tau)`` advances one period."""
 
@@ -106,6 +120,7 @@ class Plant:
     ):
         self.model = model
         self.body, self.energy_body = RigidBody(model), RigidBody(model)
+        self.packed = self.body.packed()
         self.h = dt / substeps
         self.substeps = substeps
         self.damping = float(damping)
@@ -121,9 +136,8 @@ class Plant:
     def step(self, tau: np.ndarray) -> None:
         """Advance q, v by one control period under the held torque ``tau``."""
         if self.compiled:
-            arrays, work = self.body.model()
             args = (self.code, self.substeps, self.h, self.damping)
-            self.q, self.v = advance(arrays, work, *args, self.q, self.v, tau)
+            self.q, self.v = packed_advance(*self.packed, *args, self.q, self.v, tau)
             return
         q, v, h, acc = self.q, self.v, self.h, self.acceleration
         for _ in range(self.substeps):
@@ -141,8 +155,8 @@ class Plant:
 
     def acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """q̈ = ABA(q, q̇, τ − Bn·q̇), rad/s² (a new array)."""
-        arrays, work = self.body.model()
-        return acceleration(arrays, work, self.damping, q, v, np.asarray(tau, dtype=float))
+        tau = np.asarray(tau, dtype=float)
+        return packed_acceleration(*self.packed, self.damping, q, v, tau)
 
     def kinetic_energy(self, q: np.ndarray, v: np.ndarray) -> float:
         """½ q̇ᵀM(q)q̇, J."""

@@ -29,6 +29,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
+from numba import njit
 
 from robot_side import rigid_body_algorithms as alg
 
@@ -145,6 +146,80 @@ def work_for(arrays: Arrays) -> Work:
     )
 
 
+# Packed: a model as one float and one int array, its scratch as one float array; the
+# compiled ticks take these (three arguments from Python, not 27) and view them as
+# Arrays and Work (:func:`unpack`, :func:`work_in`): no copy.
+ARRAY_FLOATS = (("axis", 3), ("rot", 9), ("pos", 3), ("mass", 1), ("lever", 3), ("inertia", 9))
+WORK_FLOATS = (("rot", 9), ("pos", 3), ("orot", 9), ("opos", 3), ("vel", 6), ("acc", 6),
+               ("f", 6), ("h", 6), ("ia", 36), ("U", 6), ("udinv", 6), ("dinv", 1))  # fmt: skip
+
+
+def pack(arrays: Arrays) -> tuple[np.ndarray, np.ndarray]:
+    """(floats, ints) of a model: what :func:`unpack` views as its Arrays."""
+    floats = [getattr(arrays, name).ravel() for name, _ in ARRAY_FLOATS]
+    floats += [arrays.gravity, arrays.armature]
+    return np.concatenate(floats), np.concatenate([arrays.parent, arrays.kind])
+
+
+def work_size(arrays: Arrays) -> int:
+    """Floats of a packed scratch for ``arrays`` (:func:`work_in`)."""
+    nj = arrays.kind.shape[0]
+    return sum(width for _, width in WORK_FLOATS) * nj + 2 * (nj - 1) + 48
+
+
+@njit(cache=True)
+def _take(buf, at, count):
+    return buf[at : at + count], at + count
+
+
+@njit(cache=True)
+def unpack(floats, ints):
+    """The Arrays that :func:`pack` packed (views)."""
+    nj = ints.shape[0] // 2
+    axis, at = _take(floats, 0, 3 * nj)
+    rot, at = _take(floats, at, 9 * nj)
+    pos, at = _take(floats, at, 3 * nj)
+    mass, at = _take(floats, at, nj)
+    lever, at = _take(floats, at, 3 * nj)
+    inertia, at = _take(floats, at, 9 * nj)
+    gravity, at = _take(floats, at, 6)
+    armature, at = _take(floats, at, nj - 1)
+    return Arrays(
+        ints[:nj], ints[nj:], axis.reshape((nj, 3)), rot.reshape((nj, 3, 3)),
+        pos.reshape((nj, 3)), mass, lever.reshape((nj, 3)), inertia.reshape((nj, 3, 3)),
+        gravity, armature,
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def work_in(buf, nj):
+    """A Work of views into ``buf`` (:func:`work_size` floats, zeros: ``zero_v`` is
+    never written) for a model of nj − 1 joints."""
+    rot, at = _take(buf, 0, 9 * nj)
+    pos, at = _take(buf, at, 3 * nj)
+    orot, at = _take(buf, at, 9 * nj)
+    opos, at = _take(buf, at, 3 * nj)
+    vel, at = _take(buf, at, 6 * nj)
+    acc, at = _take(buf, at, 6 * nj)
+    f, at = _take(buf, at, 6 * nj)
+    h, at = _take(buf, at, 6 * nj)
+    ia, at = _take(buf, at, 36 * nj)
+    u6, at = _take(buf, at, 6 * nj)
+    udinv, at = _take(buf, at, 6 * nj)
+    dinv, at = _take(buf, at, nj)
+    u, at = _take(buf, at, nj - 1)
+    jv, at = _take(buf, at, 6)
+    tmp, at = _take(buf, at, 6)
+    tmp66, at = _take(buf, at, 36)
+    zero_v, at = _take(buf, at, nj - 1)
+    return Work(
+        rot.reshape((nj, 3, 3)), pos.reshape((nj, 3)), orot.reshape((nj, 3, 3)),
+        opos.reshape((nj, 3)), vel.reshape((nj, 6)), acc.reshape((nj, 6)), f.reshape((nj, 6)),
+        h.reshape((nj, 6)), ia.reshape((nj, 6, 6)), u6.reshape((nj, 6)),
+        udinv.reshape((nj, 6)), dinv, u, jv, tmp, tmp66.reshape((6, 6)), zero_v,
+    )  # fmt: skip
+
+
 class RigidBody:
     """One model's arrays, scratch and output buffers; the algorithms as methods."""
 
@@ -158,6 +233,10 @@ class RigidBody:
     def model(self) -> tuple[Arrays, Work]:
         """(arrays, scratch): what compiled code takes."""
         return self.arrays, self.work
+
+    def packed(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(floats, ints, scratch): the model packed (:func:`pack`) and a scratch buffer."""
+        return (*pack(self.arrays), np.zeros(work_size(self.arrays)))
 
     def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, out=None) -> np.ndarray:
         """q̈ (rad/s²) under τ (N·m), as ``pinocchio.aba``."""

@@ -93,7 +93,8 @@ class RobotSide:
         self.loss = Reconstructor(cfg.loss_policy)
         self.watchdog_ticks = max(1, round(cfg.watchdog / scenario.dt))
         self.counters = np.zeros(3, dtype=np.int64)  # stale ticks, armed, rejected commands
-        self.body = RigidBody(model)  # g(q) and the kinetic energy
+        self.body = RigidBody(model)  # g(q), the kinetic energy and the shipped plant
+        self.packed = self.body.packed()
         self._config: tuple[np.ndarray, np.ndarray] | None = None  # built on the first step
         waves = wave_width(arch, n)
         self.ports = Ports(
@@ -111,11 +112,10 @@ class RobotSide:
     def _load(self) -> None:
         """Compile or load the compiled tick now, not on the first tick: one tick on
         copies of the state (the block's own state is left as it is)."""
-        announce(compiled.tick)
+        announce(compiled.step)
         ints, floats = self.config()
-        arrays, work = self.body.model()
-        compiled.tick(
-            ints, floats, self.limit, self.external.push, arrays, work, self.loss.state.copy(),
+        compiled.step(
+            ints, floats, self.limit, self.external.push, *self.packed, self.loss.state.copy(),
             self.counters.copy(), self.plant.q, self.plant.v, np.zeros(self.ports.received),
             False, 0.0, 0,
         )  # fmt: skip
@@ -171,18 +171,26 @@ class RobotSide:
         A stale ``received`` (not fresh) takes the loss policy; its
         ``unused_energy`` (½|z2|² superseded unused) feeds the passive hold.
         """
-        plant, (arrays, work) = self.plant, self.body.model()
+        plant, packed = self.plant, self.packed
         q, qdot = plant.q, plant.v  # the plant rebinds these on step
         ints, floats = self._config or self._configure()
         value, fresh, unused = received.value, bool(received.fresh), float(received.unused_energy)
-        args = (ints, floats, self.limit, self.external.push, arrays, work, self.loss.state)
+        args = (ints, floats, self.limit, self.external.push, *packed, self.loss.state)
         state = (self.counters, q, qdot, value, fresh, unused, tick)
         if plant.compiled and plant.model is self.model:
-            out, plant.q, plant.v = compiled.tick(*args, *state)
+            flat, kinetic, safe = compiled.step(*args, *state)
+            n, sent = self.n, self.ports.sent
+            uplink, tau_s, tau_motor = (
+                flat[:sent],
+                flat[sent : sent + n],
+                flat[sent + n : sent + 2 * n],
+            )
+            z1, v1 = flat[sent + 2 * n : sent + 3 * n], flat[sent + 3 * n : sent + 4 * n]
+            plant.q, plant.v = flat[sent + 4 * n : sent + 5 * n], flat[sent + 5 * n :]
         else:
             out = compiled.command(*args, *state)
-            plant.step(out[7])
-        uplink, tau_s, tau_motor, z1, v1, kinetic, safe, _ = out
+            uplink, tau_s, tau_motor, z1, v1, kinetic, safe, applied = out
+            plant.step(applied)
         self.signals = RobotSignals(
             q, qdot, tau_s, tau_motor, z1, v1, kinetic, float(fresh), float(safe)
         )

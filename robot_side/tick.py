@@ -24,6 +24,7 @@ from numba import njit
 
 from robot_side.gravity import compensation
 from robot_side.plant import advance
+from robot_side.rigid_body import unpack, work_in
 from robot_side.rigid_body_algorithms import kinetic_energy
 from wavebed.core.loss import feed, reconstruct
 from wavebed.core.scattering import velocity_end
@@ -85,8 +86,8 @@ def _wave(ints, floats, budget, counters, q, qdot, received, fresh, safe):
 
 
 @njit(cache=True)
-def command(ints, floats, limit, push, model, work, budget, counters, q, qdot, received,
-            fresh, unused_energy, tick):  # fmt: skip
+def _command(ints, floats, limit, push, model, work, budget, counters, q, qdot, received,
+             fresh, unused_energy, tick):  # fmt: skip
     """One tick from the state (q rad, q̇ rad/s) at t_k and the received z2(t − T2)
     (yc(t − T2) for direct): (uplink, τs, τ_motor, z1, v1, kinetic energy (J), safe,
     the torque applied to the plant τ_motor + τe (N·m))."""
@@ -121,12 +122,38 @@ def command(ints, floats, limit, push, model, work, budget, counters, q, qdot, r
 
 
 @njit(cache=True)
-def tick(ints, floats, limit, push, model, work, budget, counters, q, qdot, received, fresh,
-         unused_energy, k):  # fmt: skip
+def command(ints, floats, limit, push, model_floats, model_ints, scratch, budget, counters, q,
+            qdot, received, fresh, unused_energy, tick):  # fmt: skip
+    """One tick up to the plant (:func:`_command`) for the packed model
+    (robot_side.rigid_body.pack) and its scratch buffer."""
+    model = unpack(model_floats, model_ints)
+    work = work_in(scratch, model_ints.shape[0] // 2)
+    return _command(ints, floats, limit, push, model, work, budget, counters, q, qdot,
+                    received, fresh, unused_energy, tick)  # fmt: skip
+
+
+@njit(cache=True)
+def tick(ints, floats, limit, push, model_floats, model_ints, scratch, budget, counters, q,
+         qdot, received, fresh, unused_energy, k):  # fmt: skip
     """:func:`command`, then the plant one period on (the shipped plant): its outputs
     and the state (q, q̇) at t_{k+1}."""
-    out = command(ints, floats, limit, push, model, work, budget, counters, q, qdot, received,
-                  fresh, unused_energy, k)  # fmt: skip
+    model = unpack(model_floats, model_ints)
+    work = work_in(scratch, model_ints.shape[0] // 2)
+    out = _command(ints, floats, limit, push, model, work, budget, counters, q, qdot, received,
+                   fresh, unused_energy, k)  # fmt: skip
     q_next, v_next = advance(model, work, ints[INTEGRATOR], ints[SUBSTEPS], floats[H],
                              floats[DAMPING], q, qdot, out[7])  # fmt: skip
     return out, q_next, v_next
+
+
+@njit(cache=True)
+def step(ints, floats, limit, push, model_floats, model_ints, scratch, budget, counters, q,
+         qdot, received, fresh, unused_energy, k):  # fmt: skip
+    """:func:`tick` for a Python caller: one new array [uplink, τs, τ_motor, z1, v1, q, q̇
+    at t_{k+1}] (a caller slices it: one array boxed, not seven), the kinetic energy
+    and the safe flag."""
+    out, q_next, v_next = tick(ints, floats, limit, push, model_floats, model_ints, scratch,
+                               budget, counters, q, qdot, received, fresh, unused_energy,
+                               k)  # fmt: skip
+    uplink, tau_s, motor, z1, v1, kinetic, safe, _ = out
+    return np.concatenate((uplink, tau_s, motor, z1, v1, q_next, v_next)), kinetic, safe

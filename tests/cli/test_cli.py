@@ -322,8 +322,8 @@ def test_sim_says_which_engine_ran_and_engine_chooses_it(tmp_path, scenarios_dir
 @pytest.mark.slow
 def test_sim_engine_compiled_refuses_a_scenario_it_cannot_run_in_one_line(tmp_path, scenarios_dir):
     fig9 = str(scenarios_dir / "paper_fig9.toml")
-    euler = ("--set", "robot.integrator=semi_implicit_euler")
-    done = wavebed("sim", fig9, *euler, "--engine", "compiled", "--out", str(tmp_path))
+    friction = ("--set", 'robot.block="examples.friction_plant:FrictionRobotSide"')
+    done = wavebed("sim", fig9, *friction, "--engine", "compiled", "--out", str(tmp_path))
     assert done.returncode == 2
-    assert "--engine compiled: the plant is not the shipped RK4 plant" in done.stderr
+    assert "--engine compiled: the robot side is a block of your own" in done.stderr
     assert "Traceback" not in done.stderr, done.stderr

@@ -11,7 +11,7 @@ from __future__ import annotations
 import sys
 from typing import Any
 
-COLD_S = 40  # s the shipped blocks take to compile on a 2-core machine (measured, ADR 0013)
+COLD_S = 70  # s the shipped blocks take to compile, a loaded 2-core machine (ADR 0013)
 NOTE = f"wavebed: compiling the blocks once (~{COLD_S} s; later runs load them from the cache)"
 _told = [False]
 

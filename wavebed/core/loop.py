@@ -91,8 +91,11 @@ def run_loop(
     except KeyboardInterrupt:
         ended_by = EndedBy.INTERRUPTED
     except Exception as err:
-        ended_by = EndedBy.ERROR
-        failure = BlockFailure(SIDES[state[0]], state[1], err, dt)
+        if interrupted(err):
+            ended_by = EndedBy.INTERRUPTED
+        else:
+            ended_by = EndedBy.ERROR
+            failure = BlockFailure(SIDES[state[0]], state[1], err, dt)
     finally:
         STOPS.depth = depth
     if failure is not None:
@@ -100,6 +103,12 @@ def run_loop(
     result = loop_result(logs, chunks, ended_by, time.perf_counter() - start, dt)
     result.failure = failure
     return result
+
+
+def interrupted(err: BaseException) -> bool:
+    """A stop raised while compiled code returned (numba's SystemError "returned a result
+    with an exception set", the Stop its cause): the stop, not a failure of the block."""
+    return isinstance(err, SystemError) and isinstance(err.__cause__, KeyboardInterrupt)
 
 
 ROBOT, CONTROLLER = 0, 1

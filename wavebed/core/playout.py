@@ -76,9 +76,8 @@ def _swap(keys, payloads, i, j):
 
 
 @njit(cache=True)
-def push(state, release_tick, send_tick, payload):
+def push(keys, payloads, meta, release_tick, send_tick, payload):
     """Hold a copy of ``payload`` until its release tick (room made by :func:`grown`)."""
-    keys, payloads, meta = state
     i = meta[COUNT]
     keys[i, 0], keys[i, 1], keys[i, 2] = release_tick, send_tick, meta[PUSHED]
     payloads[i, :] = payload
@@ -112,12 +111,11 @@ def _pop(keys, payloads, meta):
 
 
 @njit(cache=True)
-def take(state, tick, wave_width, value):
+def take(keys, payloads, meta, tick, wave_width, value):
     """Release every sample due at ``tick``: the newest (by send tick) goes into
     ``value``; an older one is dropped (counted). Returns (fresh, unused_energy):
     a newer sample than before is in use, and ½|x|² of the first ``wave_width``
     values of each sample adopted at this tick but superseded at it."""
-    keys, payloads, meta = state
     before = meta[SEND_TICK]
     unused = 0.0
     while meta[COUNT] > 0 and keys[0, 0] <= tick:
@@ -157,12 +155,12 @@ class PlayoutBuffer:
         state = self.state
         if state.meta[COUNT] == state.keys.shape[0]:
             state = self.state = grown(state, 1)
-        push(state, release_tick, send_tick, payload)
+        push(*state, release_tick, send_tick, payload)
 
     def take(self, tick: int) -> Sample:
         """The newest sample released at or before ``tick`` (held in place)."""
         following = self._next
-        fresh, unused = take(self.state, tick, self.wave_width, following)
+        fresh, unused = take(*self.state, tick, self.wave_width, following)
         if fresh:
             self.value, self._next = following, np.empty_like(following)
         return Sample(self.value, fresh, unused, self.send_tick)

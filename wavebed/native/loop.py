@@ -83,8 +83,7 @@ def _inner(controller: Any) -> Any:
 def blocks_args(robot: RobotSide, controller: ControllerSide) -> tuple[tuple, tuple]:
     """The segment's ``robot`` and ``controller`` arguments: the blocks' own arrays."""
     ints, floats = robot._config or robot._configure()
-    arrays, work = robot.body.model()
-    robot_args = (ints, floats, robot.limit, robot.external.push, arrays, work)
+    robot_args = (ints, floats, robot.limit, robot.external.push, *robot.packed)
     state, wave = controller.state, controller.wave
     return (
         (*robot_args, robot.loss.state, robot.counters),

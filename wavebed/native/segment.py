@@ -11,9 +11,10 @@ row i of the segment's columns. ``@njit(cache=True)``, no fastmath: the very
 functions the Python blocks call, so the signals are the Python loop's bits.
 
 Arguments are grouped as the blocks hold them (wavebed/native/loop.py builds
-them): ``robot`` (ints, floats, limit, push, model arrays, scratch, budget,
-counters), ``controller`` (ints, floats, K1, K2, 1/(K1 + b), budget, flags),
-``state`` (q rad, q̇ rad/s, xc rad at t_first), the two buffers (``Pending``,
+them): ``robot`` (ints, floats, limit, push, the model packed
+(robot_side.rigid_body.pack) and its scratch, budget, counters), ``controller``
+(ints, floats, K1, K2, 1/(K1 + b), budget, flags), ``state`` (q rad, q̇ rad/s,
+xc rad at t_first), the two buffers (``Pending``,
 value in use, wave width), the plans (CSR: send i's copies are
 ``releases[offsets[i]:offsets[i + 1]]``), ``qd`` (count, n): each tick's set
 point (rad).
@@ -44,23 +45,27 @@ def _diverged(q, limit):
 @njit(cache=True)
 def _send(buffer, offsets, releases, i, tick, payload):
     for j in range(offsets[i], offsets[i + 1]):
-        push(buffer[0], releases[j], tick, payload)
+        keys, payloads, meta = buffer[0]
+        push(keys, payloads, meta, releases[j], tick, payload)
 
 
 @njit(cache=True)
 def run(robot, controller, state, down, up, plans, qd, first, count, columns, limit, every):
     """Ticks first … first + count − 1 (module doc): (rows written, diverged, the state
     after the last)."""
-    r_ints, r_floats, torque_limit, push_torque, model, work, r_budget, counters = robot
+    r_ints, r_floats, torque_limit, push_torque, model_f, model_i, scratch, r_budget, counters = (
+        robot
+    )
     c_ints, c_floats, K1, K2, inv_gain, c_budget, flags = controller
     q, v, xc = state
     up_offsets, up_releases, down_offsets, down_releases = plans
     robot_cols, robot_scalars, controller_cols, used = columns
     for i in range(count):
         tick = first + i
-        fresh, unused = take(down[0], tick, down[2], down[1])
+        fresh, unused = take(down[0][0], down[0][1], down[0][2], tick, down[2], down[1])
         out, q_next, v_next = robot_tick.tick(
-            r_ints, r_floats, torque_limit, push_torque, model, work, r_budget, counters,
+            r_ints, r_floats, torque_limit, push_torque, model_f, model_i, scratch, r_budget,
+            counters,
             q, v, down[1], fresh, unused, tick,
         )  # fmt: skip
         uplink, tau_s, motor, z1, v1, kinetic, safe, _ = out
@@ -70,7 +75,7 @@ def run(robot, controller, state, down, up, plans, qd, first, count, columns, li
         robot_scalars[1][i] = 1.0 if fresh else 0.0
         robot_scalars[2][i] = 1.0 if safe else 0.0
         _send(up, up_offsets, up_releases, i, tick, uplink)
-        fresh, unused = take(up[0], tick, up[2], up[1])
+        fresh, unused = take(up[0][0], up[0][1], up[0][2], tick, up[2], up[1])
         sent, v2, uc, yc, z2, last, xc_next = controller_tick.tick(
             c_ints, c_floats, K1, K2, inv_gain, qd[i], c_budget, flags, xc, up[1], fresh,
             unused,

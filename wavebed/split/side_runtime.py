@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from wavebed.core.loop import DIVERGENCE_CHECK_TICKS
+from wavebed.core.loop import DIVERGENCE_CHECK_TICKS, interrupted
 from wavebed.core.playout import PlayoutBuffer
 from wavebed.core.ports import SideBlock
 from wavebed.core.run import EndedBy
@@ -180,6 +180,9 @@ class SideNode:
         except (KeyboardInterrupt, Stop):
             self.ended_by = EndedBy.INTERRUPTED
         except Exception as err:  # keep what was computed, say how it ended, then fail
+            if interrupted(err):  # a stop raised as compiled code returned
+                self.ended_by = EndedBy.INTERRUPTED
+                return
             self.ended_by = EndedBy.ERROR
             self.error = error_line(err, self.log.rows)
             say_error(self.role, self.error)
