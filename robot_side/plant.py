@@ -46,28 +46,41 @@ RK4, SEMI_IMPLICIT_EULER = 0, 1  # the compiled code's codes, in INTEGRATORS' or
 
 
 @njit(cache=True)
-def acceleration(model, work, damping, q, v, tau):
-    """q̈ = ABA(q, q̇, τ − Bn·q̇) (rad/s²), a new array."""
+def acceleration_into(model, work, damping, q, v, tau, out):
+    """q̈ = ABA(q, q̇, τ − Bn·q̇) (rad/s²) into ``out``."""
     applied = tau - damping * v if damping else tau
-    return alg.aba(model, work, q, v, applied, np.empty(v.shape[0]))
+    return alg.aba(model, work, q, v, applied, out)
 
 
 @njit(cache=True)
-def rk4_stage(q, v, a, rate, c):
-    """The point of the next RK4 stage: (q + c·rate, v + c·a)."""
-    return q + c * rate, v + c * a
+def acceleration(model, work, damping, q, v, tau):
+    """q̈ = ABA(q, q̇, τ − Bn·q̇) (rad/s²), a new array."""
+    return acceleration_into(model, work, damping, q, v, tau, np.empty(v.shape[0]))
+
+
+@njit(cache=True)
+def rk4_stage(q, v, a, rate, c, q_out, v_out):
+    """The point of the next RK4 stage into (q_out, v_out): (q + c·rate, v + c·a)."""
+    for i in range(q.shape[0]):
+        q_out[i] = q[i] + c * rate[i]
+        v_out[i] = v[i] + c * a[i]
 
 
 @njit(cache=True)
 def rk4_end(q, v, h, v2, v3, v4, a1, a2, a3, a4):
-    """The RK4 step's end: q + h/6·(v + 2(v2 + v3) + v4), v + h/6·(a1 + 2(a2 + a3) + a4)."""
+    """The RK4 step's end, new arrays: q + h/6·(v + 2(v2 + v3) + v4),
+    v + h/6·(a1 + 2(a2 + a3) + a4)."""
     sixth = h / 6.0
-    return q + sixth * (v + 2.0 * (v2 + v3) + v4), v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
+    q_next, v_next = np.empty(q.shape[0]), np.empty(q.shape[0])
+    for i in range(q.shape[0]):
+        q_next[i] = q[i] + sixth * (v[i] + 2.0 * (v2[i] + v3[i]) + v4[i])
+        v_next[i] = v[i] + sixth * (a1[i] + 2.0 * (a2[i] + a3[i]) + a4[i])
+    return q_next, v_next
 
 
 @njit(cache=True)
 def euler_end(q, v, a, h):
-    """Semi-implicit Euler: v ← v + a·h, then q ← q + v·h."""
+    """Semi-implicit Euler, new arrays: v ← v + a·h, then q ← q + v·h."""
     v = v + a * h
     return q + v * h, v
 
@@ -75,18 +88,21 @@ def euler_end(q, v, a, h):
 @njit(cache=True)
 def advance(model, work, integrator, substeps, h, damping, q, v, tau):
     """``substeps`` steps of h (s) under the held τ: the new (q, v) arrays."""
-    half = 0.5 * h
+    half, n = 0.5 * h, v.shape[0]
+    stages = np.empty((10, n))  # a1..a4, then (q, v) of stages 2..4
+    a1, a2, a3, a4 = stages[0], stages[1], stages[2], stages[3]
+    q2, v2, q3, v3, q4, v4 = stages[4], stages[5], stages[6], stages[7], stages[8], stages[9]
     for _ in range(substeps):
-        a1 = acceleration(model, work, damping, q, v, tau)
+        acceleration_into(model, work, damping, q, v, tau, a1)
         if integrator == SEMI_IMPLICIT_EULER:
             q, v = euler_end(q, v, a1, h)
             continue
-        q2, v2 = rk4_stage(q, v, a1, v, half)
-        a2 = acceleration(model, work, damping, q2, v2, tau)
-        q3, v3 = rk4_stage(q, v, a2, v2, half)
-        a3 = acceleration(model, work, damping, q3, v3, tau)
-        q4, v4 = rk4_stage(q, v, a3, v3, h)
-        a4 = acceleration(model, work, damping, q4, v4, tau)
+        rk4_stage(q, v, a1, v, half, q2, v2)
+        acceleration_into(model, work, damping, q2, v2, tau, a2)
+        rk4_stage(q, v, a2, v2, half, q3, v3)
+        acceleration_into(model, work, damping, q3, v3, tau, a3)
+        rk4_stage(q, v, a3, v3, h, q4, v4)
+        acceleration_into(model, work, damping, q4, v4, tau, a4)
         q, v = rk4_end(q, v, h, v2, v3, v4, a1, a2, a3, a4)
     return q, v
 
@@ -145,11 +161,12 @@ class Plant:
             if self.code == SEMI_IMPLICIT_EULER:
                 q, v = euler_end(q, v, a1, h)
                 continue
-            q2, v2 = rk4_stage(q, v, a1, v, 0.5 * h)
+            q2, v2, q3, v3, q4, v4 = (np.empty(len(v)) for _ in range(6))
+            rk4_stage(q, v, a1, v, 0.5 * h, q2, v2)
             a2 = acc(q2, v2, tau)
-            q3, v3 = rk4_stage(q, v, a2, v2, 0.5 * h)
+            rk4_stage(q, v, a2, v2, 0.5 * h, q3, v3)
             a3 = acc(q3, v3, tau)
-            q4, v4 = rk4_stage(q, v, a3, v3, h)
+            rk4_stage(q, v, a3, v3, h, q4, v4)
             q, v = rk4_end(q, v, h, v2, v3, v4, a1, a2, a3, acc(q4, v4, tau))
         self.q, self.v = q, v
 

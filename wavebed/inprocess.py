@@ -3,9 +3,9 @@
 The robot side, the controller side and the two netem links are built from
 the scenario and stepped by the core loop (:mod:`wavebed.core.loop`) over
 in-process channels: the same blocks and the same link as the split
-processes, so every mode gives the same bits. The shipped blocks' ticks run
-compiled when the kernel is built (:mod:`wavebed.native`, the same bits ~10x
-faster, docs/decisions/0002-compiled-tick.md); ``engine`` chooses. A block that
+processes, so every mode gives the same bits. The shipped blocks' ticks are
+compiled (numba); :mod:`wavebed.native` runs them in a compiled loop, the same
+bits faster (docs/decisions/0013-one-implementation-in-numba.md); ``engine`` chooses. A block that
 raises mid-run ends it by an error, its ticks so far kept and the block named
 by its scenario key (:func:`name_block`).
 """

@@ -78,8 +78,8 @@ def _loop(args: argparse.Namespace, scenario: Scenario, out: Path) -> RawRun:
     show = sys.stderr.isatty() and not args.quiet and log.isEnabledFor(logging.INFO)
     try:
         raw = api.simulate(scenario, _progress(show), out / JOURNAL, args.engine)
-    except Unavailable as why:  # --engine compiled only: auto takes the Python blocks
-        raise BadOption(f"--engine compiled: {why} (auto steps the Python blocks)") from None
+    except Unavailable as why:  # --engine compiled only: auto takes the Python loop
+        raise BadOption(f"--engine compiled: {why} (auto takes the Python loop)") from None
     if show:
         print(file=sys.stderr)
     return raw

@@ -23,8 +23,8 @@ class EndedBy(enum.StrEnum):
     ERROR = "error"
 
 
-# What steps an in-process run's ticks: the compiled kernel where it runs the
-# scenario (wavebed.native), else the Python blocks; auto chooses so.
+# What steps an in-process run's ticks: the compiled loop over the blocks' compiled ticks
+# where it runs the scenario (wavebed.native), else the Python loop; auto chooses so.
 ENGINES = ("auto", "compiled", "python")
 
 
