@@ -10,13 +10,13 @@ obvious Pinocchio loop, semi-implicit Euler with 4 substeps, ring-buffer
 delays, the Cor. 1 controller; on the scenario itself when it is position
 feedback, else on paper_fig9), alternating the two ``--repeat`` times and
 keeping the fastest of each (the least disturbed by other load). ``simulate``
-runs its default engine (the compiled tick, wavebed/native, where it runs the
-scenario) and, alternated with it, the Python blocks (``engine="python"``): the
-same bits, reported as the compiled/Python speed ratio. Reports the
+runs its default engine (the compiled loop, wavebed/native, where it runs the
+scenario) and, alternated with it, the Python loop (``engine="python"``): the
+same compiled ticks and the same bits, reported as the compiled/Python speed ratio. Reports the
 real-time factor beside the issue's target (>= 50x), the speed relative to
 the naive loop (target >= 1.75x), the ratio of each substep count to 1, CPU
 time beside wall time, and the load average at the start and the end
-(docs/decisions/0002-compiled-tick.md).
+(docs/decisions/0013-one-implementation-in-numba.md).
 """
 
 from __future__ import annotations
