@@ -164,7 +164,7 @@ def pack(arrays: Arrays) -> tuple[np.ndarray, np.ndarray]:
 def work_size(arrays: Arrays) -> int:
     """Floats of a packed scratch for ``arrays`` (:func:`work_in`)."""
     nj = arrays.kind.shape[0]
-    return sum(width for _, width in WORK_FLOATS) * nj + 2 * (nj - 1) + 48
+    return sum(width for _, width in WORK_FLOATS) * nj + 2 * (nj - 1) + 6 + 6 + 36 + 9
 
 
 @njit(cache=True)
@@ -211,12 +211,14 @@ def work_in(buf, nj):
     jv, at = _take(buf, at, 6)
     tmp, at = _take(buf, at, 6)
     tmp66, at = _take(buf, at, 36)
+    s33, at = _take(buf, at, 9)
     zero_v, at = _take(buf, at, nj - 1)
     return Work(
         rot.reshape((nj, 3, 3)), pos.reshape((nj, 3)), orot.reshape((nj, 3, 3)),
         opos.reshape((nj, 3)), vel.reshape((nj, 6)), acc.reshape((nj, 6)), f.reshape((nj, 6)),
         h.reshape((nj, 6)), ia.reshape((nj, 6, 6)), u6.reshape((nj, 6)),
-        udinv.reshape((nj, 6)), dinv, u, jv, tmp, tmp66.reshape((6, 6)), zero_v,
+        udinv.reshape((nj, 6)), dinv, u, jv, tmp, tmp66.reshape((6, 6)), s33.reshape((3, 3)),
+        zero_v,
     )  # fmt: skip
 
 

@@ -133,17 +133,25 @@ def command(ints, floats, limit, push, model_floats, model_ints, scratch, budget
 
 
 @njit(cache=True)
-def tick(ints, floats, limit, push, model_floats, model_ints, scratch, budget, counters, q,
-         qdot, received, fresh, unused_energy, k):  # fmt: skip
-    """:func:`command`, then the plant one period on (the shipped plant): its outputs
-    and the state (q, q̇) at t_{k+1}."""
-    model = unpack(model_floats, model_ints)
-    work = work_in(scratch, model_ints.shape[0] // 2)
+def advanced(ints, floats, limit, push, model, work, budget, counters, q, qdot, received,
+             fresh, unused_energy, k):  # fmt: skip
+    """:func:`_command`, then the plant one period on (the shipped plant), for the model's
+    Arrays and Work: its outputs and the state (q, q̇) at t_{k+1}."""
     out = _command(ints, floats, limit, push, model, work, budget, counters, q, qdot, received,
                    fresh, unused_energy, k)  # fmt: skip
     q_next, v_next = advance(model, work, ints[INTEGRATOR], ints[SUBSTEPS], floats[H],
                              floats[DAMPING], q, qdot, out[7])  # fmt: skip
     return out, q_next, v_next
+
+
+@njit(cache=True)
+def tick(ints, floats, limit, push, model_floats, model_ints, scratch, budget, counters, q,
+         qdot, received, fresh, unused_energy, k):  # fmt: skip
+    """:func:`advanced` for the packed model (robot_side.rigid_body.pack) and scratch."""
+    model = unpack(model_floats, model_ints)
+    work = work_in(scratch, model_ints.shape[0] // 2)
+    return advanced(ints, floats, limit, push, model, work, budget, counters, q, qdot,
+                    received, fresh, unused_energy, k)  # fmt: skip
 
 
 @njit(cache=True)

@@ -28,6 +28,7 @@ from numba import njit
 
 from controller_side import tick as controller_tick
 from robot_side import tick as robot_tick
+from robot_side.rigid_body import unpack, work_in
 from wavebed.core.playout import SEND_TICK, push, take
 
 
@@ -43,48 +44,54 @@ def _diverged(q, limit):
 
 
 @njit(cache=True)
-def _send(buffer, offsets, releases, i, tick, payload):
+def _send(keys, payloads, meta, offsets, releases, i, tick, payload):
     for j in range(offsets[i], offsets[i + 1]):
-        keys, payloads, meta = buffer[0]
         push(keys, payloads, meta, releases[j], tick, payload)
 
 
 @njit(cache=True)
 def run(robot, controller, state, down, up, plans, qd, first, count, columns, limit, every):
     """Ticks first … first + count − 1 (module doc): (rows written, diverged, the state
-    after the last)."""
+    after the last). Every tuple is unpacked before the loop (a tuple's field read in a
+    loop costs an atomic reference count)."""
     r_ints, r_floats, torque_limit, push_torque, model_f, model_i, scratch, r_budget, counters = (
         robot
     )
     c_ints, c_floats, K1, K2, inv_gain, c_budget, flags = controller
+    model, work = unpack(model_f, model_i), work_in(scratch, model_i.shape[0] // 2)
     q, v, xc = state
+    (d_keys, d_payloads, d_meta), d_value, d_wave = down
+    (u_keys, u_payloads, u_meta), u_value, u_wave = up
     up_offsets, up_releases, down_offsets, down_releases = plans
     robot_cols, robot_scalars, controller_cols, used = columns
+    q_col, v_col, tau_col, motor_col, z1_col, v1_col = robot_cols
+    kinetic_col, fresh_col, safe_col = robot_scalars
+    v2_col, uc_col, yc_col, z2_col, last_col = controller_cols
+    up_used, down_used = used
     for i in range(count):
         tick = first + i
-        fresh, unused = take(down[0][0], down[0][1], down[0][2], tick, down[2], down[1])
-        out, q_next, v_next = robot_tick.tick(
-            r_ints, r_floats, torque_limit, push_torque, model_f, model_i, scratch, r_budget,
-            counters,
-            q, v, down[1], fresh, unused, tick,
+        fresh, unused = take(d_keys, d_payloads, d_meta, tick, d_wave, d_value)
+        out, q_next, v_next = robot_tick.advanced(
+            r_ints, r_floats, torque_limit, push_torque, model, work, r_budget, counters, q, v,
+            d_value, fresh, unused, tick,
         )  # fmt: skip
         uplink, tau_s, motor, z1, v1, kinetic, safe, _ = out
-        for c, x in enumerate((q, v, tau_s, motor, z1, v1)):
-            robot_cols[c][i, :] = x
-        robot_scalars[0][i] = kinetic
-        robot_scalars[1][i] = 1.0 if fresh else 0.0
-        robot_scalars[2][i] = 1.0 if safe else 0.0
-        _send(up, up_offsets, up_releases, i, tick, uplink)
-        fresh, unused = take(up[0][0], up[0][1], up[0][2], tick, up[2], up[1])
+        q_col[i, :], v_col[i, :], tau_col[i, :] = q, v, tau_s
+        motor_col[i, :], z1_col[i, :], v1_col[i, :] = motor, z1, v1
+        kinetic_col[i] = kinetic
+        fresh_col[i] = 1.0 if fresh else 0.0
+        safe_col[i] = 1.0 if safe else 0.0
+        _send(u_keys, u_payloads, u_meta, up_offsets, up_releases, i, tick, uplink)
+        fresh, unused = take(u_keys, u_payloads, u_meta, tick, u_wave, u_value)
         sent, v2, uc, yc, z2, last, xc_next = controller_tick.tick(
-            c_ints, c_floats, K1, K2, inv_gain, qd[i], c_budget, flags, xc, up[1], fresh,
+            c_ints, c_floats, K1, K2, inv_gain, qd[i], c_budget, flags, xc, u_value, fresh,
             unused,
         )  # fmt: skip
-        for c, x in enumerate((v2, uc, yc, z2, last)):
-            controller_cols[c][i, :] = x
-        _send(down, down_offsets, down_releases, i, tick, sent)
-        used[0][i] = up[0].meta[SEND_TICK]
-        used[1][i] = down[0].meta[SEND_TICK]
+        v2_col[i, :], uc_col[i, :], yc_col[i, :] = v2, uc, yc
+        z2_col[i, :], last_col[i, :] = z2, last
+        _send(d_keys, d_payloads, d_meta, down_offsets, down_releases, i, tick, sent)
+        up_used[i] = u_meta[SEND_TICK]
+        down_used[i] = d_meta[SEND_TICK]
         state_q = q
         q, v, xc = q_next, v_next, xc_next
         if tick % every == 0 and _diverged(state_q, limit):
