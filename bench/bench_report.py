@@ -60,8 +60,8 @@ def sim_speed(r: dict) -> list[Figure]:
             peer = f">= {r.get('target_ratio_to_naive', 1.75):g}"
             name = f"in-process speed / naive loop ({row['naive_scenario']}), {where}"
             out.append(fig(name, row["ratio_to_naive"], "ratio", peer))
-        if "ratio_to_python_engine" in row:  # the same bits on the Python blocks, same run
-            name = f"in-process speed, compiled tick / Python blocks, {where}"
+        if "ratio_to_python_engine" in row:  # the same bits on the Python loop, same run
+            name = f"in-process speed, compiled loop / Python loop, {where}"
             out.append(fig(name, row["ratio_to_python_engine"], "ratio"))
         if row["substeps"] != 1 and row.get("wall_ratio_to_substeps_1") is not None:
             out.append(

@@ -141,7 +141,7 @@ class ControllerSide:
 
     def set_qd(self, qd: np.ndarray) -> None:
         """Follow q_d(t): the set point of (3)/(24) from this tick on (rad; core/reference.py)."""
-        self.state.qd = self.position.qd = qd
+        self.state.qd = self.position.qd = np.ascontiguousarray(qd, dtype=float)
 
     def diverged(self, limit: float) -> bool:
         """False: the controller has no plant (the robot side watches |q|)."""

@@ -149,9 +149,17 @@ class PlayoutBuffer:
         self.wave_width = wave_width
         self.state = pending_for(width)
         self._next = np.zeros(width)  # the value a fresh take writes into
+        # load (or compile) them now, not on the first tick; a received frame is read-only
+        scratch, frozen = pending_for(width, 2), np.zeros(width)
+        frozen.flags.writeable = False
+        push(*scratch, 0, 0, self.value)
+        push(*scratch, 0, 0, frozen)
+        take(*scratch, 0, wave_width, np.zeros(width))
 
     def push(self, release_tick: int, send_tick: int, payload: np.ndarray) -> None:
         """Hold a copy of the sample until its release tick."""
+        if payload.dtype != np.float64:
+            payload = np.asarray(payload, dtype=float)
         state = self.state
         if state.meta[COUNT] == state.keys.shape[0]:
             state = self.state = grown(state, 1)
