@@ -82,6 +82,9 @@ class ControllerSide:
         self.ints = np.array([compiled.ARCHITECTURES.index(arch), self.loss.code], dtype=np.int64)
         impedance = self.wave.impedance
         self.floats = np.array([self.d1, impedance.b, impedance.root, self.dt], dtype=float)
+        # the compiled tick's arguments: config, and the state it changes in place (xc too)
+        self._fixed = (self.ints, self.floats, self.wave.K1, self.state.K2, self.wave.inv_gain)
+        self._state = (self.loss.state, self.flags, self.state.xc)
         kind = self.kind = FeedbackControllerSignals if self.feedback else ControllerSignals
         self.direct = arch == "direct"
         waves = wave_width(arch, n)
@@ -94,7 +97,7 @@ class ControllerSide:
         )
         zero = np.zeros(n)
         self.signals: ControllerSignals | FeedbackControllerSignals = kind(
-            zero, zero, zero, zero, self.state.xc
+            zero, zero, zero, zero, self.state.xc.copy()
         )
         self._load()
 
@@ -105,8 +108,8 @@ class ControllerSide:
         state, wave = self.state, self.wave
         compiled.step(
             self.ints, self.floats, wave.K1, state.K2, wave.inv_gain, state.qd,
-            self.loss.state.copy(), self.flags.copy(), state.xc, np.zeros(self.ports.received),
-            False, 0.0,
+            self.loss.state.copy(), self.flags.copy(), state.xc.copy(),
+            np.zeros(self.ports.received), False, 0.0,
         )  # fmt: skip
 
     def step(self, tick: int, received: Sample) -> Output:
@@ -116,22 +119,10 @@ class ControllerSide:
         A stale ``received`` (not fresh) takes the loss policy on v2; its
         ``unused_energy`` (½|v1|² superseded unused) feeds the passive hold.
         """
-        state, wave = self.state, self.wave
-        flat = compiled.step(
-            self.ints, self.floats, wave.K1, state.K2, wave.inv_gain, state.qd, self.loss.state,
-            self.flags, state.xc, received.value, bool(received.fresh),
+        sent, v2, uc, yc, last, z2 = compiled.step(
+            *self._fixed, self.state.qd, *self._state, received.value, bool(received.fresh),
             float(received.unused_energy),
         )  # fmt: skip
-        n = self.n
-        sent, v2, uc, yc, last = (
-            flat[:n],
-            flat[n : 2 * n],
-            flat[2 * n : 3 * n],
-            flat[3 * n : 4 * n],
-            flat[4 * n : 5 * n],
-        )
-        state.xc = flat[5 * n : 6 * n]
-        z2 = flat[6 * n :] if self.direct else sent
         self.signals = self.kind(v2, uc, yc, z2, last)
         return Output(sent, self.signals)
 

@@ -60,9 +60,13 @@ def tick(ints, floats, K1, K2, inv_gain, qd, budget, flags, xc, received, fresh,
 
 @njit(cache=True)
 def step(ints, floats, K1, K2, inv_gain, qd, budget, flags, xc, received, fresh, unused_energy):
-    """:func:`tick` for a Python caller: one new array [sent, v2, uc, yc, the last signal,
-    xc at t_{k+1}] (z2 is the sent part but for direct: then z2 = 0, appended last)."""
+    """:func:`tick` for a Python caller: xc advanced in place, and one new (6, n) array
+    of rows sent, v2, uc, yc, the last signal, z2 (a caller unpacks its rows: one array
+    boxed, not six)."""
     out = tick(ints, floats, K1, K2, inv_gain, qd, budget, flags, xc, received, fresh,
                unused_energy)  # fmt: skip
     sent, v2, uc, yc, z2, last, xc_next = out
-    return np.concatenate((sent, v2, uc, yc, last, xc_next, z2))
+    rows = np.empty((6, K1.shape[0]))
+    rows[0], rows[1], rows[2], rows[3], rows[4], rows[5] = sent, v2, uc, yc, last, z2
+    xc[:] = xc_next
+    return rows

@@ -122,7 +122,7 @@ def run_compiled(
     columns = (tuple(segment[0][:6]), tuple(segment[0][6:]), tuple(segment[1][:5]),
                tuple(segment[2]))  # fmt: skip
     qd_rows = segment[1][5] if follows else np.tile(inner.state.qd, (SEGMENT, 1))
-    state = (robot.plant.q, robot.plant.v, inner.state.xc)
+    state = (robot.plant.q, robot.plant.v, inner.state.xc.copy())
     buffers = downlink.buffer, uplink.buffer
     ended_by, start = EndedBy.FINISHED, time.perf_counter()
     failure, k, size = None, 0, 1
@@ -142,7 +142,8 @@ def run_compiled(
                     robot_args, controller_args, state, *receivers, plans, qd_rows, k, count,
                     columns, divergence_limit, DIVERGENCE_CHECK_TICKS,
                 )  # fmt: skip
-                robot.plant.q, robot.plant.v, inner.state.xc = state
+                robot.plant.q, robot.plant.v = state[0], state[1]
+                inner.state.xc[:] = state[2]  # in place: the block's tick holds that array
             size = next_size(rows, time.perf_counter() - called)
             for ch in (uplink, downlink):  # before the logs: a full chunk settles the links
                 ch.made(k + rows)
