@@ -15,6 +15,9 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from wavebed._version import __version__
+from wavebed.core.compiled import ensure_cache_dir
+
+ensure_cache_dir()  # before any compiled module: numba needs a writable cache folder
 
 __all__ = [
     "BlockError",
