@@ -10,13 +10,13 @@ Pinocchio on the Omni, the UR5 and the Panda:
 - (a) one call from Python, dispatch included: ``pin.aba`` vs ``RigidBody.aba``;
 - (b) an RK4 substep (4 ABA, q ← q + dq: vector-space joints) in an ``@njit`` loop
   over 10^5 substeps vs the same substeps stepped from Python (robot_side.plant.Plant at
-  one substep a tick with ``pin.aba``, the per-tick Python path of today), as ticks/s;
+  one substep a tick: one call of its compiled step each), as ticks/s;
 - (c) the first call of the five algorithms in a fresh interpreter, numba's cache
   cold (a fresh NUMBA_CACHE_DIR) and then warm;
 - (d) paper_fig9 (``--fig9-t-end`` s), paper_fig6 and lossy_fig8 stepped by the Python
-  blocks (``engine="python"``) as they are, and again with Pinocchio's ABA, generalized
-  gravity and energies swapped for ours in robot_side.plant, .rk4_scalar and .gravity:
-  max |Δq| over the run (rad).
+  loop (``engine="python"``) and by the compiled loop, both over the blocks' compiled
+  ticks (docs/decisions/0013-one-implementation-in-numba.md: before it, this compared the
+  Python blocks on Pinocchio with ours swapped in): max |Δq| over the run (rad).
 
 Timings (a) and (b) are this process's CPU time (``time.process_time``: the machine is
 shared, and wall time counts the others' load), each the fastest of ``--repeat``.
@@ -43,9 +43,6 @@ import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 from numba import njit  # noqa: E402
 
-from robot_side import gravity as gravity_module  # noqa: E402
-from robot_side import plant as plant_module  # noqa: E402
-from robot_side import rk4_scalar as rk4_module  # noqa: E402
 from robot_side.plant import Plant  # noqa: E402
 from robot_side.rigid_body import RigidBody  # noqa: E402
 from robot_side.rigid_body_algorithms import aba  # noqa: E402
@@ -188,7 +185,7 @@ def per_substep(model: pin.Model, repeat: int) -> dict:
         "njit_ticks_per_s_at_1_substep": 1e9 / njit_ns,
         "python_plant_ns_per_substep": py_ns,
         "python_plant_ticks_per_s_at_1_substep": 1e9 / py_ns,
-        "python_path": "rk4_scalar" if plant._scalar is not None else "numpy stages",
+        "python_path": "compiled Plant.step",
         "speedup": py_ns / njit_ns,
         "max_abs_dq_after_run_rad": float(np.max(np.abs(q - plant.q))),
         "final_state_bit_identical": bool(
@@ -261,22 +258,14 @@ class SwappedPinocchio:
 
 
 def trajectory(name: str, t_end: float | None) -> dict:
-    """(d) The Python blocks' run with Pinocchio, and with ours swapped in: max |Δq|."""
+    """(d) The Python loop's run and the compiled loop's: max |Δq|."""
     scenario = api.load(name, {"t_end": t_end} if t_end else None)
     start = time.perf_counter()
     base = api.simulate(scenario, engine="python")
     base_wall = time.perf_counter() - start
-    modules: tuple[Any, ...] = (plant_module, rk4_module, gravity_module)
-    saved = [m.pin for m in modules]
-    for m in modules:
-        m.pin = SwappedPinocchio()
-    try:
-        start = time.perf_counter()
-        ours = api.simulate(scenario, engine="python")
-        ours_wall = time.perf_counter() - start
-    finally:
-        for m, p in zip(modules, saved, strict=True):
-            m.pin = p
+    start = time.perf_counter()
+    ours = api.simulate(scenario, engine="compiled")
+    ours_wall = time.perf_counter() - start
     dq = np.abs(np.asarray(base.signals["q"]) - np.asarray(ours.signals["q"]))
     differing = [
         k
@@ -366,7 +355,7 @@ def markdown(result: dict) -> str:
         )
     lines += [
         "",
-        "## (d) Python blocks with Pinocchio vs with ours swapped in",
+        "## (d) the Python loop vs the compiled loop (the same compiled ticks)",
         "",
         "| scenario | t_end | max abs dq | signals differing | wall pin | wall numba |",
         "|---|---|---|---|---|---|",
