@@ -6,7 +6,7 @@
 Reports, per side, the fraction of ticks started within 0.5 ms of their
 deadline (target >= 99.9 %), tick lateness p50/p99/max (target p99 <= 200 µs),
 deadline misses, and late packets at the playout margin (target 0; the
-default margin rule of wavebed.split.margin unless ``--margin``), and
+default margin rule of wavebed.split.realtime.margin unless ``--margin``), and
 whether the trajectory equals the virtual-time one bit for bit. Writes
 bench/results/realtime_timing.json; ``--keep DIR`` keeps the real-time run's
 result files (bench/delay_accuracy.py reads its delays).

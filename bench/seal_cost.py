@@ -3,8 +3,8 @@
 
     python bench/seal_cost.py [--repeat 20000]
 
-Times, in this one process, :meth:`wavebed.split.seal.Sealer.seal` and
-:func:`wavebed.split.seal.open_message` (keyed BLAKE2b-128 over the route and
+Times, in this one process, :meth:`wavebed.split.protocol.seal.Sealer.seal` and
+:func:`wavebed.split.protocol.seal.open_message` (keyed BLAKE2b-128 over the route and
 the message, constant-time compare) for the two message shapes the split
 runtime sends: one 96-byte frame (real time: one sample per message) and a
 virtual-time batch of as many 96-byte frames as fit in a low-latency Zenoh
@@ -21,9 +21,9 @@ import time
 
 import numpy as np
 
-from wavebed.split import wire_block
-from wavebed.split.seal import TRAILER_SIZE, MacKey, Sealer, Sender, open_message
-from wavebed.split.wire import HEADER_SIZE, Channel
+from wavebed.split.protocol import wire_block
+from wavebed.split.protocol.seal import TRAILER_SIZE, MacKey, Sealer, Sender, open_message
+from wavebed.split.protocol.wire import HEADER_SIZE, Channel
 from wavebed.transport.zenoh_transport import LOW_LATENCY_MAX_MESSAGE
 
 ROUTE = "wavebed/paper_fig9/robot/in"

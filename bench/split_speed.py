@@ -16,7 +16,7 @@ scenario on a 2-core machine; the split figure is the sides' own loop time
 Start-up (issue 13 item 5): `wavebed run` of a 20 s scenario, figure on, once
 per transport and repeat (medians reported, after one warm-up run that is not
 counted). Every process marks its phases in $WAVEBED_PHASE_LOG
-(wavebed.split.session.mark_phase); the phases, in wall-clock s from the
+(wavebed.split.session.console.mark_phase); the phases, in wall-clock s from the
 moment this script starts the command:
 
 - ``cli``: the `wavebed run` interpreter, its imports, the scenario loaded and

@@ -10,7 +10,7 @@ receives unchanged. The round-trip time RTT is timed with perf_counter_ns
 from just before publish to just after recv returns; one-way latency is
 RTT/2 (µs). Nothing else runs in the loop: one message in flight at a time.
 
-Backends (key expressions from wavebed.split.session.key, ports picked free):
+Backends (key expressions from wavebed.split.session.keys.key, ports picked free):
 
 - ``zenoh``: ZenohTransport peers over tcp/127.0.0.1 (ping listens, echo
   connects), low latency on, both sides blocking ``recv()``.
@@ -45,8 +45,8 @@ from typing import Any
 import numpy as np
 
 from wavebed.core.run import run_id_from_name
-from wavebed.split.session import key
-from wavebed.split.wire import Channel, Flag, Frame, encode
+from wavebed.split.protocol.wire import Channel, Flag, Frame, encode
+from wavebed.split.session.keys import key
 from wavebed.transport.base import Transport, TransportClosed, free_port
 from wavebed.transport.udp_transport import UdpTransport
 from wavebed.transport.zenoh_transport import ZenohTransport

@@ -38,7 +38,7 @@
 # kernel has no such budget or Docker's own group has none left) the nodes run
 # at normal priority and say so in one line, naming what they need. Only
 # the nodes' loops draw on it (--rt-scope loop: their other threads at normal
-# priority, wavebed/split/realtime.py), and they sleep up to each tick instead
+# priority, wavebed/split/realtime/scheduling.py), and they sleep up to each tick instead
 # of spinning its last 50 µs (--spin 0): a spinning FIFO thread spends its budget
 # waiting, and a side over its budget stalls for the rest of the period
 # (docs/decisions/0006-realtime-budgets.md; WAVEBED_ARGS="--spin 5e-5" spins again: the options
@@ -76,7 +76,7 @@ x-node: &node
   entrypoint: ["as-caller", "--rt", "wavebed"]
   environment: *caller
   init: true
-  cap_add: [SYS_NICE, IPC_LOCK]  # real time: SCHED_FIFO and mlockall (wavebed/split/realtime.py)
+  cap_add: [SYS_NICE, IPC_LOCK]  # real time: SCHED_FIFO and mlockall (wavebed/split/realtime/scheduling.py)
   cpu_rt_period: ${WAVEBED_RT_PERIOD_US:-20000}us  # a node over its budget stalls < 20 ms, below the margin
   stop_grace_period: 30s  # time to write the results and merge, even on a busy host
   depends_on: [rerun]

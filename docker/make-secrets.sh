@@ -13,7 +13,7 @@
 #   secrets/public/      ca.pem (what anyone may know; the tests' intruders get it)
 #
 # run.key is the run key every wavebed message is authenticated with (the
-# nodes' --key-file; wavebed/split/keyfile.py): the same random 32 bytes for
+# nodes' --key-file; wavebed/split/protocol/keyfile.py): the same random 32 bytes for
 # the three nodes. Secrets kept from before it existed get one added.
 #
 # It also writes docker/.env (your user and group id, if there is none yet) so

@@ -28,7 +28,7 @@ from wavebed.inprocess import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 # The nodes the tests start make and share a run key of their own, never the
-# user's ~/.config/wavebed/key (wavebed.split.keyfile); subprocesses inherit it.
+# user's ~/.config/wavebed/key (wavebed.split.protocol.keyfile); subprocesses inherit it.
 os.environ["XDG_CONFIG_HOME"] = tempfile.mkdtemp(prefix="wavebed-tests-config-")
 atexit.register(shutil.rmtree, os.environ["XDG_CONFIG_HOME"], True)
 # A suite started in the background of a non-interactive shell (`nohup ... &`) begins

@@ -26,7 +26,7 @@ from wavebed.cli.checks import BadOption
 from wavebed.cli.node_args import node_options
 from wavebed.cli.parser import build_parser
 from wavebed.core.schema import ScenarioError
-from wavebed.split.halves import OutInUse
+from wavebed.split.results.parts import OutInUse
 from wavebed.transport.base import TransportSetupError
 
 pytestmark = pytest.mark.slow
@@ -114,7 +114,7 @@ def checked_before_start(argv: list[str], capfd, work: Path) -> fz.Outcome:
             scenario, out = commands._load_run(args)
             options = node_options(args, scenario, out, "fuzz")
             if options.key_file is not None:
-                from wavebed.split.keyfile import load_key
+                from wavebed.split.protocol.keyfile import load_key
 
                 load_key(options.key_file)
         except SystemExit as done:  # argparse: one line printed

@@ -18,9 +18,9 @@ import pytest
 
 import wavebed
 from tests.split.helpers import file_contents, run_cli
-from wavebed.split.halves import OutInUse
-from wavebed.split.keyfile import resolve_key_file
-from wavebed.split.run_folders import LATEST, new_session_id, reserve, session_folder
+from wavebed.split.protocol.keyfile import resolve_key_file
+from wavebed.split.results.parts import OutInUse
+from wavebed.split.results.run_folders import LATEST, new_session_id, reserve, session_folder
 from wavebed.transport.base import free_port
 
 SHORT = ("--set", "t_end=1", "--no-figure")  # 1000 ticks of paper_fig9, virtual time

@@ -28,8 +28,8 @@ from pathlib import Path
 import numpy as np
 import zenoh
 
-from wavebed.split import wire
-from wavebed.split.seal import MacKey, Sealer, Sender
+from wavebed.split.protocol import wire
+from wavebed.split.protocol.seal import MacKey, Sealer, Sender
 
 ROBOT_IN_WIDTH = 3  # z1 of the 3-joint Omni
 CONTROLLER_IN_WIDTH = 6  # v1 and q, position feedback

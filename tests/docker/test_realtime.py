@@ -150,7 +150,7 @@ def test_run_sh_gives_each_node_the_budget_the_user_names(project):
     for role in NODES:
         scheduling = load_json(project.out / f"{role}.json")["scheduling"]
         assert scheduling["policy"] == "SCHED_FIFO"
-        # the node reads its budget from inside its container (wavebed/split/rt_budget.py)
+        # the node reads its budget from inside its container (wavebed/split/realtime/budget.py)
         assert scheduling["rt_budget_share"] == budgets[role] / 20_000
 
 

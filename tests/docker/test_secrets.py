@@ -42,7 +42,7 @@ def test_every_node_gets_only_its_own_secrets_readable_by_its_owner_only(made):
 
 
 def test_the_three_nodes_share_one_random_run_key_that_wavebed_accepts(made):
-    from wavebed.split.keyfile import load_key
+    from wavebed.split.protocol.keyfile import load_key
 
     keys = {role: load_key(made / role / "run.key") for role in ROLES}
     assert len(set(keys.values())) == 1 and len(keys["netem"]) == 32

@@ -14,7 +14,7 @@ from tests.conftest import ROOT, SCENARIOS
 from wavebed import api
 from wavebed.core.contract import check_block
 from wavebed.core.scenario_load import load_scenario
-from wavebed.split.handshake import canonical_scenario, mismatch_reason
+from wavebed.split.protocol.handshake import canonical_scenario, mismatch_reason
 
 BLOCK = "examples.pd_wave:PDWaveController"
 SHORT = {"t_end": 3.0}

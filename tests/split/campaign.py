@@ -161,7 +161,7 @@ def commands(case: Case, out: Path, key_file: Path, port: int) -> dict[str, list
 def prepare(work: Path) -> tuple[Path, np.ndarray]:
     """A campaign's run key (``work/key``) and the reference: ``q`` of the uninterrupted
     ``wavebed sim`` of :data:`SIM_T_END` s (every shorter run's ticks are its first)."""
-    from wavebed.split.keyfile import create_key_file
+    from wavebed.split.protocol.keyfile import create_key_file
 
     key = work / "key"
     if not key.exists():

@@ -18,10 +18,10 @@ import numpy as np
 
 from tests.split.campaign_facts import TMP_FILE, Folder, lines
 
-CHECKPOINT = 5000  # ticks a side's checkpoint holds (wavebed.split.side_report, dt = 1 ms)
+CHECKPOINT = 5000  # ticks a side's checkpoint holds (wavebed.split.side.report, dt = 1 ms)
 DT = 0.001
 SLOW_STOP_S = 10.0  # a stop honoured later than this is a problem even on a busy machine
-# (first, last) phase of the work a signal waits for (wavebed.split.session.mark_phase)
+# (first, last) phase of the work a signal waits for (wavebed.split.session.console.mark_phase)
 HELD_WORK = {"sim": ("saving", "saved"), "run": ("children_done", "merged")}
 NODE_SAVE = ("ran", "saved")  # a node's checkpoint and final save, after its loop
 

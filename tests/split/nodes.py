@@ -23,9 +23,9 @@ import numpy as np
 import zenoh
 
 from tests.split.helpers import ROOT
-from wavebed.split import wire
-from wavebed.split.keyfile import default_key_path, resolve_key_file
-from wavebed.split.seal import Kind, MacKey, Sealer, Sender
+from wavebed.split.protocol import wire
+from wavebed.split.protocol.keyfile import default_key_path, resolve_key_file
+from wavebed.split.protocol.seal import Kind, MacKey, Sealer, Sender
 from wavebed.transport.base import free_port
 
 FIG8 = ROOT / "scenarios" / "paper_fig8.toml"

@@ -1,4 +1,4 @@
-"""A side's checkpoints, written by their own thread (split/checkpoints.py)."""
+"""A side's checkpoints, written by their own thread (split/results/checkpoints.py)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from wavebed.core.chunks import Journal
-from wavebed.split.checkpoints import Checkpoints
+from wavebed.split.results.checkpoints import Checkpoints
 
 
 def test_checkpoints_hold_each_new_stretch_once_in_order_with_its_report(tmp_path):

@@ -12,9 +12,9 @@ import pytest
 
 from tests.split.helpers import ROOT
 from tests.split.nodes import Session
-from wavebed.split import wire
-from wavebed.split.clock_offset import RunOffsets, answer, assess, estimate, request_receipt
-from wavebed.split.side_join import Start
+from wavebed.split.protocol import wire
+from wavebed.split.session.clock_offset import RunOffsets, answer, assess, estimate, request_receipt
+from wavebed.split.side.join import Start
 
 FIG9 = ROOT / "scenarios" / "paper_fig9.toml"
 STAMP_SLACK_MS = 1.0  # the side stamps t4 just after its recv returns: a loaded VM adds that

@@ -2,7 +2,7 @@
 
 Virtual time, so "nothing got in" is exact: the plant's trajectory equals the
 in-process run bit for bit, every node exits 0, and each kind of forged
-message is counted under its reason (wavebed/split/rejects.py) by the node
+message is counted under its reason (wavebed/split/protocol/rejects.py) by the node
 it was sent to.
 """
 
@@ -26,9 +26,9 @@ from tests.split.nodes import (
     sealed,
     version1,
 )
-from wavebed.split.seal import Kind, MacKey, Sealer, Sender
-from wavebed.split.session import inbox, outbox
-from wavebed.split.wire import Channel, Flag, encode
+from wavebed.split.protocol.seal import Kind, MacKey, Sealer, Sender
+from wavebed.split.protocol.wire import Channel, Flag, encode
+from wavebed.split.session.keys import inbox, outbox
 from wavebed.transport.base import free_port
 
 WRONG_KEY = bytes(range(32))

@@ -8,7 +8,7 @@ import pytest
 
 from tests.split.helpers import ROOT
 from wavebed.core.scenario_load import load_scenario
-from wavebed.split.handshake import (
+from wavebed.split.protocol.handshake import (
     REFUSED_DUPLICATE,
     REFUSED_MISMATCH,
     canonical_scenario,
@@ -19,9 +19,9 @@ from wavebed.split.handshake import (
     hex_id,
     mismatch_reason,
 )
-from wavebed.split.proxy_join import Admission
-from wavebed.split.rejects import FrameRejected, Reason
-from wavebed.split.seal import Kind, Opened, Sender
+from wavebed.split.protocol.rejects import FrameRejected, Reason
+from wavebed.split.protocol.seal import Kind, Opened, Sender
+from wavebed.split.proxy.join import Admission
 
 FIG8 = ROOT / "scenarios" / "paper_fig8.toml"
 

@@ -3,7 +3,7 @@
 Messages here are sealed with the run key and this session's ids (what a
 broken or compromised peer could send): each check must still keep a bad
 frame from the block (the side) or from the delay model (the proxy), and
-count it under its reason (wavebed/split/rejects.py). In process, real
+count it under its reason (wavebed/split/protocol/rejects.py). In process, real
 classes; the proxy fuzz uses a real (unconnected) Zenoh transport.
 """
 
@@ -21,12 +21,13 @@ from tests.split.helpers import ROOT
 from wavebed.core.playout import PlayoutBuffer
 from wavebed.core.run import EndedBy
 from wavebed.core.scenario_load import load_scenario
-from wavebed.split.proxy import Proxy
-from wavebed.split.proxy_relay import virtual_messages
-from wavebed.split.seal import MacKey, Sealer, Sender
-from wavebed.split.session import NodeOptions, Postman
-from wavebed.split.side_inbox import SideInbox
-from wavebed.split.wire import UNSTAMPED, Channel, Flag, Frame, decode_batch, encode
+from wavebed.split.protocol.seal import MacKey, Sealer, Sender
+from wavebed.split.protocol.wire import UNSTAMPED, Channel, Flag, Frame, decode_batch, encode
+from wavebed.split.proxy.node import Proxy
+from wavebed.split.proxy.relay import virtual_messages
+from wavebed.split.session.options import NodeOptions
+from wavebed.split.session.postman import Postman
+from wavebed.split.side.inbox import SideInbox
 from wavebed.transport.zenoh_transport import ZenohTransport
 
 KEY = MacKey(bytes(range(32)))

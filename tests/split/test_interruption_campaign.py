@@ -27,7 +27,7 @@ def test_a_case_is_drawn_from_its_seed_and_index_alone_and_twelve_in_a_row_hold_
 
 
 def test_a_stop_is_timed_without_the_saving_and_merging_the_processes_marked_after_it():
-    marks = [  # (wall s, role, phase) as wavebed.split.session.mark_phase writes them
+    marks = [  # (wall s, role, phase) as wavebed.split.session.console.mark_phase writes them
         (1.0, "robot", "ran"),
         (3.0, "robot", "saved"),  # 2.0-3.0 after the signal at 2.0
         (2.5, "controller", "ran"),

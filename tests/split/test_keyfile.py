@@ -1,4 +1,4 @@
-"""The run key file: made on first use, private, refused when unsafe (wavebed/split/keyfile.py)."""
+"""The run key file: made on first use, private, refused when unsafe (split/protocol/keyfile.py)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from tests.split.helpers import AS_NOBODY, ROOT, run_cli
-from wavebed.split.keyfile import KeyFileError, default_key_path, load_key
+from wavebed.split.protocol.keyfile import KeyFileError, default_key_path, load_key
 
 
 def test_the_default_key_is_made_once_private_and_then_reused(tmp_path, monkeypatch):

@@ -1,4 +1,4 @@
-"""The default playout margin: clamp(T_min − dt, dt, 50 ms) (wavebed.split.margin)."""
+"""The default playout margin: clamp(T_min − dt, dt, 50 ms) (wavebed.split.realtime.margin)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from tests.split.helpers import ROOT
 from wavebed.cli.node_args import node_options
 from wavebed.cli.parser import build_parser
 from wavebed.core.scenario_load import load_scenario
-from wavebed.split.margin import MARGIN_CAP_S, default_margin, margin_rule
+from wavebed.split.realtime.margin import MARGIN_CAP_S, default_margin, margin_rule
 
 SCENARIOS = ROOT / "scenarios"
 

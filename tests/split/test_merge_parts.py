@@ -1,4 +1,4 @@
-"""Merging parts on disk: one session, one result, written once (split/merge.py, halves.py).
+"""Merging parts on disk: one session, one result, written once (split/results/).
 
 The parts are real: one `wavebed run` writes them (module fixture); each test
 copies them and edits the reports by hand to make the case (another session,
@@ -24,7 +24,16 @@ from wavebed.analysis.results import human_summary
 from wavebed.cli.commands import main
 from wavebed.core.chunks import Journal
 from wavebed.core.run import EndedBy
-from wavebed.split.halves import (
+from wavebed.split.results.merge import (
+    MergeError,
+    Session,
+    arrivals,
+    merge_launched,
+    merge_when_complete,
+    merged_ended_by,
+    realtime_fields,
+)
+from wavebed.split.results.parts import (
     LOCK,
     RESULT_FILES,
     OutInUse,
@@ -34,15 +43,6 @@ from wavebed.split.halves import (
     describe,
     foreign_files,
     read_json,
-)
-from wavebed.split.merge import (
-    MergeError,
-    Session,
-    arrivals,
-    merge_launched,
-    merge_when_complete,
-    merged_ended_by,
-    realtime_fields,
 )
 
 SCENARIO = ROOT / "scenarios" / "paper_fig8.toml"
@@ -164,7 +164,7 @@ def test_wavebed_run_merges_a_checkpoint_of_a_gone_process_and_says_so(parts, tm
     folder = copy_parts(parts, tmp_path / "killed")
     edit(folder, "controller", final=False)  # its process was killed after this checkpoint
     edit(folder, "robot", ended_by="peer lost")
-    # its signals in two chunks, as checkpoints leave them (split/side_report.py)
+    # its signals in two chunks, as checkpoints leave them (split/side/report.py)
     journal = Journal(chunks_folder(folder, "controller"))
     whole = {name: journal.column(name) for name in next(journal.chunks())[1]}
     journal.remove()

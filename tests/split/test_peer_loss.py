@@ -2,7 +2,7 @@
 
 Real time: the proxy sends at least every 100 ms; a side that hears nothing
 from a proxy whose process is gone ends within 0.5 s (wavebed.split.session
-.peer_lost), a controller that vanishes is noticed by the proxy as fast, and
+.liveness.peer_lost), a controller that vanishes is noticed by the proxy as fast, and
 a proxy stopped by Ctrl-C tells both sides. Virtual time: a silent proxy
 ends the sides after --peer-timeout. Every such run exits non-zero and leaves
 readable results; the robot is in safe mode (its watchdog) once samples stop.
@@ -20,7 +20,7 @@ import pytest
 
 from tests.split.nodes import Session
 from wavebed.core.chunks import Journal
-from wavebed.split.halves import chunks_folder, read_part
+from wavebed.split.results.parts import chunks_folder, read_part
 
 REALTIME = ("--mode", "realtime", "--set", "t_end=60", "--set", "robot.watchdog=0.1")
 

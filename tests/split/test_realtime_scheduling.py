@@ -21,8 +21,8 @@ import pytest
 from tests.split.helpers import AS_NOBODY, ROOT, load_signals, run_cli, sim
 from wavebed.cli.parser import build_parser
 from wavebed.core.scenario_load import load_scenario
-from wavebed.split.clock import SPIN_S
-from wavebed.split.margin import default_margin
+from wavebed.split.realtime.clock import SPIN_S
+from wavebed.split.realtime.margin import default_margin
 
 ROOT_ONLY = pytest.mark.skipif(os.geteuid() != 0, reason="needs root (CAP_SYS_NICE)")
 NEEDS_SETPRIV = pytest.mark.skipif(
@@ -238,7 +238,7 @@ def test_the_tick_loop_thread_alone_runs_one_fifo_step_above_the_nodes_other_thr
 
 
 def test_raising_a_thread_that_is_not_fifo_changes_nothing():
-    from wavebed.split.realtime import raise_this_thread
+    from wavebed.split.realtime.scheduling import raise_this_thread
 
     assert os.sched_getscheduler(0) != os.SCHED_FIFO  # the test process itself
     assert raise_this_thread() is None
@@ -308,7 +308,7 @@ print(json.dumps(got))
 def test_when_a_sides_loop_ends_every_thread_of_it_runs_normal_again():
     """The final save and the merge at normal priority: at FIFO 21 the two sides' saves
     held the proxy off both cores, forwarding the last packets up to 16 ms late
-    (side_loops.run_realtime calls end_realtime). [priority, policy] per thread."""
+    (split/side/loops.py: run_realtime calls end_realtime). [priority, policy] per thread."""
     done = subprocess.run(
         [sys.executable, "-c", END_REALTIME], cwd=ROOT, capture_output=True, text=True, timeout=60
     )

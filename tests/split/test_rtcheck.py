@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from tests.split.helpers import ROOT, run_cli
-from wavebed.split.clock import TickClock
-from wavebed.split.rtcheck import cyclictest_command, parse_cyclictest, stalls_over
+from wavebed.split.realtime.clock import TickClock
+from wavebed.split.realtime.rtcheck import cyclictest_command, parse_cyclictest, stalls_over
 
 # The frame of `cyclictest -m -p 80 -i 1000 -l 1000 -q -h N` (rt-tests V 2.40, this VM),
 # with a histogram made up so that the figures are known.

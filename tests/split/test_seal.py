@@ -1,4 +1,4 @@
-"""Sealed messages: the run key's MAC, the trailer, replay counters (wavebed/split/seal.py)."""
+"""Sealed messages: the run key's MAC, the trailer, replay counters (split/protocol/seal.py)."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import struct
 
 import pytest
 
-from wavebed.split.rejects import FrameRejected, Reason
-from wavebed.split.seal import (
+from wavebed.split.protocol.rejects import FrameRejected, Reason
+from wavebed.split.protocol.seal import (
     TRAILER_SIZE,
     Kind,
     MacKey,
@@ -16,7 +16,7 @@ from wavebed.split.seal import (
     Sender,
     open_message,
 )
-from wavebed.split.wire import Channel, Frame, encode
+from wavebed.split.protocol.wire import Channel, Frame, encode
 
 KEY = MacKey(bytes(range(32)))
 ROUTE = "wavebed/run/robot/in"

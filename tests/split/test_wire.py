@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from wavebed.core.run import run_hex, run_id_from_name
-from wavebed.split import wire
-from wavebed.split.wire import (
+from wavebed.split.protocol import wire
+from wavebed.split.protocol.wire import (
     HEADER_SIZE,
     UNSTAMPED,
     Channel,
@@ -175,7 +175,7 @@ def test_wrong_expected_channel_is_rejected():
 
 
 def test_rejection_reasons_are_the_fixed_set():
-    # wavebed/split/rejects.py: decoding, the seal, receiver sanity
+    # wavebed/split/protocol/rejects.py: decoding, the seal, receiver sanity
     assert {r.value for r in Reason} == {
         *("short", "magic", "version", "channel", "length", "non_finite"),
         *("mac", "replay", "session", "handshake"),

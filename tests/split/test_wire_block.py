@@ -1,10 +1,10 @@
-"""Blocks of samples (wavebed/split/wire_block.py): the same bytes as the frames they hold."""
+"""Blocks of samples (split/protocol/wire_block.py): the same bytes as the frames they hold."""
 
 import numpy as np
 import pytest
 
-from wavebed.split import wire, wire_block
-from wavebed.split.wire import UNSTAMPED, Channel, Frame
+from wavebed.split.protocol import wire, wire_block
+from wavebed.split.protocol.wire import UNSTAMPED, Channel, Frame
 
 RUN = 0x0123456789ABCDEF
 

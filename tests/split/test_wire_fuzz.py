@@ -9,8 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from wavebed.core.run import run_id_from_name
-from wavebed.split import wire, wire_block
-from wavebed.split.wire import Channel, Frame
+from wavebed.split.protocol import wire, wire_block
+from wavebed.split.protocol.wire import Channel, Frame
 
 RUN = run_id_from_name("fuzz")  # any u64 serves as the session id
 

@@ -11,8 +11,7 @@ import numpy as np
 import pytest
 
 from wavebed.core.run import run_id_from_name
-from wavebed.split.session import key
-from wavebed.split.wire import (
+from wavebed.split.protocol.wire import (
     Channel,
     Flag,
     Frame,
@@ -21,6 +20,7 @@ from wavebed.split.wire import (
     decode_batch,
     encode,
 )
+from wavebed.split.session.keys import key
 from wavebed.transport.base import TransportClosed, free_port
 from wavebed.transport.udp_transport import MAX_DATAGRAM, UdpTransport
 from wavebed.transport.zenoh_transport import LOW_LATENCY_MAX_MESSAGE, ZenohTransport, zenoh_config

@@ -12,10 +12,12 @@ from robot_side.robots import load_resolved
 from tests.split.helpers import ROOT
 from tests.split.nodes import run_key
 from wavebed.core.scenario_load import load_scenario
-from wavebed.split.handshake import canonical_scenario, encode_message, fingerprint, hex_id
-from wavebed.split.proxy import Proxy
-from wavebed.split.seal import Kind, MacKey, Sender
-from wavebed.split.session import NodeOptions, Postman, all_outboxes, inbox, outbox
+from wavebed.split.protocol.handshake import canonical_scenario, encode_message, fingerprint, hex_id
+from wavebed.split.protocol.seal import Kind, MacKey, Sender
+from wavebed.split.proxy.node import Proxy
+from wavebed.split.session.keys import all_outboxes, inbox, outbox
+from wavebed.split.session.options import NodeOptions
+from wavebed.split.session.postman import Postman
 from wavebed.transport.base import TransportSetupError
 from wavebed.transport.udp_nodes import UdpHub, UdpSpoke, open_udp, parse_endpoint
 

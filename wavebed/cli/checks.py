@@ -122,7 +122,7 @@ def existing_path(text: str) -> Path:
 @_typed
 def run_name(text: str) -> str:
     """A run name usable in Zenoh keys: non-empty, none of ``/*$?#``."""
-    from wavebed.split.session import key
+    from wavebed.split.session.keys import key
 
     try:
         key(text)

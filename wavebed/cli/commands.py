@@ -26,11 +26,11 @@ from wavebed.cli.parser import build_parser
 from wavebed.core import stops
 from wavebed.core.scenario import Scenario
 from wavebed.core.schema import ScenarioError
-from wavebed.split.halves import OutInUse
+from wavebed.split.results.parts import OutInUse
 from wavebed.transport.base import TransportSetupError
 
 if TYPE_CHECKING:
-    from wavebed.split.session import NodeOptions
+    from wavebed.split.session.options import NodeOptions
 
 log = logging.getLogger(__name__)
 
@@ -77,7 +77,7 @@ def _interrupted(command: str) -> str:
     sim = sys.modules.get("wavebed.cli.sim")
     if command == "sim" and not getattr(sim, "RAN", False):
         return "wavebed: interrupted before the first tick: nothing was run or written"
-    if command == "run" or command in NODE_HELP:  # a later stop: theirs (split/session.py)
+    if command == "run" or command in NODE_HELP:  # a later stop: theirs (core/stops.py)
         who = "wavebed run" if command == "run" else command
         return f"{who}: interrupted before the first tick: nothing written"
     return "wavebed: interrupted"
@@ -123,7 +123,7 @@ def _load_run(args: argparse.Namespace) -> tuple[Scenario, Path]:
     """The scenario and result folder of a run, every check passed, nothing started.
 
     Without ``--out`` a run gets a new folder under ``results/<scenario>/``
-    (wavebed/split/run_folders.py): ``sim`` and ``run`` one made here, a node
+    (wavebed/split/results/run_folders.py): ``sim`` and ``run`` one made here, a node
     started by hand its session's, once it joined (``args.out_root``: the
     folder returned is then ``results/<scenario>``). ``sim`` refuses an
     ``--out`` with another result (replaced with ``--force``); ``run`` and the
@@ -131,8 +131,8 @@ def _load_run(args: argparse.Namespace) -> tuple[Scenario, Path]:
     (hidden ``--joint-names``) skips the run checks: its launcher made them on
     the same scenario (start-up, docs/decisions/0003-forked-nodes.md)."""
     from wavebed.api import load
-    from wavebed.split.halves import claim_out
-    from wavebed.split.run_folders import reserve
+    from wavebed.split.results.parts import claim_out
+    from wavebed.split.results.run_folders import reserve
 
     scenario = load(args.scenario, sets=tuple(args.overrides))
     checks.check_options(args, scenario)  # each option against the scenario
@@ -151,7 +151,7 @@ def _load_run(args: argparse.Namespace) -> tuple[Scenario, Path]:
 
 def _link_latest(args: argparse.Namespace, out: Path, code: int) -> int:
     """A complete run in a folder of its own (no ``--out``): ``latest`` links to it."""
-    from wavebed.split.run_folders import link_latest
+    from wavebed.split.results.run_folders import link_latest
 
     if args.out is None and code == exits.COMPLETE and (out / "summary.json").is_file():
         link_latest(out)
@@ -189,14 +189,14 @@ def _node(args: argparse.Namespace) -> int:
 
 def _node_options(args: argparse.Namespace) -> tuple[Scenario, NodeOptions]:
     """A node's scenario loaded and checked, its options, its ``--out`` claimed."""
-    from wavebed.split.halves import claim_out
+    from wavebed.split.results.parts import claim_out
 
     scenario, out = _load_run(args)
     options = node_options(args, scenario, out, scenario.name)
     if options.out_root is not None and options.rerun == "save":  # before its session: a
         import dataclasses  # file of its own beside the session folders, never replaced
 
-        from wavebed.split.run_folders import stamp
+        from wavebed.split.results.run_folders import stamp
 
         path = options.out_root / f"{args.command}-{stamp()}.rrd"
         options = dataclasses.replace(options, rerun=f"save={path}")
@@ -209,7 +209,7 @@ def _node_options(args: argparse.Namespace) -> tuple[Scenario, NodeOptions]:
 def _merge(args: argparse.Namespace) -> int:
     """``wavebed merge``: 0 merged, 1 no single session to merge, 2 bad folders."""
     from wavebed.analysis.results import human_summary
-    from wavebed.split.merge import MergeError, merge_folders
+    from wavebed.split.results.merge import MergeError, merge_folders
 
     for folder in args.folders:
         if not folder.is_dir():

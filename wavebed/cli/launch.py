@@ -34,10 +34,11 @@ from wavebed.core.scenario import Scenario
 from wavebed.core.scenario_load import load_scenario
 from wavebed.core.schema import ScenarioError
 from wavebed.core.stops import Stop, install_stop_handlers, stops_raise
-from wavebed.split.halves import claim_out, read_json
-from wavebed.split.keyfile import load_key, resolve_key_file
-from wavebed.split.merge import MergeError, merge_launched, proxy_wait_s
-from wavebed.split.session import NodeOptions, mark_phase, say
+from wavebed.split.protocol.keyfile import load_key, resolve_key_file
+from wavebed.split.results.merge import MergeError, merge_launched, proxy_wait_s
+from wavebed.split.results.parts import claim_out, read_json
+from wavebed.split.session.console import mark_phase, say
+from wavebed.split.session.options import NodeOptions
 from wavebed.transport.base import free_port
 
 STOP_GRACE_S = 3.0
@@ -56,7 +57,7 @@ def run_split(
     """``wavebed run``: netem, robot and controller as three processes; the exit code.
 
     ``force``: delete another session's results in ``options.out`` first
-    (else :class:`~wavebed.split.halves.OutInUse`, before anything starts).
+    (else :class:`~wavebed.split.results.parts.OutInUse`, before anything starts).
     ``cpus``: each role's CPU in real time.
     """
     mark_phase("run", "start")  # imported, scenario loaded and checked
@@ -326,7 +327,7 @@ def _exit_code(
 def _no_result_text(out: Path, interrupted: bool) -> str:
     """Why there is no result: which side left nothing to merge (no tick run, or
     killed before its first checkpoint), or that the merge failed."""
-    from wavebed.split.halves import SIDES, read_part
+    from wavebed.split.results.parts import SIDES, read_part
 
     missing = [role for role in SIDES if read_part(out, role) is None]
     if not missing:

@@ -1,5 +1,5 @@
 """The options of the node commands (``run``, ``robot``, ``controller``, ``netem``) and
-their conversion to :class:`wavebed.split.session.NodeOptions` (docs/ARCHITECTURE.md "Blocks and
+their conversion to :class:`wavebed.split.session.options.NodeOptions` (docs/ARCHITECTURE.md "Blocks and
 nodes").
 
 Split from :mod:`wavebed.cli.parser`, which adds them to those commands.
@@ -14,7 +14,7 @@ from pathlib import Path
 from wavebed.cli import checks
 from wavebed.cli import realtime as realtime_cli
 from wavebed.core.scenario import Scenario
-from wavebed.split.session import DEFAULT_ENDPOINT, DEFAULT_ENDPOINTS, TRANSPORTS
+from wavebed.split.session.options import DEFAULT_ENDPOINT, DEFAULT_ENDPOINTS, TRANSPORTS
 
 # a node's --out when none is given (docker/compose.yaml passes it: docker/run.sh's folder)
 OUT_VARIABLE = "WAVEBED_OUT"
@@ -144,8 +144,8 @@ def add_node_args(parser: argparse.ArgumentParser, endpoints: bool) -> None:
 
 
 def node_options(args: argparse.Namespace, scenario: Scenario, out: Path, default_run: str):
-    from wavebed.split.margin import default_margin
-    from wavebed.split.session import NodeOptions
+    from wavebed.split.realtime.margin import default_margin
+    from wavebed.split.session.options import NodeOptions
 
     listen = tuple(getattr(args, "listen", ()) or ())
     connect = tuple(getattr(args, "connect", ()) or ())

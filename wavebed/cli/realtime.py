@@ -12,9 +12,9 @@ import math
 from pathlib import Path
 
 from wavebed.cli import checks
-from wavebed.split.clock import SPIN_S
-from wavebed.split.margin import MARGIN_CAP_S
-from wavebed.split.realtime import (
+from wavebed.split.realtime.clock import SPIN_S
+from wavebed.split.realtime.margin import MARGIN_CAP_S
+from wavebed.split.realtime.scheduling import (
     DEFAULT_PRIORITY,
     POLICIES,
     SCOPES,
@@ -142,14 +142,14 @@ def add_rtcheck(sub) -> None:
 
 
 def rtcheck(args: argparse.Namespace) -> int:
-    from wavebed.split import rtcheck as check
-    from wavebed.split.realtime import apply_scheduling
-    from wavebed.split.session import say
+    from wavebed.split.realtime import rtcheck as check
+    from wavebed.split.realtime.scheduling import apply_scheduling
+    from wavebed.split.session.console import say
 
     dt, margin = args.dt or 0.001, args.margin
     if args.scenario is not None:
         from wavebed.core.scenario_load import load_scenario
-        from wavebed.split.margin import default_margin
+        from wavebed.split.realtime.margin import default_margin
 
         scenario = load_scenario(args.scenario)
         dt = args.dt or scenario.dt

@@ -21,7 +21,7 @@ import logging
 import time
 
 from wavebed.cli import checks
-from wavebed.split.session import DEFAULT_ENDPOINT
+from wavebed.split.session.options import DEFAULT_ENDPOINT
 
 log = logging.getLogger(__name__)
 

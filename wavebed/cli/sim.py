@@ -35,7 +35,7 @@ from wavebed.cli.checks import BadOption
 from wavebed.core import stops
 from wavebed.core.run import RawRun
 from wavebed.core.scenario import Scenario
-from wavebed.split.session import mark_phase
+from wavebed.split.session.console import mark_phase
 
 log = logging.getLogger(__name__)
 

@@ -4,7 +4,7 @@ nodes").
 ``run_node`` loads the run key, asks for real-time scheduling, builds the
 node's block (a side) or its links (the proxy), joins the session and runs
 it; at its end the process that completes its session's parts merges them
-(split/merge.py). Exit codes: 0 a complete run (finished or diverged), 1 a
+(split/results/merge.py). Exit codes: 0 a complete run (finished or diverged), 1 a
 peer lost or timed out, an error, or refused as a second robot/controller,
 2 refused for a scenario that differs from the proxy's, 130 interrupted.
 """
@@ -15,10 +15,12 @@ from wavebed import recording
 from wavebed.core.run import EndedBy
 from wavebed.core.scenario import Scenario
 from wavebed.core.stops import Stop, install_stop_handlers, stops_raise
-from wavebed.split.halves import read_json, report_name
-from wavebed.split.keyfile import load_key
-from wavebed.split.realtime import apply_scheduling
-from wavebed.split.session import NodeOptions, PeerTimeout, mark_phase, say
+from wavebed.split.protocol.keyfile import load_key
+from wavebed.split.realtime.scheduling import apply_scheduling
+from wavebed.split.results.parts import read_json, report_name
+from wavebed.split.session.console import mark_phase, say
+from wavebed.split.session.liveness import PeerTimeout
+from wavebed.split.session.options import NodeOptions
 
 EXIT_CODE = {  # how a node's run ended → its exit code (docs/guide/exit-codes.md)
     EndedBy.FINISHED: 0,
@@ -34,7 +36,7 @@ def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
     1 a peer lost or timed out, an error, or refused as a second robot/controller,
     2 refused for a scenario that differs from the proxy's, 130 interrupted.
     A bad key file raises KeyFileError (bad input, exit 2)."""
-    from wavebed.split.seal import MacKey
+    from wavebed.split.protocol.seal import MacKey
 
     mark_phase(role, "node")  # imported, scenario loaded and checked
     key = MacKey(load_key(options.key_file))
@@ -49,7 +51,7 @@ def run_node(role: str, scenario: Scenario, options: NodeOptions) -> int:
 def _run_node(role: str, scenario: Scenario, options: NodeOptions, key) -> int:
     """:func:`run_node` once its stop handlers are in (core.stops.install_stop_handlers):
     a stop while it starts or joins raises here, one during the run ends the run."""
-    from wavebed.split.session import open_transport
+    from wavebed.split.session.options import open_transport
 
     scheduling = None
     with stops_raise():
@@ -64,7 +66,7 @@ def _run_node(role: str, scenario: Scenario, options: NodeOptions, key) -> int:
         return merge_after_node(role, scenario, options, code) if options.merge else code
     with open_transport(options, role) as transport:
         mark_phase(role, "transport")
-        from wavebed.split.side_runtime import SideNode
+        from wavebed.split.side.node import SideNode
 
         with stops_raise():
             block, status = _builder(role)(resolved)
@@ -95,10 +97,12 @@ def _resolved(role: str, scenario: Scenario, options: NodeOptions):
 
 def _join_and_run(role: str, node, scenario: Scenario, options: NodeOptions, transport):
     """Join a session and run the side; an exit code if it never ran, else None."""
-    from wavebed.split.handshake import canonical_scenario, hex_id
-    from wavebed.split.seal import SENDER_OF_ROLE
-    from wavebed.split.session import Postman, Refused, inbox, new_instance_id
-    from wavebed.split.side_join import join
+    from wavebed.split.protocol.handshake import canonical_scenario, hex_id
+    from wavebed.split.protocol.seal import SENDER_OF_ROLE
+    from wavebed.split.session.keys import inbox
+    from wavebed.split.session.liveness import Refused
+    from wavebed.split.session.postman import Postman, new_instance_id
+    from wavebed.split.side.join import join
 
     subscription = transport.subscribe(inbox(options.run, role))
     postman = Postman.of(transport, node.inbox.key, SENDER_OF_ROLE[role], new_instance_id())
@@ -130,10 +134,10 @@ def _join_and_run(role: str, node, scenario: Scenario, options: NodeOptions, tra
 
 
 def _into_session_folder(node, session: str) -> None:
-    """No ``--out``: the side's folder is its session's (split/run_folders.py)."""
-    from wavebed.split.checkpoints import Checkpoints
-    from wavebed.split.halves import chunks_folder
-    from wavebed.split.run_folders import at_session
+    """No ``--out``: the side's folder is its session's (split/results/run_folders.py)."""
+    from wavebed.split.results.checkpoints import Checkpoints
+    from wavebed.split.results.parts import chunks_folder
+    from wavebed.split.results.run_folders import at_session
 
     if node.options.out_root is not None:
         node.checkpoints.close()  # nothing queued yet: before the first tick
@@ -143,7 +147,7 @@ def _into_session_folder(node, session: str) -> None:
 
 def merge_after_node(role: str, scenario: Scenario, options: NodeOptions, code: int) -> int:
     """A node's end: merge if this process completes its session's parts; the exit code."""
-    from wavebed.split.merge import MergeError, merge_when_complete, proxy_wait_s
+    from wavebed.split.results.merge import MergeError, merge_when_complete, proxy_wait_s
 
     session = read_json(options.out / report_name(role)).get("session")
     if session is None:
@@ -164,7 +168,7 @@ def merge_after_node(role: str, scenario: Scenario, options: NodeOptions, code: 
     print(human_summary(summary))
     print(f"  results in {options.out}/")
     if options.out_root is not None and code == 0:
-        from wavebed.split.run_folders import link_latest
+        from wavebed.split.results.run_folders import link_latest
 
         link_latest(options.out)
     recording.log_analysis(options.rerun, options.run, scenario, options.out, options.rerun_every)
@@ -173,7 +177,7 @@ def merge_after_node(role: str, scenario: Scenario, options: NodeOptions, code: 
 
 def _say_if_near_budget(role: str, loop: dict, scheduling: dict | None) -> None:
     """Real time: one line if the loop used nearly all of its cgroup's real-time budget."""
-    from wavebed.split.rt_budget import budget_warning
+    from wavebed.split.realtime.budget import budget_warning
 
     warning = budget_warning(role, loop.get("loop_cpu_share"), scheduling)
     if warning is not None:
@@ -192,7 +196,7 @@ def _run_proxy(
     scenario: Scenario, options: NodeOptions, transport, key, n_joints: int, scheduling=None
 ) -> tuple[int, NodeOptions]:
     """The proxy's run: its exit code, and its options (``out``: its session's folder)."""
-    from wavebed.split.proxy import DELAY_OF, Proxy
+    from wavebed.split.proxy.node import DELAY_OF, Proxy
 
     proxy = Proxy(scenario, options, key, n_joints, scheduling=scheduling)
     options = proxy.options  # no --out: its session's folder

@@ -2,7 +2,7 @@
 
 A side block (the robot side, the controller side, or a block a user brings)
 is driven the same way by the in-process loop (:mod:`wavebed.core.loop`) and
-by the split runtime (``wavebed.split.side_runtime.SideNode.tick``):
+by the split runtime (``wavebed.split.side.node.SideNode.tick``):
 
     sample = buffer.take(k)            # a Sample: the receiver's view at tick k
     output = block.step(k, sample)     # an Output: the sent vector and the signals

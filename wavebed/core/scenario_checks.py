@@ -35,7 +35,7 @@ from wavebed.core.scenario import (
 from wavebed.core.schema import ScenarioError
 
 # The name is the results folder (results/<name>) and the default run name,
-# a chunk of the Zenoh keys (wavebed.split.session.key refuses /*$?#).
+# a chunk of the Zenoh keys (wavebed.split.session.keys.key refuses /*$?#).
 NAME_FORBIDDEN = frozenset("/\\*$?#")
 # A block a user brings: "package.module:Class" (wavebed/core/user_blocks.py imports it).
 BLOCK_SPEC = re.compile(r"[A-Za-z_]\w*(\.[A-Za-z_]\w*)*:[A-Za-z_]\w*")

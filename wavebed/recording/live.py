@@ -13,7 +13,7 @@ logger to flush its sink.
 
 The logger process (``python -m wavebed.recording.logger``) is spawned with
 ``posix_spawn`` as SCHED_OTHER, so it never runs with the node's SCHED_FIFO
-(wavebed.split.realtime), then sets nice 19 and every CPU. It ignores SIGINT
+(wavebed.split.realtime.scheduling), then sets nice 19 and every CPU. It ignores SIGINT
 and SIGTERM and ends at the pipe's end of file, so a Ctrl-C loses nothing
 the loop handed over. It opens the run's Rerun stream (application
 ``wavebed``, the run's recording id: the same recording as before) and hands

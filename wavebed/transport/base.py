@@ -14,7 +14,7 @@ time), and ``close()``. Backends:
   wire").
 
 Keys are opaque here; the split runtime names them
-(:func:`wavebed.split.session.key`, docs/ARCHITECTURE.md "Sessions and the wire").
+(:func:`wavebed.split.session.keys.key`, docs/ARCHITECTURE.md "Sessions and the wire").
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ UDP has no discovery and no keys, so the endpoints are fixed by role:
   address only (:class:`UdpSpoke`).
 
 The key a message is published on is not sent: the seal's MAC covers the
-route the receiver expects for the claimed sender (:mod:`wavebed.split.seal`),
+route the receiver expects for the claimed sender (:mod:`wavebed.split.protocol.seal`),
 so a message moved to another inbox still fails. The proxy answers a HELLO
 at the source address of that datagram (each datagram it receives is a
 :class:`Datagram`, bytes that know their ``source``) and *pins* a role's inbox

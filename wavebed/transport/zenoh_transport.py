@@ -13,7 +13,7 @@ machine (zenoh 1.10.2, loopback) it silently lost messages of about 50 kB
 and more while smaller ones never went missing, BLOCK or not. So with
 ``low_latency`` a publish larger than :data:`LOW_LATENCY_MAX_MESSAGE` raises
 ValueError; callers split their batches to ``transport.max_message``
-(:func:`wavebed.split.wire_block.encode_block`). Without it messages of any size arrive.
+(:func:`wavebed.split.protocol.wire_block.encode_block`). Without it messages of any size arrive.
 
 Opening errors (an endpoint in use or malformed, a config file that is
 missing or not json5) raise :class:`TransportSetupError` with one line that

@@ -30,11 +30,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from wavebed.split import clock_offset, wire, wire_block
-from wavebed.split.rejects import FrameRejected, Reason, RejectCounter
-from wavebed.split.seal import Kind, MacKey, Opened, ReplayGuard, Sender, open_message
-from wavebed.split.session import OUT_CHANNEL, outbox
-from wavebed.split.wire import UNSTAMPED, Channel, Flag, Frame
+from wavebed.split.protocol import wire, wire_block
+from wavebed.split.protocol.rejects import FrameRejected, Reason, RejectCounter
+from wavebed.split.protocol.seal import Kind, MacKey, Opened, ReplayGuard, Sender, open_message
+from wavebed.split.protocol.wire import UNSTAMPED, Channel, Flag, Frame
+from wavebed.split.session import clock_offset
+from wavebed.split.session.keys import OUT_CHANNEL, outbox
 
 ROLE_OF = {Sender.ROBOT: "robot", Sender.CONTROLLER: "controller"}
 BLOCK_BYTES = 1024  # a body this long is a virtual-time batch: checked as one numpy block

@@ -1,5 +1,4 @@
-"""The frames every wavebed process speaks (docs/ARCHITECTURE.md "Sessions and the wire"), wire
-version 3.
+"""The frames every wavebed process speaks (DESIGN §5), wire version 3.
 
 A frame is a fixed 48-byte header and ``count`` float64 values, all
 little-endian:
@@ -22,12 +21,12 @@ little-endian:
 The header is 48 bytes so the payload is 8-byte aligned; a 6-float sample
 (position feedback, 3 joints) is a 96-byte frame. Version 2 put the random
 session id at offset 16 where version 1 had the run id (a public hash of the
-run name), and seals every message (:mod:`wavebed.split.seal`: an
+run name), and seals every message (:mod:`wavebed.split.protocol.seal`: an
 authenticated trailer after the frames). Version 3 added the CLOCK flag and
-its payloads (the clock exchange during a real-time run, docs/ARCHITECTURE.md "Beyond one machine"):
-a version 2 peer is refused by the version check, never misreads them.
+its payloads (the clock exchange during a real-time run, DESIGN §9): a
+version 2 peer is refused by the version check, never misreads them.
 
-Channels (who sends → who receives, docs/ARCHITECTURE.md "Blocks and nodes"):
+Channels (who sends → who receives, DESIGN §4):
 
 - ``ROBOT_OUT``: robot → proxy (v1, q; uplink before delay T1)
 - ``CONTROLLER_IN``: proxy → controller (the same, release-stamped)
@@ -37,14 +36,14 @@ Channels (who sends → who receives, docs/ARCHITECTURE.md "Blocks and nodes"):
   side's CLOCK request to the proxy.
 
 Decoding checks, in this order, and rejects with the first failing reason
-(:class:`wavebed.split.rejects.Reason`): ``short`` (fewer bytes than a
+(:class:`wavebed.split.protocol.rejects.Reason`): ``short`` (fewer bytes than a
 header), ``magic``, ``version``, ``channel`` (unknown value, or not the one
 expected), ``length`` (bytes ≠ header + 8·count), ``session`` (not the
 expected session id), ``non_finite`` (NaN/±inf in the payload). A rejected
 frame never becomes a :class:`Frame`.
 
-Batches (several frames in one message, docs/ARCHITECTURE.md "The three modes"): the frames
-concatenated, each frame's ``count`` delimiting it. :func:`decode_batch` keeps the good
+Batches (several frames in one message, DESIGN §4): the frames concatenated,
+each frame's ``count`` delimiting it. :func:`decode_batch` keeps the good
 frames and counts the bad ones: a frame whose header is intact but whose
 session, channel or payload is bad is skipped alone; a broken header (short,
 magic, version, length) loses the frame boundaries, so the rest of the message
@@ -61,7 +60,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from wavebed.core.run import run_hex
-from wavebed.split.rejects import FrameRejected, Reason, RejectCounter
+from wavebed.split.protocol.rejects import FrameRejected, Reason, RejectCounter
 
 MAGIC = b"WB"
 VERSION = 3
@@ -95,7 +94,7 @@ class Flag(enum.IntFlag):
     alive) and ABORTED (the session ends now; with STOP the proxy was stopped,
     with PEER_LOST the other side went silent). CLOCK (real time): alone, from
     a side, a request with payload [t1] (its clock); with HEARTBEAT, the
-    proxy's answer [t1, t2, t3] (split/clock_offset.py, docs/ARCHITECTURE.md "Beyond one machine").
+    proxy's answer [t1, t2, t3] (split/session/clock_offset.py, DESIGN §9).
     """
 
     NONE = 0

@@ -21,7 +21,7 @@ nodes' logs and Rerun recordings, :data:`OLD_RESULT_EXTRAS`). So a merge
 can never mix halves of two sessions, and no old ``figure.png`` or node
 file stays beside a new summary. Nothing is deleted without ``--force``.
 
-**A folder per run** (without ``--out``, :mod:`wavebed.split.run_folders`):
+**A folder per run** (without ``--out``, :mod:`wavebed.split.results.run_folders`):
 each run gets a new folder under ``results/<scenario>/``, and
 ``results/<scenario>/latest`` links to the newest complete one.
 
@@ -120,7 +120,7 @@ def packets_folder(out: Path, channel: str | None = None) -> Path:
 
 
 def chunks_folder(out: Path, role: str) -> Path:
-    """Where a side's checkpoints go: ``<role>.chunks`` (split/side_report.py)."""
+    """Where a side's checkpoints go: ``<role>.chunks`` (split/side/report.py)."""
     return out / f"{role}.chunks"
 
 

@@ -2,11 +2,11 @@
 nodes".
 
 :class:`SideNode` steps the block once per tick (``tick``) and is the one
-object the parts of a side share: its inbox (:mod:`wavebed.split.side_inbox`:
+object the parts of a side share: its inbox (:mod:`wavebed.split.side.inbox`:
 the seal, the session and the sanity checks), its loops
-(:mod:`wavebed.split.side_loops`: virtual and real time), its sending half
-(a :class:`wavebed.split.session.Postman`) and its report
-(:mod:`wavebed.split.side_report`). The block is the same object the
+(:mod:`wavebed.split.side.loops`: virtual and real time), its sending half
+(a :class:`wavebed.split.session.postman.Postman`) and its report
+(:mod:`wavebed.split.side.report`). The block is the same object the
 in-process runner steps (``RobotSide`` / ``ControllerSide``), and the receiver
 is the same ``PlayoutBuffer``.
 """
@@ -29,17 +29,22 @@ from wavebed.core.run import EndedBy
 from wavebed.core.scenario import Scenario
 from wavebed.core.signals import SignalLog
 from wavebed.core.stops import Stop
-from wavebed.split import clock_offset, side_loops, side_report, wire, wire_block
-from wavebed.split.checkpoints import Checkpoints
-from wavebed.split.clock import no_gc_pauses
-from wavebed.split.halves import chunks_folder
-from wavebed.split.seal import MacKey
-from wavebed.split.session import IN_CHANNEL, OUT_CHANNEL, NodeOptions, Postman, inbox, outbox
-from wavebed.split.session import say as say_line
-from wavebed.split.side_inbox import SideInbox
-from wavebed.split.side_join import Start
-from wavebed.split.tick_timing import TickTiming
-from wavebed.split.wire import Flag, Frame
+from wavebed.split.protocol import wire, wire_block
+from wavebed.split.protocol.seal import MacKey
+from wavebed.split.protocol.wire import Flag, Frame
+from wavebed.split.realtime.clock import no_gc_pauses
+from wavebed.split.realtime.tick_timing import TickTiming
+from wavebed.split.results.checkpoints import Checkpoints
+from wavebed.split.results.parts import chunks_folder
+from wavebed.split.session import clock_offset
+from wavebed.split.session.console import say as say_line
+from wavebed.split.session.keys import IN_CHANNEL, OUT_CHANNEL, inbox, outbox
+from wavebed.split.session.options import NodeOptions
+from wavebed.split.session.postman import Postman
+from wavebed.split.side import loops as side_loops
+from wavebed.split.side import report as side_report
+from wavebed.split.side.inbox import SideInbox
+from wavebed.split.side.join import Start
 
 END_FLAGS = {EndedBy.FINISHED: Flag.NONE, EndedBy.DIVERGED: Flag.DIVERGED}  # else STOP
 PEER = {"robot": "controller", "controller": "robot"}
@@ -195,10 +200,10 @@ class SideNode:
                 postman.send(self.out_route, wire.encode(self.end_frame()))
 
     def save(self, final: bool = True) -> dict[str, Any]:
-        """Write ``<role>.npz`` and ``<role>.json`` (wavebed.split.side_report).
+        """Write ``<role>.npz`` and ``<role>.json`` (wavebed.split.side.report).
 
         ``final``: the node's last word; a checkpoint (False) is merged only
-        when its process is known to be gone (split/merge.py).
+        when its process is known to be gone (split/results/merge.py).
         """
         return side_report.save(self, final)
 

@@ -2,7 +2,7 @@
 the wire").
 
 Handshake bodies are UTF-8 JSON objects, sealed like every message
-(:mod:`wavebed.split.seal`, kind HANDSHAKE). ``type`` says which:
+(:mod:`wavebed.split.protocol.seal`, kind HANDSHAKE). ``type`` says which:
 
 - ``hello`` (side → proxy, on its outbox, every 0.25 s until START):
   ``role``, ``session`` (the session id it was offered by a READY, "" before
@@ -39,8 +39,8 @@ from robot_side.robots import urdf_path
 from wavebed.core.run import run_hex
 from wavebed.core.scenario import Scenario
 from wavebed.core.scenario_load import PATH_KEYS
-from wavebed.split.rejects import FrameRejected, Reason
-from wavebed.split.wire import VERSION
+from wavebed.split.protocol.rejects import FrameRejected, Reason
+from wavebed.split.protocol.wire import VERSION
 
 REFUSED_MISMATCH = 2  # exit code of a side whose scenario differs (bad input)
 REFUSED_DUPLICATE = 1  # exit code of a second robot or controller

@@ -6,16 +6,16 @@ each refusal in a :class:`RejectCounter`, which the node reports write as
 ``packets_rejected`` (every reason present, zero or not). The reasons, by the
 layer that raises them:
 
-- decoding a frame (:mod:`wavebed.split.wire`): ``short``, ``magic``,
+- decoding a frame (:mod:`wavebed.split.protocol.wire`): ``short``, ``magic``,
   ``version``, ``channel``, ``length``, ``non_finite``; ``session`` for a frame
   of another session (the u64 in its header).
-- opening a sealed message (:mod:`wavebed.split.seal`): ``mac`` (forged or
+- opening a sealed message (:mod:`wavebed.split.protocol.seal`): ``mac`` (forged or
   modified: the tag does not verify under the run key), ``replay`` (a counter
   already seen from that sender), ``session`` (authentic, but not from this
   session's proxy, or from a side that is not a member), ``handshake`` (an
   authentic handshake message that does not parse).
-- receiver sanity, independent of the MAC (:mod:`wavebed.split.side_inbox`,
-  :mod:`wavebed.split.proxy_inbox`): ``tick`` (send tick in the receiver's
+- receiver sanity, independent of the MAC (:mod:`wavebed.split.side.inbox`,
+  :mod:`wavebed.split.proxy.inbox`): ``tick`` (send tick in the receiver's
   future or outside the run), ``release`` (release tick not after the send
   tick, or a side's frame already stamped), ``horizon`` (a HORIZON going
   backwards or past the last tick), ``flags`` (a control frame its sender may

@@ -4,7 +4,7 @@
 Port: ``on_hello(opened, hello)`` → the replies (role, handshake body) to
 publish on that role's inbox. The proxy has a random session id from its
 start; a side becomes a *member* when its HELLO carries that id (it has seen
-the proxy's READY and bound to it, :mod:`wavebed.split.side_join`). A HELLO is
+the proxy's READY and bound to it, :mod:`wavebed.split.side.join`). A HELLO is
 refused (REFUSE, one line, also said by the proxy and kept in ``netem.json``)
 when
 
@@ -12,7 +12,7 @@ when
   controller per session; the running pair is not disturbed: a refused side
   never gets START, and its frames are not a member's, so they are rejected),
 - its scenario differs from the proxy's (exit code 2; the reason names the
-  differing keys, :func:`wavebed.split.handshake.mismatch_reason`).
+  differing keys, :func:`wavebed.split.protocol.handshake.mismatch_reason`).
 
 A HELLO bound to another proxy's session is ignored (that proxy's side).
 """
@@ -22,8 +22,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from wavebed.split import clock_offset
-from wavebed.split.handshake import (
+from wavebed.split.protocol.handshake import (
     REFUSED_DUPLICATE,
     REFUSED_MISMATCH,
     encode_message,
@@ -31,9 +30,10 @@ from wavebed.split.handshake import (
     hex_id,
     mismatch_reason,
 )
-from wavebed.split.rejects import FrameRejected, Reason
-from wavebed.split.seal import SENDER_OF_ROLE, Opened
-from wavebed.split.session import ROLES
+from wavebed.split.protocol.rejects import FrameRejected, Reason
+from wavebed.split.protocol.seal import SENDER_OF_ROLE, Opened
+from wavebed.split.session import clock_offset
+from wavebed.split.session.keys import ROLES
 
 Reply = tuple[str, bytes]  # (role whose inbox it goes to, handshake body)
 

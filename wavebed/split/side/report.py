@@ -4,7 +4,7 @@ A side's signals go to disk as they are made, so its memory does not grow
 with the run (docs/ARCHITECTURE.md "Streamed signals"): every :func:`checkpoint_rows` ticks (5 s of
 ticks) the segment of rows just completed is one chunk of ``<role>.chunks/``
 (:class:`wavebed.core.chunks.Journal`), with a report (``final: False``),
-written off the tick loop (:mod:`wavebed.split.checkpoints`), and the log
+written off the tick loop (:mod:`wavebed.split.results.checkpoints`), and the log
 forgets it. A killed process leaves every chunk written before. The final
 save writes the last rows and the final report; the merge reads the chunks
 of both sides together (:func:`wavebed.core.chunks.aligned`). A chunk that cannot be written
@@ -19,8 +19,8 @@ from typing import Any
 
 from wavebed.core.files import atomic_write
 from wavebed.core.run import EndedBy
-from wavebed.split.handshake import hex_id
-from wavebed.split.session import say
+from wavebed.split.protocol.handshake import hex_id
+from wavebed.split.session.console import say
 
 CHECKPOINT_S = 5.0  # a chunk of signals (and a report) every 5 s of ticks
 USED = "used_send_tick"  # the send tick of the sample used each tick (a log column)

@@ -1,7 +1,7 @@
 """The proxy's two forwarding loops: virtual time and real time (docs/ARCHITECTURE.md "The three
 modes").
 
-Both take the checked samples of a member (:mod:`wavebed.split.proxy_inbox`),
+Both take the checked samples of a member (:mod:`wavebed.split.proxy.inbox`),
 stamp them with their release ticks (the direction's link, T1 for robot →
 controller, T2 for controller → robot) and send them to the other side.
 
@@ -21,7 +21,7 @@ controller, T2 for controller → robot) and send them to the other side.
   proxy sends each member a HEARTBEAT every HEARTBEAT_S (0.05 s, so a side
   hears from it at least every 100 ms even when the link drops everything),
   and a member silent since the epoch for longer than the liveness rule allows
-  (:func:`wavebed.split.session.peer_lost`, checked every 20 ms as the sides
+  (:func:`wavebed.split.session.liveness.peer_lost`, checked every 20 ms as the sides
   check it: 0.45 s once its process is gone, 2 s if it is only stalled) is
   lost: the other side gets ABORTED + PEER_LOST and ends at once.
 """
@@ -37,23 +37,17 @@ import numpy as np
 
 from wavebed.core.run import EndedBy
 from wavebed.core.stops import check_stop, stops_raise
-from wavebed.split import wire, wire_block
-from wavebed.split.clock import TickClock
-from wavebed.split.proxy_inbox import Incoming
-from wavebed.split.realtime import loop_scheduling
-from wavebed.split.session import (
-    LIVENESS_CHECK_S,
-    ROLES,
-    SILENCE_S,
-    PeerTimeout,
-    inbox,
-    peer_lost,
-    say,
-)
-from wavebed.split.wire import Channel, Flag, Frame
+from wavebed.split.protocol import wire, wire_block
+from wavebed.split.protocol.wire import Channel, Flag, Frame
+from wavebed.split.proxy.inbox import Incoming
+from wavebed.split.realtime.clock import TickClock
+from wavebed.split.realtime.scheduling import loop_scheduling
+from wavebed.split.session.console import say
+from wavebed.split.session.keys import ROLES, inbox
+from wavebed.split.session.liveness import LIVENESS_CHECK_S, SILENCE_S, PeerTimeout, peer_lost
 
 if TYPE_CHECKING:
-    from wavebed.split.proxy import Direction
+    from wavebed.split.proxy.node import Direction
 
 OTHER = {"robot": "controller", "controller": "robot"}
 FORWARD_CHANNEL = {"robot": Channel.CONTROLLER_IN, "controller": Channel.ROBOT_IN}

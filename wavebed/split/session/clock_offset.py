@@ -31,7 +31,7 @@ the latest one in its next HEARTBEAT (HEARTBEAT | CLOCK, [t1, t2, t3]), and the
 side keeps, of the last WINDOW exchanges, the one with the smallest round trip
 (the usual NTP filter) as its estimate. Its clock there is the one its ticks
 run on: the epoch mapped onto ``time.perf_counter()``, as
-:class:`wavebed.split.clock.TickClock` does, so the estimate is the offset of
+:class:`wavebed.split.realtime.clock.TickClock` does, so the estimate is the offset of
 its tick schedule from the proxy's. The margin rule applies to every estimate;
 a warning is said once, and only when it is worse than the one said at join.
 
@@ -54,8 +54,8 @@ from typing import Any
 
 import numpy as np
 
-from wavebed.split import wire
-from wavebed.split.wire import Channel, Flag, Frame
+from wavebed.split.protocol import wire
+from wavebed.split.protocol.wire import Channel, Flag, Frame
 
 REQUEST_PERIOD_S = 0.1  # real time: a side asks the proxy's clock this often
 WINDOW = 8  # exchanges the filter keeps (the smallest round trip of them is the estimate)

@@ -1,13 +1,13 @@
 """Sealed messages: every message on the wire carries a MAC under the run key (docs/ARCHITECTURE.md
 "Sessions and the wire").
 
-A message is a body (frames, :mod:`wavebed.split.wire`, or a handshake,
-:mod:`wavebed.split.handshake`) followed by a 40-byte trailer, little-endian:
+A message is a body (frames, :mod:`wavebed.split.protocol.wire`, or a handshake,
+:mod:`wavebed.split.protocol.handshake`) followed by a 40-byte trailer, little-endian:
 
 | offset from the end | size | field    | type | meaning                                     |
 |--------------------:|-----:|----------|------|---------------------------------------------|
 |                 −40 |    2 | magic    | 2s   | ``b"WS"``                                   |
-|                 −38 |    1 | version  | u8   | :data:`wavebed.split.wire.VERSION`          |
+|                 −38 |    1 | version  | u8   | :data:`.wire.VERSION`                       |
 |                 −37 |    1 | sender   | u8   | :class:`Sender`                             |
 |                 −36 |    1 | kind     | u8   | :class:`Kind` of the body                   |
 |                 −35 |    3 | reserved |      | zero                                        |
@@ -19,7 +19,7 @@ A message is a body (frames, :mod:`wavebed.split.wire`, or a handshake,
 The tag covers the *route* (the key expression the message is meant for,
 ``wavebed/<run>/<role>/in|out``, so a message cannot be moved to another run
 or inbox), the body and the first 24 bytes of the trailer. The key is the run
-key (:mod:`wavebed.split.keyfile`), shared by the three processes of a run.
+key (:mod:`wavebed.split.protocol.keyfile`), shared by the three processes of a run.
 
 One MAC per message, not per frame: a real-time message holds one frame, a
 virtual-time message up to 340 (32 KiB). Measured on the 2-core VM
@@ -49,9 +49,9 @@ from collections import OrderedDict
 from collections.abc import Callable
 from typing import NamedTuple
 
-from wavebed.split.rejects import FrameRejected, Reason
-from wavebed.split.wire import MAGIC as FRAME_MAGIC
-from wavebed.split.wire import VERSION
+from wavebed.split.protocol.rejects import FrameRejected, Reason
+from wavebed.split.protocol.wire import MAGIC as FRAME_MAGIC
+from wavebed.split.protocol.wire import VERSION
 
 MAGIC = b"WS"
 TRAILER = struct.Struct("<2sBBB3xQQ16s")

@@ -1,15 +1,15 @@
 """Blocks of samples: many same-width frames encoded and checked at once.
 
-Virtual-time batches (docs/ARCHITECTURE.md "The three modes") carry hundreds of samples of one width
-per message. A block is exactly those frames back to back in the layout of
-:mod:`wavebed.split.wire` (a numpy record per frame: the 48-byte header, then
+Virtual-time batches (DESIGN §4) carry hundreds of samples of one width per
+message. A block is exactly those frames back to back in the layout of
+:mod:`wavebed.split.protocol.wire` (a numpy record per frame: the 48-byte header, then
 the payload), so any decoder reads it; here it is built and validated with a
 few array operations instead of one Python call per frame.
 
 A message body is: zero or more payload-free control frames (HORIZON,
 END_OF_RUN) first, then at most one block. :func:`split_message` takes it
 apart; a body that is not of this form, or holds any bad frame, goes through
-:func:`wavebed.split.wire.decode_batch` instead, which counts every rejection.
+:func:`wavebed.split.protocol.wire.decode_batch` instead, which counts every rejection.
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from wavebed.split import wire
-from wavebed.split.wire import HEADER_SIZE, MAGIC, VERSION, Channel, Frame
+from wavebed.split.protocol import wire
+from wavebed.split.protocol.wire import HEADER_SIZE, MAGIC, VERSION, Channel, Frame
 
 _VALID_CHANNELS = np.array([c.value for c in Channel], dtype=np.uint8)
 

@@ -2,7 +2,7 @@
 "Sessions and the wire").
 
 The side says HELLO (its role, scenario and fingerprint,
-:mod:`wavebed.split.handshake`) on its outbox every 0.1 s; over Zenoh the
+:mod:`wavebed.split.protocol.handshake`) on its outbox every 0.1 s; over Zenoh the
 first one waits (up to that period) until the proxy's subscription is known,
 so it is not lost to a link still being set up (docs/decisions/0003-forked-nodes.md). The proxy
 answers each with READY, addressed to the side's instance id and carrying the
@@ -15,7 +15,7 @@ START (session id, epoch, first horizon, margin); a REFUSE (another scenario,
 or a second robot/controller) ends the side with the refusal's exit code.
 
 Every reply must open under the run key from the netem proxy
-(:meth:`wavebed.split.side_inbox.SideInbox.open`); what does not is counted in
+(:meth:`wavebed.split.side.inbox.SideInbox.open`); what does not is counted in
 the side's ``packets_rejected``, and a join that times out says if messages
 failed authentication (another key?) or came in another wire version.
 """
@@ -27,20 +27,15 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from wavebed.split import clock_offset
-from wavebed.split.handshake import decode_message, encode_message, fingerprint, hex_id
-from wavebed.split.rejects import FrameRejected, Reason
-from wavebed.split.seal import Kind
-from wavebed.split.session import (
-    ROLES,
-    NodeOptions,
-    PeerTimeout,
-    Postman,
-    Refused,
-    outbox,
-    transport_id,
-)
-from wavebed.split.side_inbox import SideInbox
+from wavebed.split.protocol.handshake import decode_message, encode_message, fingerprint, hex_id
+from wavebed.split.protocol.rejects import FrameRejected, Reason
+from wavebed.split.protocol.seal import Kind
+from wavebed.split.session import clock_offset
+from wavebed.split.session.keys import ROLES, outbox
+from wavebed.split.session.liveness import PeerTimeout, Refused, transport_id
+from wavebed.split.session.options import NodeOptions
+from wavebed.split.session.postman import Postman
+from wavebed.split.side.inbox import SideInbox
 
 HELLO_PERIOD_S = 0.1
 
@@ -54,7 +49,7 @@ class Start:
     horizon: int  # virtual time: every tick up to it has its input
     margin: float  # s the proxy forwards a sample before its release tick
     zid: str = ""  # the proxy's transport peer id (liveness)
-    clock_offset: dict | None = None  # real time: measured at join (split/clock_offset.py)
+    clock_offset: dict | None = None  # real time: measured at join (split/session/clock_offset.py)
 
 
 @dataclass

@@ -1,16 +1,15 @@
-"""A side's inbox: sealed messages from the proxy in; checked samples out (docs/ARCHITECTURE.md
-"Sessions and the wire").
+"""A side's inbox: sealed messages from the proxy in; checked samples out (DESIGN §5).
 
 Ports: ``absorb(data, tick, now_tick)`` takes one message off the side's
 inbox key. What passes every check goes to the side's PlayoutBuffer
 (samples) or to the inbox's state (``horizon``, the peer's END, an ABORTED
 from the proxy, ``last_heard``); everything else is counted in
-``stats.rejected`` by :class:`wavebed.split.rejects.Reason` and never reaches
+``stats.rejected`` by :class:`wavebed.split.protocol.rejects.Reason` and never reaches
 the block.
 
 Checks, in order:
 
-1. the seal (:func:`wavebed.split.seal.open_message`): ``short``,
+1. the seal (:func:`wavebed.split.protocol.seal.open_message`): ``short``,
    ``version``, ``magic``, ``mac``;
 2. the sender: the netem proxy, and once bound, this session's proxy
    (``session``); its counter grows (``replay``);
@@ -19,8 +18,7 @@ Checks, in order:
    (``horizon``), an END's send tick lies in [−1, steps) (``tick``), only
    HEARTBEAT and ABORTED come on the CONTROL channel (``flags``), and a
    HEARTBEAT | CLOCK carries [t1, t2, t3] (``length``) answering a request of
-   this side's, in real time (``tick``; split/clock_offset.py, docs/ARCHITECTURE.md "Beyond one
-   machine");
+   this side's, in real time (``tick``; split/session/clock_offset.py, DESIGN §9);
 4. each sample: the side's input channel (``channel``) and width
    (``length``), no flags (``flags``), a send tick in [0, limit] (``tick``)
    and a release tick after it (``release``); one frame at a time for the
@@ -45,10 +43,11 @@ import numpy as np
 
 from wavebed.core.playout import PlayoutBuffer
 from wavebed.core.run import EndedBy
-from wavebed.split import clock_offset, wire, wire_block
-from wavebed.split.rejects import FrameRejected, Reason, RejectCounter
-from wavebed.split.seal import Kind, MacKey, Opened, ReplayGuard, Sender, open_message
-from wavebed.split.wire import Channel, Flag, Frame
+from wavebed.split.protocol import wire, wire_block
+from wavebed.split.protocol.rejects import FrameRejected, Reason, RejectCounter
+from wavebed.split.protocol.seal import Kind, MacKey, Opened, ReplayGuard, Sender, open_message
+from wavebed.split.protocol.wire import Channel, Flag, Frame
+from wavebed.split.session import clock_offset
 
 SKEW_S = 0.05  # real time: s of clock difference between hosts tolerated on send ticks
 CONTROL_FLAGS = Flag.HORIZON | Flag.END_OF_RUN | Flag.HEARTBEAT | Flag.ABORTED

@@ -14,14 +14,14 @@ docs/ARCHITECTURE.md "The three modes"); the inbox is drained before each tick; 
 release tick has already passed is counted late. The proxy sends at least every 100 ms
 (samples or a HEARTBEAT); a side that hears nothing authentic from it ends
 with ``peer lost`` by the liveness rule
-(:func:`wavebed.split.session.peer_lost`, checked every 20 ms): 0.45 s of
+(:func:`wavebed.split.session.liveness.peer_lost`, checked every 20 ms): 0.45 s of
 silence once the proxy's process is gone (a killed proxy is noticed within 0.5
 s, the robot in safe mode meanwhile: its watchdog sees no samples), 2 s while
 the proxy is still connected (stalled, or starved on a loaded machine). Once a
 second of ticks: a status line, and no sample for ``--peer-timeout`` s also
 ends it. In both modes, every 5 s of ticks the signals completed since the
 last checkpoint go to disk as a chunk, with a report (a killed process leaves
-those), and leave memory (split/side_report.py).
+those), and leave memory (split/side/report.py).
 """
 
 from __future__ import annotations
@@ -33,11 +33,12 @@ import numpy as np
 
 from wavebed.core.run import EndedBy
 from wavebed.core.stops import check_stop, stops_raise
-from wavebed.split import side_report
-from wavebed.split.clock import TickClock
-from wavebed.split.realtime import end_realtime, loop_scheduling
-from wavebed.split.session import LIVENESS_CHECK_S, SILENCE_S, peer_lost, say
-from wavebed.split.side_join import Start
+from wavebed.split.realtime.clock import TickClock
+from wavebed.split.realtime.scheduling import end_realtime, loop_scheduling
+from wavebed.split.session.console import say
+from wavebed.split.session.liveness import LIVENESS_CHECK_S, SILENCE_S, peer_lost
+from wavebed.split.side import report as side_report
+from wavebed.split.side.join import Start
 
 MAX_BATCH = 1000  # ticks per batch in virtual time
 GONE_CHECK_S = 0.1  # virtual time: how often a wait looks whether the proxy's process is gone

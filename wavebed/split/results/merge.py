@@ -6,7 +6,7 @@ the send tick of the sample used each tick) and ``<role>.json`` (their
 report); the proxy writes ``netem.json`` and ``netem.chunks/`` (what its links
 decided for every packet: the energy in flight reads it). Merged, they give the same files
 as ``wavebed sim`` (``summary.json``, ``signals.npz``, ``figure.png``).
-Parts are matched by their ``session`` (split/halves.py); parts of two
+Parts are matched by their ``session`` (split/results/parts.py); parts of two
 sessions are never mixed, and exactly one process writes the result (the
 ``merge.lock`` it creates with ``O_EXCL``). Three ways in:
 
@@ -40,7 +40,8 @@ from wavebed.core.resolved import resolve
 from wavebed.core.run import EndedBy, RawRun, effective_delay
 from wavebed.core.scenario import Scenario
 from wavebed.core.scenario_load import scenario_from_dict
-from wavebed.split.halves import (
+from wavebed.split.protocol.handshake import flatten
+from wavebed.split.results.parts import (
     LOCK,
     SIDES,
     OutInUse,
@@ -51,8 +52,7 @@ from wavebed.split.halves import (
     read_part,
     take_lock,
 )
-from wavebed.split.handshake import flatten
-from wavebed.split.side_report import USED
+from wavebed.split.side.report import USED
 
 NETEM_WAIT_S = 2.0  # how long the merger waits for the proxy's report
 POLL_S = 0.05

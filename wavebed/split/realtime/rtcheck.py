@@ -3,7 +3,7 @@
 Two measurements, one after the other, for ``seconds`` each:
 
 - the own loop: the nodes' ``TickClock`` at the tick period ``dt`` (default
-  1 ms), under the nodes' scheduling (wavebed.split.realtime) and spin, doing
+  1 ms), under the nodes' scheduling (wavebed.split.realtime.scheduling) and spin, doing
   no work; its lateness per tick is what a node measures (``timing`` of
   ``<role>.json``);
 - ``cyclictest`` (Debian ``rt-tests``) when installed and permitted:
@@ -13,7 +13,7 @@ Two measurements, one after the other, for ``seconds`` each:
 What a live run can expect (docs/guide/live-runs.md "Real time"): tick lateness p99 within 2× the
 own loop's p99 + 100 µs (a tick's work and the transport on top of the wait),
 about the same fraction of ticks within 0.5 ms, and with playout margin M
-(wavebed.split.margin) a packet is late only when a stall exceeds M: the
+(wavebed.split.realtime.margin) a packet is late only when a stall exceeds M: the
 number of such stalls in the loop's run is reported.
 """
 
@@ -28,9 +28,9 @@ from typing import Any
 
 import numpy as np
 
-from wavebed.split.clock import TickClock, no_gc_pauses
-from wavebed.split.realtime import RealtimeOptions
-from wavebed.split.tick_timing import LATE_TICK_S, timing_report
+from wavebed.split.realtime.clock import TickClock, no_gc_pauses
+from wavebed.split.realtime.scheduling import RealtimeOptions
+from wavebed.split.realtime.tick_timing import LATE_TICK_S, timing_report
 
 HISTOGRAM_US = 10_000  # cyclictest -h: 1 µs buckets up to 10 ms
 START_AFTER_S = 0.1  # the loop's tick 0 is this long after it is set up
@@ -180,7 +180,7 @@ def rtcheck(
 ) -> dict[str, Any]:
     """Measure the own loop, then cyclictest (unless not ``cyclictest``).
 
-    ``scheduling`` is what this process has (wavebed.split.realtime.apply_scheduling
+    ``scheduling`` is what this process has (wavebed.split.realtime.scheduling.apply_scheduling
     of ``options``); the loop spins ``options.spin``, cyclictest runs on ``options.cpu``.
     """
     load = _load()

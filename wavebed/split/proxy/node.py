@@ -1,11 +1,10 @@
-"""The netem proxy node: the only path between robot and controller (docs/ARCHITECTURE.md "Blocks
-and nodes").
+"""The netem proxy node: the only path between robot and controller (DESIGN §4, §5).
 
 One job per class: :class:`Direction` stamps one direction's samples with
-their release ticks (``ReleaseSchedule``, docs/ARCHITECTURE.md "Time and delay"); the admission
-(:mod:`wavebed.split.proxy_join`) decides who is in the session; the inbox
-(:mod:`wavebed.split.proxy_inbox`) opens and checks what the sides send; the
-forwarding loops (:mod:`wavebed.split.proxy_relay`) relay in virtual or real
+their release ticks (``ReleaseSchedule``, DESIGN §3); the admission
+(:mod:`wavebed.split.proxy.join`) decides who is in the session; the inbox
+(:mod:`wavebed.split.proxy.inbox`) opens and checks what the sides send; the
+forwarding loops (:mod:`wavebed.split.proxy.relay`) relay in virtual or real
 time; :class:`Proxy` holds them together, tells the members when the session
 ends early (ABORTED: stopped by Ctrl-C/SIGTERM, or a peer lost) and writes
 ``netem.json``.
@@ -29,30 +28,25 @@ from wavebed.core.messages import downlink_width, uplink_width
 from wavebed.core.run import EndedBy
 from wavebed.core.scenario import Scenario
 from wavebed.core.stops import Stop, stops_raise
-from wavebed.split import clock_offset, wire, wire_block
-from wavebed.split.checkpoints import Checkpoints
-from wavebed.split.clock import no_gc_pauses
-from wavebed.split.halves import packets_folder
-from wavebed.split.handshake import canonical_scenario, decode_message, hex_id
-from wavebed.split.proxy_inbox import Incoming, ProxyInbox
-from wavebed.split.proxy_join import Admission
-from wavebed.split.proxy_relay import OTHER, RealtimeForwarder, forward_virtual
-from wavebed.split.rejects import FrameRejected, Reason
-from wavebed.split.run_folders import at_session, new_session_id
-from wavebed.split.seal import Kind, MacKey, Opened, Sender
-from wavebed.split.session import (
-    ROLES,
-    NodeOptions,
-    PeerTimeout,
-    Postman,
-    all_outboxes,
-    inbox,
-    mark_phase,
-    say,
-    transport_id,
-)
-from wavebed.split.tick_timing import loop_cpu
-from wavebed.split.wire import Channel, Flag, Frame
+from wavebed.split.protocol import wire, wire_block
+from wavebed.split.protocol.handshake import canonical_scenario, decode_message, hex_id
+from wavebed.split.protocol.rejects import FrameRejected, Reason
+from wavebed.split.protocol.seal import Kind, MacKey, Opened, Sender
+from wavebed.split.protocol.wire import Channel, Flag, Frame
+from wavebed.split.proxy.inbox import Incoming, ProxyInbox
+from wavebed.split.proxy.join import Admission
+from wavebed.split.proxy.relay import OTHER, RealtimeForwarder, forward_virtual
+from wavebed.split.realtime.clock import no_gc_pauses
+from wavebed.split.realtime.tick_timing import loop_cpu
+from wavebed.split.results.checkpoints import Checkpoints
+from wavebed.split.results.parts import packets_folder
+from wavebed.split.results.run_folders import at_session, new_session_id
+from wavebed.split.session import clock_offset
+from wavebed.split.session.console import mark_phase, say
+from wavebed.split.session.keys import ROLES, all_outboxes, inbox
+from wavebed.split.session.liveness import PeerTimeout, transport_id
+from wavebed.split.session.options import NodeOptions
+from wavebed.split.session.postman import Postman
 
 DELAY_OF = {"robot": "T1", "controller": "T2"}  # the delay a side's output suffers
 FORWARD_SLACK_S = 1e-3  # real time: a sample sent later than this after its due time counts
@@ -67,12 +61,11 @@ class Direction:
     (``watch``: the Rerun recorder) is called after each stamping and reads
     the new entries of that log, saying how far it has read. With ``chunks``
     (the proxy's), every :data:`PACKET_CHUNK` packets every watcher has read
-    go to disk off the loop and leave the log (docs/ARCHITECTURE.md "Streamed signals"): memory
-    stays flat.
+    go to disk off the loop and leave the log (DESIGN §3): memory stays flat.
     """
 
     link: Link
-    chunks: Checkpoints | None = None  # netem.chunks/<channel>/ (halves.packets_folder)
+    chunks: Checkpoints | None = None  # netem.chunks/<channel>/ (results.parts.packets_folder)
     late_forward: int = 0  # samples sent more than FORWARD_SLACK_S after their due time
     worst_forward: float = 0.0  # s: the latest any sample went out past its due time
     watchers: list[Callable[[], int]] = field(default_factory=list)
@@ -259,15 +252,14 @@ class Proxy:
         member = self.admission.members.get(role) == opened.instance
         pin = getattr(self.postman.transport if self.postman else None, "pin", None)
         if member and pin is not None and source is not None:
-            # the first pin stays (docs/ARCHITECTURE.md "Sessions and the wire")
-            pin(inbox(self.options.run, role), source)
+            pin(inbox(self.options.run, role), source)  # the first pin stays (DESIGN §5)
         if self.admission.started and member:
             self.send_start(role)  # its START was missed: say it again
 
     # -- sending -------------------------------------------------------------
     def tell_members(self, flags: Flag, skip: set[str] | frozenset[str] = frozenset()) -> None:
         """A CONTROL frame (HEARTBEAT, ABORTED) to every member still running; a
-        HEARTBEAT answers the member's latest clock request (clock_offset.py)."""
+        HEARTBEAT answers the member's latest clock request (session/clock_offset.py)."""
         if not self.admission.started:
             return
         frame = Frame(

@@ -8,7 +8,7 @@ CPU (Docker's ``cpu_rt_runtime``; the root group's is the system-wide
 CPU: once it has used its group's runtime in a period it is held back for the
 rest of it, and ticks start late (deadline misses; a packet stays on time
 while the hold is shorter than the margin). So a node compares its loop's
-CPU share (:func:`wavebed.split.tick_timing.loop_cpu`) with its budget and
+CPU share (:func:`wavebed.split.realtime.tick_timing.loop_cpu`) with its budget and
 says so at its end when the loop used nearly all of it: what to give it
 (``WAVEBED_RT_<ROLE>_US``, docker/run.sh) is then a measured figure.
 
