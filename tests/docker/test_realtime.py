@@ -24,7 +24,7 @@ SCHED_IDLE = 5  # sched(7)
 # what a node reports of its scheduling, and who it runs as, inside a container
 PROBE = """
 import json, os
-from wavebed.split.realtime import RealtimeOptions, apply_scheduling
+from wavebed.split.realtime.scheduling import RealtimeOptions, apply_scheduling
 status = dict(l.split(':', 1) for l in open('/proc/self/status').read().splitlines())
 print(json.dumps({**apply_scheduling(RealtimeOptions(), 'probe'), 'uid': os.getuid(),
                   'gid': os.getgid(), 'cap_eff': int(status['CapEff'], 16)}))

@@ -214,7 +214,7 @@ def test_a_proxy_report_of_another_session_is_not_merged(parts, tmp_path):
 MERGER = """
 import sys, time
 from pathlib import Path
-from wavebed.split.merge import merge_when_complete
+from wavebed.split.results.merge import merge_when_complete
 folder, session = Path(sys.argv[1]), sys.argv[2]
 print("ready", flush=True)
 while not (folder / "go").exists():

@@ -31,7 +31,7 @@ NEEDS_SETPRIV = pytest.mark.skipif(
 )
 PROBE = """
 import json
-from wavebed.split.realtime import RealtimeOptions, apply_scheduling
+from wavebed.split.realtime.scheduling import RealtimeOptions, apply_scheduling
 options = RealtimeOptions(**json.loads({options!r}))
 print(json.dumps(apply_scheduling(options, "probe")))
 """
@@ -65,7 +65,7 @@ def test_as_root_fifo_locked_memory_and_the_cpu_take_effect_silently():
 
 RESERVE = """
 import json, mmap
-from wavebed.split.realtime import RealtimeOptions, apply_scheduling, scheduling_state
+from wavebed.split.realtime.scheduling import RealtimeOptions, apply_scheduling, scheduling_state
 apply_scheduling(RealtimeOptions(), "probe")
 def rss():
     return int(open("/proc/self/status").read().split("VmRSS:")[1].split()[0])
@@ -215,7 +215,7 @@ def test_bad_real_time_options_are_refused_with_exit_2(bad, capsys):
 
 RAISE = """
 import json, os, threading, time
-from wavebed.split.realtime import RealtimeOptions, apply_scheduling, raise_this_thread
+from wavebed.split.realtime.scheduling import RealtimeOptions, apply_scheduling, raise_this_thread
 apply_scheduling(RealtimeOptions(priority=20), "probe")
 other = threading.Thread(target=time.sleep, args=(5,), daemon=True)
 other.start()  # like Zenoh's threads: started before the loop
@@ -247,7 +247,7 @@ def test_raising_a_thread_that_is_not_fifo_changes_nothing():
 
 SCOPE_LOOP = """
 import json, os, threading, time
-from wavebed.split.realtime import RealtimeOptions, apply_scheduling, loop_scheduling
+from wavebed.split.realtime.scheduling import RealtimeOptions, apply_scheduling, loop_scheduling
 options = RealtimeOptions(priority=20, scope="loop")
 report = apply_scheduling(options, "probe")
 zenoh_like = threading.Thread(target=time.sleep, args=(5,), daemon=True)
@@ -287,7 +287,7 @@ def test_with_rt_scope_loop_the_loop_alone_keeps_fifo_and_every_other_thread_run
 
 END_REALTIME = """
 import json, os, threading, time
-from wavebed.split.realtime import (RealtimeOptions, apply_scheduling, end_realtime,
+from wavebed.split.realtime.scheduling import (RealtimeOptions, apply_scheduling, end_realtime,
                                     loop_scheduling)
 options = RealtimeOptions(priority=20)
 apply_scheduling(options, "probe")
