@@ -121,7 +121,7 @@ def live_side_cost(scenario_path: Path, tmp: Path) -> dict:
         ("controller", ("v2", "uc", "yc", "z2", "q_fb" if "q_fb" in raw.signals else "xc")),
     ):
         widths = {name: 0 if name == "kinetic_energy" else n for name in names}
-        widths["used_send_tick"] = 0  # as a side node logs it (split/side/report.py: USED)
+        widths["used_send_tick"] = 0  # as a side node logs it (split/results/parts.py: USED)
         node = SimpleNamespace(
             log=SignalLog(steps, widths),
             stats=SimpleNamespace(received=0, late=0, rejected={}),

@@ -66,7 +66,7 @@ def _fake_side(steps: int, n: int = 3):
     """What SideRecorder reads of a side node, with a real SignalLog (the robot's signals)."""
     names = ("q", "qdot", "tau_s", "tau_motor", "z1", "v1", "kinetic_energy")
     widths = {name: 0 if name == "kinetic_energy" else n for name in names}
-    widths["used_send_tick"] = 0  # the send tick of the sample used (split/side/report.py: USED)
+    widths["used_send_tick"] = 0  # the send tick of the sample used (split/results/parts.py: USED)
     return SimpleNamespace(
         log=SignalLog(steps, widths),
         stats=SimpleNamespace(received=0, late=0, rejected={}),

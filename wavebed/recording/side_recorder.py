@@ -60,7 +60,7 @@ class SideRecorder:
         counts = {"received": stats.received, "late": stats.late}
         counts["rejected"] = sum(dict(stats.rejected).values())
         sig = node.log.between(first, stop)
-        used = sig.pop("used_send_tick")  # split/side/report.py: USED
+        used = sig.pop("used_send_tick")  # split/results/parts.py: USED
         message = {"first": first, "sig": sig, "used": used, "counts": counts}
         self.pipe.put(message, stop - first)
 

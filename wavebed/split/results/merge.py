@@ -44,6 +44,7 @@ from wavebed.split.protocol.handshake import flatten
 from wavebed.split.results.parts import (
     LOCK,
     SIDES,
+    USED,
     OutInUse,
     Part,
     claim_out,
@@ -52,7 +53,6 @@ from wavebed.split.results.parts import (
     read_part,
     take_lock,
 )
-from wavebed.split.side.report import USED
 
 NETEM_WAIT_S = 2.0  # how long the merger waits for the proxy's report
 POLL_S = 0.05

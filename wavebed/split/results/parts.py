@@ -43,6 +43,7 @@ from typing import Any
 from wavebed.core.chunks import Journal
 
 SIDES = ("robot", "controller")
+USED = "used_send_tick"  # a side's log column: the send tick of the sample used each tick
 LOCK = "merge.lock"
 # every result file, and the file that names its session
 SESSION_NAMED_BY = {

@@ -35,7 +35,7 @@ from wavebed.split.protocol.wire import Flag, Frame
 from wavebed.split.realtime.clock import no_gc_pauses
 from wavebed.split.realtime.tick_timing import TickTiming
 from wavebed.split.results.checkpoints import Checkpoints
-from wavebed.split.results.parts import chunks_folder
+from wavebed.split.results.parts import USED, chunks_folder
 from wavebed.split.session import clock_offset
 from wavebed.split.session.console import say as say_line
 from wavebed.split.session.keys import IN_CHANNEL, OUT_CHANNEL, inbox, outbox
@@ -79,7 +79,7 @@ class SideNode:
         self.buffer = PlayoutBuffer(in_width, ports.wave)
         self.in_width = in_width
         steps = scenario.steps
-        widths = {**ports.widths(), side_report.USED: 0}
+        widths = {**ports.widths(), USED: 0}
         rows = side_report.checkpoint_rows(scenario.dt)  # one segment, one chunk on disk
         # bounded: docs/ARCHITECTURE.md "Streamed signals"
         self.log = SignalLog(steps, widths, segment_rows=rows)

@@ -23,7 +23,6 @@ from wavebed.split.protocol.handshake import hex_id
 from wavebed.split.session.console import say
 
 CHECKPOINT_S = 5.0  # a chunk of signals (and a report) every 5 s of ticks
-USED = "used_send_tick"  # the send tick of the sample used each tick (a log column)
 
 
 def checkpoint_rows(dt: float) -> int:
