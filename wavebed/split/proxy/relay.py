@@ -31,20 +31,24 @@ from __future__ import annotations
 import heapq
 import math
 import time
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from wavebed.core.run import EndedBy
+from wavebed.core.scenario import Scenario
 from wavebed.core.stops import check_stop, stops_raise
 from wavebed.split.protocol import wire, wire_block
 from wavebed.split.protocol.wire import Channel, Flag, Frame
-from wavebed.split.proxy.inbox import Incoming
+from wavebed.split.proxy.inbox import Incoming, ProxyInbox
+from wavebed.split.proxy.join import Admission
 from wavebed.split.realtime.clock import TickClock
 from wavebed.split.realtime.scheduling import loop_scheduling
 from wavebed.split.session.console import say
 from wavebed.split.session.keys import ROLES, inbox
 from wavebed.split.session.liveness import LIVENESS_CHECK_S, SILENCE_S, PeerTimeout, peer_lost
+from wavebed.split.session.options import NodeOptions
+from wavebed.split.session.postman import Postman
 
 if TYPE_CHECKING:
     from wavebed.split.proxy.node import Direction
@@ -56,9 +60,36 @@ GONE_CHECK_S = 0.1  # virtual time: how often a wait looks for a member whose pr
 WAKE_PHASE = 0.5  # real time: the proxy wakes this far (ticks) into each tick, after the sides send
 
 
-def forward_virtual(proxy, subscription) -> None:
+class RelayedProxy(Protocol):
+    """What the forwarding loops use of the proxy (:class:`wavebed.split.proxy.node.Proxy`):
+    its session, links (``directions``), admission, inbox and sending half; ``lost`` and
+    ``ended_by`` they set (a member lost)."""
+
+    scenario: Scenario
+    options: NodeOptions
+    session: int
+    epoch: float  # wall s of tick 0
+    directions: dict[str, Direction]
+    admission: Admission
+    inbox: ProxyInbox
+    postman: Postman | None
+    lost: list[str]
+    ended_by: EndedBy
+
+    def take(self, data: bytes) -> Incoming | None: ...
+    def tell_members(self, flags: Flag, skip: set[str] | frozenset[str] = frozenset()) -> None: ...
+
+
+def _postman(proxy: RelayedProxy) -> Postman:
+    """The proxy's sending half (the proxy's ``serve`` sets it before the loops)."""
+    assert proxy.postman is not None
+    return proxy.postman
+
+
+def forward_virtual(proxy: RelayedProxy, subscription) -> None:
     """Relay batches with their horizons until both sides have ended."""
     timeout, heard = proxy.options.peer_timeout, proxy.inbox.last_heard
+    postman = _postman(proxy)
     for role in heard:
         heard[role] = time.time()
     while proxy.inbox.ended != set(ROLES):
@@ -72,15 +103,15 @@ def forward_virtual(proxy, subscription) -> None:
         incoming = None if data is None else proxy.take(data)
         if incoming is not None:
             for target, body in virtual_messages(proxy, incoming):
-                proxy.postman.send(target, body)
+                postman.send(target, body)
 
 
-def _check_gone(proxy) -> None:
+def _check_gone(proxy: RelayedProxy) -> None:
     """Virtual time: a member silent for SILENCE_S whose process is gone (its Zenoh
     session closed: killed) ends the session at once (PeerTimeout), not after
     ``--peer-timeout``; a silent member still connected may just be slow (a
     costly tick), and UDP cannot tell: those get the timeout."""
-    connected = getattr(proxy.postman.transport, "connected", None)
+    connected = getattr(_postman(proxy).transport, "connected", None)
     if connected is None:
         return
     now = time.time()
@@ -92,7 +123,7 @@ def _check_gone(proxy) -> None:
             raise PeerTimeout(f"the {role}'s process is gone (silent {silent:.2f} s)")
 
 
-def virtual_messages(proxy, incoming: Incoming) -> list[tuple[str, bytes]]:
+def virtual_messages(proxy: RelayedProxy, incoming: Incoming) -> list[tuple[str, bytes]]:
     """(inbox key, body) of the stamped samples, horizons in front, then an END."""
     role, block = incoming.role, incoming.block
     if block is None:  # the few frames of a damaged batch: as records
@@ -101,7 +132,7 @@ def virtual_messages(proxy, incoming: Incoming) -> list[tuple[str, bytes]]:
     out: list[tuple[str, bytes]] = []
     if block.size:
         stamped = _stamped(proxy, role, block)
-        rows = max(1, (proxy.postman.room - wire.HEADER_SIZE) // block.dtype.itemsize)
+        rows = max(1, (_postman(proxy).room - wire.HEADER_SIZE) // block.dtype.itemsize)
         pieces = wire_block.send_tick_chunks(stamped, rows)
         last = incoming.last_send
         for i, piece in enumerate(pieces):
@@ -117,7 +148,7 @@ def virtual_messages(proxy, incoming: Incoming) -> list[tuple[str, bytes]]:
 class RealtimeForwarder:
     """Real time: hold each sample until margin s before its release, then forward it."""
 
-    def __init__(self, proxy):
+    def __init__(self, proxy: RelayedProxy):
         self.proxy = proxy
         self.due: list[tuple[float, int, str, bytes, Direction | None]] = []
         self.order = 0
@@ -180,7 +211,7 @@ class RealtimeForwarder:
     def _forward_due(self, now: float, before: float) -> None:
         """Send every held message due before ``before`` (wall s); a sample's
         direction counts its lateness (negative: sent early)."""
-        send = self.proxy.postman.send
+        send = _postman(self.proxy).send
         while self.due and self.due[0][0] < before:
             at, _, target, body, direction = heapq.heappop(self.due)
             send(target, body)
@@ -228,7 +259,7 @@ class RealtimeForwarder:
                 continue
             silent = now - proxy.inbox.last_heard[role]
             zid = proxy.admission.zids.get(role, "")
-            if peer_lost(silent, proxy.postman.transport, zid):
+            if peer_lost(silent, _postman(proxy).transport, zid):
                 self.lost.add(role)
                 proxy.lost.append(role)
                 proxy.ended_by = EndedBy.PEER_LOST
@@ -237,13 +268,13 @@ class RealtimeForwarder:
                 proxy.tell_members(Flag.ABORTED | Flag.PEER_LOST)
 
 
-def _stamped(proxy, role: str, block: np.ndarray) -> np.ndarray:
+def _stamped(proxy: RelayedProxy, role: str, block: np.ndarray) -> np.ndarray:
     """The delivered copies of the block's samples, release-stamped, as records."""
     data = proxy.directions[role].stamp_block(block, FORWARD_CHANNEL[role])
     return np.frombuffer(data, block.dtype)
 
 
-def _horizon(proxy, role: str, last_send: int) -> bytes:
+def _horizon(proxy: RelayedProxy, role: str, last_send: int) -> bytes:
     """A HORIZON for the receiver of ``role``'s samples, after send tick ``last_send``."""
     horizon = min(proxy.directions[role].link.horizon(last_send), proxy.scenario.steps - 1)
     frame = Frame(

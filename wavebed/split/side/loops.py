@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import contextlib
 import time
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -37,11 +38,28 @@ from wavebed.split.realtime.clock import TickClock
 from wavebed.split.realtime.scheduling import end_realtime, loop_scheduling
 from wavebed.split.session.console import say
 from wavebed.split.session.liveness import LIVENESS_CHECK_S, SILENCE_S, peer_lost
-from wavebed.split.side import report as side_report
+from wavebed.split.session.postman import Postman
+from wavebed.split.side.inbox import SideInbox
 from wavebed.split.side.join import Start
+from wavebed.split.side.report import ReportedSide, status_line
 
 MAX_BATCH = 1000  # ticks per batch in virtual time
 GONE_CHECK_S = 0.1  # virtual time: how often a wait looks whether the proxy's process is gone
+
+
+class LoopedSide(ReportedSide, Protocol):
+    """What the loops use of a side node (:class:`wavebed.split.side.node.SideNode`):
+    its report's fields, its inbox and sending half, and one tick, message and batch
+    at a time; ``checked_at`` they keep (real time: the last liveness check)."""
+
+    inbox: SideInbox
+    postman: Postman | None
+    checked_at: float
+
+    def receive(self, data: bytes, k: int, now_tick: float | None = None) -> None: ...
+    def tick(self, k: int) -> np.ndarray: ...
+    def publish(self, first_tick: int, outs: list[np.ndarray]) -> None: ...
+    def save(self, final: bool = True) -> dict[str, Any]: ...
 
 
 class SessionOver(Exception):
@@ -52,7 +70,7 @@ class SessionOver(Exception):
         self.ended_by = ended_by
 
 
-def run_virtual(node, subscription, start: Start) -> None:
+def run_virtual(node: LoopedSide, subscription, start: Start) -> None:
     """Compute every tick up to the horizon, publish the batch, wait for more."""
     inbox, timeout = node.inbox, node.options.peer_timeout
     k = 0
@@ -88,17 +106,18 @@ def run_virtual(node, subscription, start: Start) -> None:
                 node.save(final=False)  # a chunk of signals to disk, the log forgets it
 
 
-def _check_proxy_gone(node, start: Start) -> None:
+def _check_proxy_gone(node: LoopedSide, start: Start) -> None:
     """Virtual time: a proxy silent for SILENCE_S whose process is gone (its Zenoh
     session closed) ends the side at once; one still connected may be slow, and
     UDP cannot tell: those get ``--peer-timeout``."""
+    assert node.postman is not None  # SideNode.run sets it before the loops
     connected = getattr(node.postman.transport, "connected", None)
     silent = time.monotonic() - node.inbox.last_heard
     if connected is not None and start.zid and silent > SILENCE_S and not connected(start.zid):
         raise SessionOver(EndedBy.PEER_LOST, f"the netem proxy's process is gone ({silent:.2f} s)")
 
 
-def run_realtime(node, subscription, start: Start) -> None:
+def run_realtime(node: LoopedSide, subscription, start: Start) -> None:
     """Tick k at epoch + k·dt: drain the inbox, step, publish at once; the loop
     thread's CPU time goes to the final report (tick_timing.loop_cpu)."""
     dt = node.scenario.dt
@@ -114,7 +133,7 @@ def run_realtime(node, subscription, start: Start) -> None:
         end_realtime()  # the save and the merge at normal priority
 
 
-def _tick_loop(node, subscription, start: Start, clock: TickClock) -> None:
+def _tick_loop(node: LoopedSide, subscription, start: Start, clock: TickClock) -> None:
     """The ticks of :func:`run_realtime`, until the side stops or the session ends."""
     check_every = max(1, round(LIVENESS_CHECK_S / clock.dt))
     second = max(1, round(1.0 / clock.dt))
@@ -137,7 +156,7 @@ def _tick_loop(node, subscription, start: Start, clock: TickClock) -> None:
         k += 1
 
 
-def _check_proxy_alive(node, start: Start) -> None:
+def _check_proxy_alive(node: LoopedSide, start: Start) -> None:
     """The proxy lost by the liveness rule: SessionOver. After a stall of this side
     itself (SIGSTOP, a starved machine) the silence was its own: it counts afresh."""
     now = time.monotonic()
@@ -145,16 +164,17 @@ def _check_proxy_alive(node, start: Start) -> None:
         node.inbox.last_heard = max(node.inbox.last_heard, now)
     node.checked_at = now
     silent = now - node.inbox.last_heard
+    assert node.postman is not None  # SideNode.run sets it before the loops
     if peer_lost(silent, node.postman.transport, start.zid):
         raise SessionOver(EndedBy.PEER_LOST, f"no message from the netem proxy for {silent:.2f} s")
 
 
-def _every_second(node, k: int, second: int) -> None:
+def _every_second(node: LoopedSide, k: int, second: int) -> None:
     """Real time, once a second of ticks: sample silence, status, checkpoint."""
     silent = time.monotonic() - node.inbox.last_sample
     if silent > node.options.peer_timeout:
         raise SessionOver(EndedBy.PEER_LOST, f"no sample from the proxy for {silent:.1f} s")
     if node.options.status:
-        say(side_report.status_line(node, k))
+        say(status_line(node, k))
     if k - node.checkpoints.rows >= node.log.size:
         node.save(final=False)  # a killed process leaves this; the log forgets it

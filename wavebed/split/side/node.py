@@ -1,5 +1,4 @@
-"""The node shell around a side block (robot or controller), docs/ARCHITECTURE.md "Blocks and
-nodes".
+"""The node shell around a side block (robot or controller), DESIGN §4.
 
 :class:`SideNode` steps the block once per tick (``tick``) and is the one
 object the parts of a side share: its inbox (:mod:`wavebed.split.side.inbox`:
@@ -41,10 +40,11 @@ from wavebed.split.session.console import say as say_line
 from wavebed.split.session.keys import IN_CHANNEL, OUT_CHANNEL, inbox, outbox
 from wavebed.split.session.options import NodeOptions
 from wavebed.split.session.postman import Postman
-from wavebed.split.side import loops as side_loops
-from wavebed.split.side import report as side_report
 from wavebed.split.side.inbox import SideInbox
 from wavebed.split.side.join import Start
+from wavebed.split.side.loops import SessionOver, run_realtime, run_virtual
+from wavebed.split.side.report import checkpoint_rows
+from wavebed.split.side.report import save as save_report
 
 END_FLAGS = {EndedBy.FINISHED: Flag.NONE, EndedBy.DIVERGED: Flag.DIVERGED}  # else STOP
 PEER = {"robot": "controller", "controller": "robot"}
@@ -80,9 +80,8 @@ class SideNode:
         self.in_width = in_width
         steps = scenario.steps
         widths = {**ports.widths(), USED: 0}
-        rows = side_report.checkpoint_rows(scenario.dt)  # one segment, one chunk on disk
-        # bounded: docs/ARCHITECTURE.md "Streamed signals"
-        self.log = SignalLog(steps, widths, segment_rows=rows)
+        rows = checkpoint_rows(scenario.dt)  # one segment, one chunk on disk
+        self.log = SignalLog(steps, widths, segment_rows=rows)  # bounded: DESIGN §3
         self.timing = TickTiming(scenario.dt)  # real time: each tick's lateness
         self.checkpoints = Checkpoints(chunks_folder(options.out, role), role)  # off the loop
         route = inbox(options.run, role)
@@ -136,7 +135,7 @@ class SideNode:
             self.ended_by = EndedBy.INTERRUPTED  # the peer was stopped, so this run was too
         if inbox_.aborted is not None:
             why = ABORT_TEXT[inbox_.aborted].format(peer=PEER[self.role])
-            raise side_loops.SessionOver(inbox_.aborted, why)
+            raise SessionOver(inbox_.aborted, why)
 
     def publish(self, first_tick: int, outs: list[np.ndarray]) -> None:
         """Send the samples of ticks first_tick, first_tick + 1, ... as blocks."""
@@ -176,10 +175,10 @@ class SideNode:
         try:
             if self.options.mode == "realtime":
                 with no_gc_pauses():
-                    side_loops.run_realtime(self, subscription, start)
+                    run_realtime(self, subscription, start)
             else:
-                side_loops.run_virtual(self, subscription, start)
-        except side_loops.SessionOver as over:
+                run_virtual(self, subscription, start)
+        except SessionOver as over:
             self.ended_by = over.ended_by
             say_line(f"{self.role}: {over}")
         except (KeyboardInterrupt, Stop):
@@ -205,7 +204,7 @@ class SideNode:
         ``final``: the node's last word; a checkpoint (False) is merged only
         when its process is known to be gone (split/results/merge.py).
         """
-        return side_report.save(self, final)
+        return save_report(self, final)
 
 
 def error_line(err: BaseException, tick: int) -> str:

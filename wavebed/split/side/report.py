@@ -15,14 +15,50 @@ once: the result would miss rows.
 from __future__ import annotations
 
 import json
-from typing import Any
+from collections.abc import Callable
+from typing import Any, Protocol
 
 from wavebed.core.files import atomic_write
+from wavebed.core.playout import PlayoutBuffer
 from wavebed.core.run import EndedBy
+from wavebed.core.scenario import Scenario
+from wavebed.core.signals import SignalLog
 from wavebed.split.protocol.handshake import hex_id
+from wavebed.split.realtime.tick_timing import TickTiming
+from wavebed.split.results.checkpoints import Checkpoints
 from wavebed.split.session.console import say
+from wavebed.split.session.options import NodeOptions
+from wavebed.split.side.inbox import SideStats
 
 CHECKPOINT_S = 5.0  # a chunk of signals (and a report) every 5 s of ticks
+
+
+class ReportedSide(Protocol):
+    """What a side's report reads of its node (:class:`wavebed.split.side.node.SideNode`);
+    ``ended_by`` it may also set (a chunk that could not be written: an error)."""
+
+    role: str
+    options: NodeOptions
+    scenario: Scenario
+    scenario_dict: dict[str, Any]
+    session: int | None
+    ended_by: EndedBy
+    error: str | None
+    log: SignalLog
+    checkpoints: Checkpoints
+    recorder: Any
+    stop_at: int
+    joint_names: tuple[str, ...]
+    wall_time_s: float
+    ended_at: float | None
+    stats: SideStats
+    buffer: PlayoutBuffer
+    timing: TickTiming
+    scheduling: dict[str, Any] | None
+    status: Callable[[], str]
+
+    @property
+    def clock_offset(self) -> dict[str, Any] | None: ...
 
 
 def checkpoint_rows(dt: float) -> int:
@@ -30,7 +66,7 @@ def checkpoint_rows(dt: float) -> int:
     return max(1, round(CHECKPOINT_S / dt))
 
 
-def save(node, final: bool = True) -> dict[str, Any]:
+def save(node: ReportedSide, final: bool = True) -> dict[str, Any]:
     """Queue the rows completed since the last chunk (whole segments of the
     log, no copy) and the report (a checkpoint); at the end (``final``) write
     the rest, wait for every chunk, then the final report. Returns the report."""
@@ -59,7 +95,7 @@ def save(node, final: bool = True) -> dict[str, Any]:
     return content
 
 
-def report(node, rows: int, final: bool = True, saved: int = 0) -> dict[str, Any]:
+def report(node: ReportedSide, rows: int, final: bool = True, saved: int = 0) -> dict[str, Any]:
     """The side's ``<role>.json`` (the merge reads ``session``, ``final`` and ``scenario``);
     ``saved``: the ticks its chunks hold once the report is on disk."""
     stats = node.stats
@@ -71,7 +107,7 @@ def report(node, rows: int, final: bool = True, saved: int = 0) -> dict[str, Any
         "scenario": node.scenario_dict,
         "mode": node.options.mode,
         "ended_by": str(node.ended_by),
-        "error": getattr(node, "error", None),  # ended by an error: what failed, one line
+        "error": node.error,  # ended by an error: what failed, one line
         "ticks": rows,
         "ticks_saved": saved,
         "rows_in_memory": node.log.rows - node.log.first_resident,  # bounded: 2 chunks or so
@@ -89,11 +125,11 @@ def report(node, rows: int, final: bool = True, saved: int = 0) -> dict[str, Any
     if node.options.mode == "realtime":
         content["timing"] = node.timing.report(percentiles=final)
         content["scheduling"] = node.scheduling
-        content["clock_offset"] = getattr(node, "clock_offset", None)
+        content["clock_offset"] = node.clock_offset
     return content
 
 
-def status_line(node, k: int) -> str:
+def status_line(node: ReportedSide, k: int) -> str:
     """One line a second in real time: time, the block's status, delay, packets, and the
     deadline misses so far (ticks begun after the next one was due)."""
     dt, send = node.scenario.dt, node.buffer.send_tick
