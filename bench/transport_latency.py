@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from wavebed.core.run import run_id_from_name
+from wavebed.core.run_id import run_id_from_name
 from wavebed.split.protocol.wire import Channel, Flag, Frame, encode
 from wavebed.split.session.keys import key
 from wavebed.transport.base import Transport, TransportClosed, free_port

@@ -18,7 +18,7 @@ import numpy as np
 
 from controller_side.controllers import PositionFeedbackController, StateController
 from controller_side.wave_end import ControllerWaveEnd
-from wavebed.core.loss import Reconstructor
+from wavebed.core.loss import LossPolicy
 from wavebed.core.messages import downlink_width, uplink_width, wave_width
 from wavebed.core.ports import Output, Ports, Sample, signal_widths
 from wavebed.core.resolved import ResolvedScenario
@@ -72,7 +72,7 @@ class ControllerSide:
         self.state = StateController(K1, K2, qd, resolved.xc0)
         self.position = PositionFeedbackController(K1, K2, qd)
         self.wave = ControllerWaveEnd(c.b, K1)
-        self.loss = Reconstructor(c.loss_policy)
+        self.loss = LossPolicy(c.loss_policy)
         self.received_any = False
         # the Python-float path (_step3), docs/decisions/0002-compiled-tick.md
         self.floats3 = n == 3

@@ -103,7 +103,7 @@ held=()
 for name in summary.json signals.npz figure.png robot.json controller.json netem.json run.rrd; do
     [[ -e "$OUT/$name" ]] && held+=("$name")
 done
-if ((${#held[@]})) && ((!force)); then  # the nodes would refuse it too (wavebed/split/results/parts.py)
+if ((${#held[@]})) && ((!force)); then  # the nodes would refuse it too (wavebed/split/results/out_folder.py)
     log "$OUT holds an earlier result (${held[*]}): give another RUN_FOLDER, or WAVEBED_ARGS=--force to replace it"
     exit 2
 fi

@@ -26,7 +26,7 @@ from robot_side.gravity import make_compensation
 from robot_side.plant import Plant
 from robot_side.robots import torque_limits
 from robot_side.wave_end import ExternalTorque, RobotWaveEnd
-from wavebed.core.loss import Reconstructor
+from wavebed.core.loss import LossPolicy
 from wavebed.core.messages import downlink_width, uplink_width, wave_width
 from wavebed.core.ports import Output, Ports, Sample, signal_widths
 from wavebed.core.resolved import ResolvedScenario
@@ -88,7 +88,7 @@ class RobotSide:
         self.limit = torque_limits(cfg, model)  # per joint, N·m (inf: none)
         self.limited = bool(np.isfinite(self.limit).any())
         self.wave = RobotWaveEnd(scenario.controller.b)
-        self.loss = Reconstructor(cfg.loss_policy)
+        self.loss = LossPolicy(cfg.loss_policy)
         self.watchdog_ticks = max(1, round(cfg.watchdog / scenario.dt))
         self.stale_ticks = 0
         self.armed = False  # the watchdog starts with the first sample

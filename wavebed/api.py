@@ -133,7 +133,7 @@ def run(
     removed once its result is loaded: ``Result.out`` is None, the signals in memory).
     An ``out`` that holds another run's result is refused (OutInUse, a ValueError
     saying what it is) unless ``force``: then every file of that result is
-    deleted first, as ``--force`` does (wavebed/split/results/parts.py).
+    deleted first, as ``--force`` does (wavebed/split/results/out_folder.py).
 
     In process, Ctrl-C or SIGTERM in the loop ends the run at that tick (its Result
     has exit_code 130); during the analysis and save it waits until they are done
@@ -151,7 +151,7 @@ def run(
     # both modes stream to disk (docs/ARCHITECTURE.md "Streamed signals")
     resolved = prepare(scenario, folder, realtime)
     if folder is not None:
-        from wavebed.split.results.parts import claim_out
+        from wavebed.split.results.out_folder import claim_out
 
         claim_out(folder, force)  # before anything starts
     if mode == "split":

@@ -22,10 +22,11 @@ from netem.packet_log import TickLog
 from robot_side.node import make_block as make_robot
 from robot_side.robots import load_resolved
 from wavebed.core.chunks import ChunkJoin, Columns, Journal
+from wavebed.core.effective_delay import effective_delays
 from wavebed.core.failure import BlockFailure
 from wavebed.core.loop import run_loop
 from wavebed.core.ports import SideBlock
-from wavebed.core.run import EndedBy, RawRun, effective_delays
+from wavebed.core.run import EndedBy, RawRun
 from wavebed.core.scenario import Scenario
 from wavebed.core.stops import stops_raise
 from wavebed.native.kernel import Unavailable

@@ -26,7 +26,7 @@ from wavebed.cli.checks import BadOption
 from wavebed.cli.node_args import node_options
 from wavebed.cli.parser import build_parser
 from wavebed.core.schema import ScenarioError
-from wavebed.split.results.parts import OutInUse
+from wavebed.split.results.out_folder import OutInUse
 from wavebed.transport.base import TransportSetupError
 
 pytestmark = pytest.mark.slow

@@ -19,7 +19,7 @@ import pytest
 import wavebed
 from tests.split.helpers import file_contents, run_cli
 from wavebed.split.protocol.keyfile import resolve_key_file
-from wavebed.split.results.parts import OutInUse
+from wavebed.split.results.out_folder import OutInUse
 from wavebed.split.results.run_folders import LATEST, new_session_id, reserve, session_folder
 from wavebed.transport.base import free_port
 

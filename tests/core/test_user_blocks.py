@@ -222,7 +222,7 @@ def test_a_stale_tick_that_does_not_hold_names_the_hold_policy_and_the_fix(tmp_p
         (
             "passive_hold",
             "scales the held wave by α ∈ [0, 1] within the unused energy delivered",
-            'wavebed.core.loss.Reconstructor("passive_hold"): feed(received.unused_energy)',
+            'wavebed.core.loss.LossPolicy("passive_hold"): feed(received.unused_energy)',
         ),
     ],
 )

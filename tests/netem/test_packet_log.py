@@ -58,7 +58,7 @@ def test_delivered_from_a_packet_on_is_the_tail_of_the_whole():
 
 
 def test_packet_chunks_taken_as_the_log_grows_read_back_every_decision(tmp_path):
-    # what the proxy does (wavebed/split/proxy/node.py): take the packets in chunks as they
+    # what the proxy does (wavebed/split/proxy/direction.py): take the packets in chunks as they
     # come, forget them; the chunks read back whole, and forward by send tick
     links = {"T1": _lossy_link(1), "T2": _lossy_link(2)}
     whole = {ch: PacketLog() for ch in links}

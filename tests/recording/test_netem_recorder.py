@@ -16,7 +16,7 @@ from tests.recording.rrd_helpers import read_rrd
 from wavebed.core.scenario_load import scenario_from_dict
 from wavebed.recording.live import LivePipe
 from wavebed.recording.netem_recorder import NetemRecorder
-from wavebed.split.proxy.node import DELAY_OF, Direction
+from wavebed.split.proxy.direction import DELAY_OF, Direction
 
 IMPAIRED = {"loss": 0.2, "duplicate": 0.05, "jitter": 0.003}
 PACKETS = 3000

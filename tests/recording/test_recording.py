@@ -17,7 +17,7 @@ import pytest
 
 from tests.recording.rrd_helpers import read_rrd
 from wavebed.cli import commands as cli
-from wavebed.core.run import run_id_from_name
+from wavebed.core.run_id import run_id_from_name
 from wavebed.recording import parse_sink, recording_id
 from wavebed.recording.columns import arm_ticks
 from wavebed.recording.sinks import viewer_path

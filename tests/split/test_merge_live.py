@@ -23,7 +23,8 @@ import pytest
 from tests.split.campaign_procs import children as children_of
 from tests.split.helpers import ROOT, file_contents, load_signals, run_cli, sim
 from tests.split.two_terminals import finish_session, start_node, start_session
-from wavebed.split.results.parts import RESULT_FILES, foreign_files, read_json
+from wavebed.split.results.out_folder import RESULT_FILES, foreign_files
+from wavebed.split.results.parts import read_json
 
 SCENARIO = ROOT / "scenarios" / "paper_fig8.toml"
 SHORT = ("--set", "t_end=0.3", "--peer-timeout", "20")

@@ -24,26 +24,17 @@ from wavebed.analysis.results import human_summary
 from wavebed.cli.commands import main
 from wavebed.core.chunks import Journal
 from wavebed.core.run import EndedBy
-from wavebed.split.results.merge import (
-    MergeError,
-    Session,
-    arrivals,
-    merge_launched,
-    merge_when_complete,
-    merged_ended_by,
-    realtime_fields,
-)
-from wavebed.split.results.parts import (
-    LOCK,
+from wavebed.split.results.merge import MergeError, merge_launched, merge_when_complete
+from wavebed.split.results.merge_lock import LOCK
+from wavebed.split.results.out_folder import (
     RESULT_FILES,
     OutInUse,
-    Part,
-    chunks_folder,
     claim_out,
     describe,
     foreign_files,
-    read_json,
 )
+from wavebed.split.results.parts import Part, Session, chunks_folder, read_json
+from wavebed.split.results.split_summary import arrivals, merged_ended_by, realtime_fields
 
 SCENARIO = ROOT / "scenarios" / "paper_fig8.toml"
 OTHER_SESSION = "0123456789abcdef"

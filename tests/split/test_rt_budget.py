@@ -1,14 +1,15 @@
 """A node's real-time budget read from its cgroup, and the line it says when its
-loop needed most of it (wavebed/split/realtime/budget.py, docs/decisions/0006-realtime-budgets.md). The
-cgroup files are written in tmp_path as the kernel lays them out (cgroup v1); the container's
-own view is tested with Docker in tests/docker/test_realtime.py."""
+loop needed most of it (wavebed/split/realtime/budget.py,
+docs/decisions/0006-realtime-budgets.md). The cgroup files are written in tmp_path as the
+kernel lays them out (cgroup v1); the container's own view is tested with Docker in
+tests/docker/test_realtime.py."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from wavebed.split.realtime.scheduling import scheduling_state
 from wavebed.split.realtime.budget import budget_warning, rt_budget_share
+from wavebed.split.realtime.scheduling import scheduling_state
 
 
 def _group(folder: Path, runtime: int, period: int) -> None:

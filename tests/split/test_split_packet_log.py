@@ -19,7 +19,7 @@ from netem.packet_log import TickLog
 from tests.split.helpers import ROOT, load_signals, run_cli, sim
 from wavebed.core.scenario_load import load_scenario
 from wavebed.split.results.merge import merge_when_complete, proxy_wait_s
-from wavebed.split.results.parts import LOCK
+from wavebed.split.results.merge_lock import LOCK
 
 SCENARIO = ROOT / "scenarios" / "lossy_fig8.toml"
 OVERRIDES = ["--set", "t_end=5"]  # the blackout is [4, 4.5) s

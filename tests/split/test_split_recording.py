@@ -12,7 +12,7 @@ import pytest
 
 from tests.recording.rrd_helpers import read_rrd
 from tests.split.helpers import ROOT, load_signals, run_cli
-from wavebed.core.run import run_hex, run_id_from_name
+from wavebed.core.run_id import run_hex, run_id_from_name
 
 SCENARIO = ROOT / "scenarios" / "paper_fig9.toml"
 PROXY_ONLY = ("/netem/T1/applied", "/netem/T2/applied", "/netem/T1/packets/forwarded")

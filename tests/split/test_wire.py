@@ -6,7 +6,7 @@ import struct
 import numpy as np
 import pytest
 
-from wavebed.core.run import run_hex, run_id_from_name
+from wavebed.core.run_id import run_hex, run_id_from_name
 from wavebed.split.protocol import wire
 from wavebed.split.protocol.wire import (
     HEADER_SIZE,

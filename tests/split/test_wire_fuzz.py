@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from wavebed.core.run import run_id_from_name
+from wavebed.core.run_id import run_id_from_name
 from wavebed.split.protocol import wire, wire_block
 from wavebed.split.protocol.wire import Channel, Frame
 

@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 
-from wavebed.core.run import run_id_from_name
+from wavebed.core.run_id import run_id_from_name
 from wavebed.split.protocol.wire import (
     Channel,
     Flag,

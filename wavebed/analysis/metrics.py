@@ -19,7 +19,8 @@ import numpy as np
 
 from netem.delay import CHANNELS, scenario_delay
 from netem.packet_log import TickLog
-from wavebed.analysis.running import InFlight, Minima, RunningSum, SafeMode, verdict_of
+from wavebed.analysis.run_totals import Minima, SafeMode, verdict_of
+from wavebed.analysis.running import InFlight, RunningSum
 from wavebed.core.resolved import ResolvedScenario
 from wavebed.core.scattering import wave_power
 from wavebed.core.scenario import Scenario
@@ -74,7 +75,7 @@ def requested_delays(scenario: Scenario, t: np.ndarray) -> dict[str, np.ndarray]
 
 def verdict(resolved: ResolvedScenario, sig: dict[str, np.ndarray], diverged: bool) -> dict:
     """Status, final error, settling time and bounds of a finished run
-    (:class:`wavebed.analysis.running.Verdict`: the final window, q_d(t))."""
+    (:class:`wavebed.analysis.run_totals.Verdict`: the final window, q_d(t))."""
     running = verdict_of(resolved)
     running.step(sig)
     return running.result(diverged)

@@ -1,10 +1,11 @@
-"""A streamed run's analysis and files, one chunk in memory at a time (docs/ARCHITECTURE.md
-"Streamed signals").
+"""A streamed run's pass over its chunks, one in memory at a time, and its files
+(docs/ARCHITECTURE.md "Streamed signals").
 
 :class:`Completion` adds to each raw chunk what ``results.complete_signals``
 adds to a whole run (t, the requested delays, the storage terms, the port
 energies), with the running sums carried over (:mod:`.running`): the same
-bits whatever the chunk size. :class:`Totals` keeps the summary's numbers,
+bits whatever the chunk size. :class:`Totals` keeps the summary's numbers
+(the objects of :mod:`.run_totals`, fed chunk after chunk),
 :class:`Thinned` every ``stride``-th row for the figure (at most
 :data:`FIGURE_ROWS` rows: a run longer than that is plotted decimated) and
 :func:`write_npz` writes ``signals.npz`` member by member from the journal.
@@ -18,7 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from wavebed.analysis import metrics
-from wavebed.analysis.running import InFlight, Minima, RunningSum, SafeMode, verdict_of
+from wavebed.analysis.run_totals import Minima, SafeMode, verdict_of
+from wavebed.analysis.running import InFlight, RunningSum
 from wavebed.core.chunks import Columns, Journal
 from wavebed.core.files import replacing
 from wavebed.core.resolved import ResolvedScenario

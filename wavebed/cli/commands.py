@@ -26,7 +26,7 @@ from wavebed.cli.parser import build_parser
 from wavebed.core import stops
 from wavebed.core.scenario import Scenario
 from wavebed.core.schema import ScenarioError
-from wavebed.split.results.parts import OutInUse
+from wavebed.split.results.out_folder import OutInUse
 from wavebed.transport.base import TransportSetupError
 
 if TYPE_CHECKING:
@@ -131,7 +131,7 @@ def _load_run(args: argparse.Namespace) -> tuple[Scenario, Path]:
     (hidden ``--joint-names``) skips the run checks: its launcher made them on
     the same scenario (start-up, docs/decisions/0003-forked-nodes.md)."""
     from wavebed.api import load
-    from wavebed.split.results.parts import claim_out
+    from wavebed.split.results.out_folder import claim_out
     from wavebed.split.results.run_folders import reserve
 
     scenario = load(args.scenario, sets=tuple(args.overrides))
@@ -189,7 +189,7 @@ def _node(args: argparse.Namespace) -> int:
 
 def _node_options(args: argparse.Namespace) -> tuple[Scenario, NodeOptions]:
     """A node's scenario loaded and checked, its options, its ``--out`` claimed."""
-    from wavebed.split.results.parts import claim_out
+    from wavebed.split.results.out_folder import claim_out
 
     scenario, out = _load_run(args)
     options = node_options(args, scenario, out, scenario.name)

@@ -36,7 +36,8 @@ from wavebed.core.schema import ScenarioError
 from wavebed.core.stops import Stop, install_stop_handlers, stops_raise
 from wavebed.split.protocol.keyfile import load_key, resolve_key_file
 from wavebed.split.results.merge import MergeError, merge_launched, proxy_wait_s
-from wavebed.split.results.parts import claim_out, read_json
+from wavebed.split.results.out_folder import claim_out
+from wavebed.split.results.parts import read_json
 from wavebed.split.session.console import mark_phase, say
 from wavebed.split.session.options import NodeOptions
 from wavebed.transport.base import free_port
@@ -57,7 +58,7 @@ def run_split(
     """``wavebed run``: netem, robot and controller as three processes; the exit code.
 
     ``force``: delete another session's results in ``options.out`` first
-    (else :class:`~wavebed.split.results.parts.OutInUse`, before anything starts).
+    (else :class:`~wavebed.split.results.out_folder.OutInUse`, before anything starts).
     ``cpus``: each role's CPU in real time.
     """
     mark_phase("run", "start")  # imported, scenario loaded and checked

@@ -1,6 +1,6 @@
 """The options of the node commands (``run``, ``robot``, ``controller``, ``netem``) and
-their conversion to :class:`wavebed.split.session.options.NodeOptions` (docs/ARCHITECTURE.md "Blocks and
-nodes").
+their conversion to :class:`wavebed.split.session.options.NodeOptions`
+(docs/ARCHITECTURE.md "Blocks and nodes").
 
 Split from :mod:`wavebed.cli.parser`, which adds them to those commands.
 """

@@ -196,7 +196,8 @@ def _run_proxy(
     scenario: Scenario, options: NodeOptions, transport, key, n_joints: int, scheduling=None
 ) -> tuple[int, NodeOptions]:
     """The proxy's run: its exit code, and its options (``out``: its session's folder)."""
-    from wavebed.split.proxy.node import DELAY_OF, Proxy
+    from wavebed.split.proxy.direction import DELAY_OF
+    from wavebed.split.proxy.node import Proxy
 
     proxy = Proxy(scenario, options, key, n_joints, scheduling=scheduling)
     options = proxy.options  # no --out: its session's folder

@@ -54,7 +54,7 @@ STALE_FIX = {
         'or declare another loss policy: ports.loss_policy = "hold" if the block holds'
     ),
     "passive_hold": (
-        'take the wave from wavebed.core.loss.Reconstructor("passive_hold"): feed('
+        'take the wave from wavebed.core.loss.LossPolicy("passive_hold"): feed('
         "received.unused_energy) every tick, wave(held, out_of) on a stale one, or declare "
         'another loss policy: ports.loss_policy = "zero" or "hold"'
     ),

@@ -24,10 +24,11 @@ from typing import Protocol
 import numpy as np
 
 from wavebed.core.chunks import ChunkJoin
+from wavebed.core.effective_delay import SEND_TICKS, effective_delays
 from wavebed.core.failure import BlockFailure, check_sent
 from wavebed.core.playout import PlayoutBuffer
 from wavebed.core.ports import SideBlock
-from wavebed.core.run import SEND_TICKS, EndedBy, effective_delays
+from wavebed.core.run import EndedBy
 from wavebed.core.signals import SignalLog
 from wavebed.core.stops import STOPS
 

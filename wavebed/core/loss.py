@@ -16,7 +16,7 @@
     buffer) less what holds already spent. With it, the channel's energy
     balance (wavebed.analysis.metrics.channel_energy_balance) never goes negative.
 
-A :class:`Reconstructor` is the per-port state (the budget); pure, no I/O.
+A :class:`LossPolicy` is one port's policy and its state (the budget); pure, no I/O.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ import numpy as np
 from wavebed.core.scattering import dot
 
 
-class Reconstructor:
+class LossPolicy:
     """Ports: ``feed(unused_energy)`` each tick; ``wave(held, out_of)`` on a
     tick without a new sample → the incoming wave to use."""
 

@@ -14,8 +14,8 @@ import heapq
 
 import numpy as np
 
+from wavebed.core.effective_delay import effective_delay
 from wavebed.core.ports import Sample
-from wavebed.core.run import effective_delay
 from wavebed.core.scattering import dot
 
 

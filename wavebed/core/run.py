@@ -1,9 +1,9 @@
-"""What a run produced, in every mode, before analysis."""
+"""What a run produced, in every mode, before analysis: its signals (:class:`RawRun`)
+and how it ended (:class:`EndedBy`)."""
 
 from __future__ import annotations
 
 import enum
-import hashlib
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -51,38 +51,3 @@ class RawRun:
     journal: Journal | None = None
     engine: str = ""
     failure: BlockFailure | None = None
-
-
-def effective_delay(sent: np.ndarray, dt: float, first_tick: int = 0) -> np.ndarray:
-    """(tick − send tick of the sample in use)·dt, s; NaN while nothing had arrived.
-
-    ``sent[i]`` is the send tick of the sample a receiver used at tick
-    ``first_tick + i`` (−1 before the first one): the delay it actually saw
-    (docs/ARCHITECTURE.md "Time and delay"). The one place this age is computed (loop, merge,
-    status line, Rerun).
-    """
-    ticks = np.arange(first_tick, first_tick + sent.shape[0])
-    return np.where(sent < 0, np.nan, (ticks - sent) * dt)
-
-
-SEND_TICKS = {"T1_send_tick": "T1_effective", "T2_send_tick": "T2_effective"}
-
-
-def effective_delays(sig: dict[str, np.ndarray], dt: float, first_tick: int = 0) -> dict:
-    """``sig`` with the send ticks in use (:data:`SEND_TICKS`: the controller's
-    T1 and the robot's T2) replaced by the effective delays, rows from ``first_tick``."""
-    out = {name: v for name, v in sig.items() if name not in SEND_TICKS}
-    for sent, delay in SEND_TICKS.items():
-        out[delay] = effective_delay(sig[sent], dt, first_tick)
-    return out
-
-
-def run_id_from_name(name: str) -> int:
-    """A stable u64 run id from a run name (BLAKE2b, 8 bytes, little-endian)."""
-    digest = hashlib.blake2b(name.encode("utf-8"), digest_size=8).digest()
-    return int.from_bytes(digest, "little")
-
-
-def run_hex(run: int) -> str:
-    """The run id as 16 lowercase hex digits (for key expressions, Rerun ids)."""
-    return f"{run:016x}"

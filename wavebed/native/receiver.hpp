@@ -82,7 +82,7 @@ struct Playout {
   }
 };
 
-// A port's loss policy (wavebed.core.loss.Reconstructor); out_of(x, out) is the port's
+// A port's loss policy, as wavebed.core.loss.LossPolicy; out_of(x, out) is the port's
 // returned wave for the incoming x.
 struct Reconstructor {
   int policy;

@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from wavebed.core.effective_delay import effective_delay
 from wavebed.core.resolved import ResolvedScenario
-from wavebed.core.run import effective_delay
 from wavebed.recording import columns
 from wavebed.recording.columns import arm_ticks, every_nth
 from wavebed.recording.live import WINDOW, LivePipe, LiveReport

@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from wavebed.core.run import run_hex, run_id_from_name
+from wavebed.core.run_id import run_hex, run_id_from_name
 
 log = logging.getLogger(__name__)
 

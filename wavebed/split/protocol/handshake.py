@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from robot_side.robots import urdf_path
-from wavebed.core.run import run_hex
+from wavebed.core.run_id import run_hex
 from wavebed.core.scenario import Scenario
 from wavebed.core.scenario_load import PATH_KEYS
 from wavebed.split.protocol.rejects import FrameRejected, Reason

@@ -59,7 +59,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from wavebed.core.run import run_hex
+from wavebed.core.run_id import run_hex
 from wavebed.split.protocol.rejects import FrameRejected, Reason, RejectCounter
 
 MAGIC = b"WB"

@@ -31,7 +31,7 @@ from __future__ import annotations
 import heapq
 import math
 import time
-from typing import TYPE_CHECKING, Protocol
+from typing import Protocol
 
 import numpy as np
 
@@ -40,6 +40,7 @@ from wavebed.core.scenario import Scenario
 from wavebed.core.stops import check_stop, stops_raise
 from wavebed.split.protocol import wire, wire_block
 from wavebed.split.protocol.wire import Channel, Flag, Frame
+from wavebed.split.proxy.direction import Direction
 from wavebed.split.proxy.inbox import Incoming, ProxyInbox
 from wavebed.split.proxy.join import Admission
 from wavebed.split.realtime.clock import TickClock
@@ -49,9 +50,6 @@ from wavebed.split.session.keys import ROLES, inbox
 from wavebed.split.session.liveness import LIVENESS_CHECK_S, SILENCE_S, PeerTimeout, peer_lost
 from wavebed.split.session.options import NodeOptions
 from wavebed.split.session.postman import Postman
-
-if TYPE_CHECKING:
-    from wavebed.split.proxy.node import Direction
 
 OTHER = {"robot": "controller", "controller": "robot"}
 FORWARD_CHANNEL = {"robot": Channel.CONTROLLER_IN, "controller": Channel.ROBOT_IN}

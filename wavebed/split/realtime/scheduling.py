@@ -64,6 +64,14 @@ from typing import Any
 
 from wavebed.split.realtime.budget import rt_budget_share
 from wavebed.split.realtime.clock import SPIN_S
+from wavebed.split.realtime.linux import (
+    CAP_IPC_LOCK,
+    CAP_SYS_NICE,
+    c_library,
+    has_capability,
+    prctl,
+    status_kib,
+)
 
 POLICIES = ("auto", "off")
 SCOPES = ("process", "loop")
@@ -71,7 +79,6 @@ DEFAULT_PRIORITY = 20  # SCHED_FIFO 1..99; below the kernel's threaded IRQs (50)
 TIMER_SLACK_NS = 1000
 MCL_CURRENT, MCL_FUTURE, MCL_ONFAULT = 1, 2, 4
 PR_SET_TIMERSLACK, PR_GET_TIMERSLACK = 29, 30
-CAP_IPC_LOCK, CAP_SYS_NICE = 14, 23
 
 
 @dataclass(frozen=True)
@@ -126,7 +133,7 @@ def what_it_needs(who: str, failures: list[str]) -> str:
     from wavebed.split.realtime.budget import rt_budget_share
 
     fifo = any(f.startswith("SCHED_FIFO") for f in failures)
-    if fifo and _has_capability(CAP_SYS_NICE) and rt_budget_share() == 0:
+    if fifo and has_capability(CAP_SYS_NICE) and rt_budget_share() == 0:
         role = who.upper() if who in ("robot", "controller", "netem") else "<ROLE>"
         return (
             "its cgroup has no real-time budget, cpu.rt_runtime_us = 0: in Docker start it "
@@ -209,9 +216,9 @@ def scheduling_state() -> dict[str, Any]:
         names |= {os.SCHED_RR: "SCHED_RR", os.SCHED_BATCH: "SCHED_BATCH"}
         state["policy"] = names.get(os.sched_getscheduler(0), "other")
         state["priority"] = os.sched_getparam(0).sched_priority
-    state["memory_locked_kib"] = _status_kib("VmLck")
+    state["memory_locked_kib"] = status_kib("VmLck")
     state["rt_budget_share"] = rt_budget_share()  # cgroup v1's FIFO time per period
-    state["timer_slack_ns"] = _prctl(PR_GET_TIMERSLACK)
+    state["timer_slack_ns"] = prctl(PR_GET_TIMERSLACK)
     if hasattr(os, "sched_getaffinity"):
         state["cpus"] = sorted(os.sched_getaffinity(0))
     return state
@@ -231,7 +238,7 @@ def _fifo(requested: int) -> str | None:
         return "SCHED_FIFO: not supported on this system"
     top = os.sched_get_priority_max(os.SCHED_FIFO)
     priority = min(max(requested, 1), top)
-    if not _has_capability(CAP_SYS_NICE):
+    if not has_capability(CAP_SYS_NICE):
         soft, _ = resource.getrlimit(resource.RLIMIT_RTPRIO)
         if soft == 0:
             return "SCHED_FIFO: RLIMIT_RTPRIO is 0 and no CAP_SYS_NICE"
@@ -246,9 +253,9 @@ def _fifo(requested: int) -> str | None:
 
 def _lock_memory() -> str | None:
     soft, _ = resource.getrlimit(resource.RLIMIT_MEMLOCK)
-    if soft != resource.RLIM_INFINITY and not _has_capability(CAP_IPC_LOCK):
+    if soft != resource.RLIM_INFINITY and not has_capability(CAP_IPC_LOCK):
         return f"mlockall: RLIMIT_MEMLOCK is {soft // 1024} KiB and no CAP_IPC_LOCK"
-    libc = _libc()
+    libc = c_library()
     if libc is None:
         return "mlockall: no C library"
     if libc.mlockall(MCL_CURRENT) != 0:
@@ -259,7 +266,7 @@ def _lock_memory() -> str | None:
 
 
 def _timer_slack() -> str | None:
-    libc = _libc()
+    libc = c_library()
     if libc is None or libc.prctl(PR_SET_TIMERSLACK, TIMER_SLACK_NS, 0, 0, 0) != 0:
         return "timer slack: prctl(PR_SET_TIMERSLACK) failed"
     return None
@@ -274,47 +281,6 @@ def _pin_cpu(cpu: int) -> str | None:
         allowed = sorted(os.sched_getaffinity(0))
         return f"cpu {cpu}: {getattr(err, 'strerror', None) or err} (allowed: {allowed})"
     return None
-
-
-def _libc():
-    try:
-        return ctypes.CDLL(None, use_errno=True)
-    except OSError:
-        return None
-
-
-def _prctl(option: int) -> int | None:
-    libc = _libc()
-    if libc is None or not hasattr(libc, "prctl"):
-        return None
-    value = libc.prctl(option, 0, 0, 0, 0)
-    return None if value < 0 else int(value)
-
-
-def _status_field(name: str) -> str | None:
-    """The first word of a /proc/self/status field (None where there is none)."""
-    try:
-        lines = Path("/proc/self/status").read_text().splitlines()
-    except OSError:
-        return None
-    for line in lines:
-        if line.startswith(f"{name}:") and len(line.split()) > 1:
-            return line.split()[1]
-    return None
-
-
-def _status_kib(name: str) -> int | None:
-    value = _status_field(name)
-    return int(value) if value is not None and value.isdigit() else None
-
-
-def _has_capability(bit: int) -> bool:
-    """Whether this process holds capability ``bit`` (CapEff of /proc/self/status)."""
-    value = _status_field("CapEff")
-    try:
-        return value is not None and bool(int(value, 16) >> bit & 1)
-    except ValueError:
-        return False
 
 
 def parse_cpus(text: str) -> dict[str, int]:

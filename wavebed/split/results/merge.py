@@ -1,5 +1,4 @@
-"""One session, one result: the parts of a split run merged (docs/ARCHITECTURE.md "Ending and
-results").
+"""One session, one result: the parts of a split run merged (DESIGN §4, §5).
 
 The robot and the controller each write ``<role>.npz`` (their signals and
 the send tick of the sample used each tick) and ``<role>.json`` (their
@@ -8,7 +7,7 @@ decided for every packet: the energy in flight reads it). Merged, they give the 
 as ``wavebed sim`` (``summary.json``, ``signals.npz``, ``figure.png``).
 Parts are matched by their ``session`` (split/results/parts.py); parts of two
 sessions are never mixed, and exactly one process writes the result (the
-``merge.lock`` it creates with ``O_EXCL``). Three ways in:
+``merge.lock`` it creates with ``O_EXCL``, split/results/merge_lock.py). Three ways in:
 
 - :func:`merge_when_complete`, a node at its end (two terminals, Docker):
   when both sides' *final* reports of its session are in its ``--out``, it
@@ -28,7 +27,6 @@ merge needs no scenario file and gives the same bits wherever it runs.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -36,47 +34,31 @@ from netem.delay import CHANNELS, scenario_delay
 from netem.packet_chunks import PacketStream, packet_journal
 from wavebed.analysis.results import write_run
 from wavebed.core.chunks import JOURNAL, Columns, Journal, aligned
+from wavebed.core.effective_delay import effective_delay
 from wavebed.core.resolved import resolve
-from wavebed.core.run import EndedBy, RawRun, effective_delay
+from wavebed.core.run import EndedBy, RawRun
 from wavebed.core.scenario import Scenario
 from wavebed.core.scenario_load import scenario_from_dict
 from wavebed.split.protocol.handshake import flatten
+from wavebed.split.results.merge_lock import LOCK, take_lock
+from wavebed.split.results.out_folder import OutInUse, claim_out
 from wavebed.split.results.parts import (
-    LOCK,
     SIDES,
     USED,
-    OutInUse,
     Part,
-    claim_out,
+    Session,
     packets_folder,
     parts_by_session,
     read_part,
-    take_lock,
 )
+from wavebed.split.results.split_summary import merged_ended_by, split_network, summary_fields
 
 NETEM_WAIT_S = 2.0  # how long the merger waits for the proxy's report
 POLL_S = 0.05
-# how a run ended, the most telling first: one side's error stops the other
-# ("interrupted"), and a lost peer says more than the checkpoint it left
-ENDED_BY_ORDER = (EndedBy.ERROR, EndedBy.PEER_LOST, EndedBy.INTERRUPTED, EndedBy.DIVERGED)
 
 
 class MergeError(RuntimeError):
     """The parts cannot make one result (none complete, several, or disagreeing)."""
-
-
-@dataclass(frozen=True)
-class Session:
-    """The parts of one session: both sides', and the proxy's if it came."""
-
-    id: str
-    robot: Part
-    controller: Part
-    netem: Part | None = None
-
-    @property
-    def sides(self) -> tuple[Part, Part]:
-        return self.robot, self.controller
 
 
 def merge_when_complete(
@@ -226,122 +208,6 @@ def merged_chunk(
     for channel, stream in streams.items():  # no log: the energy in flight is unknown
         chunk |= stream.tick_log(rows, first).signals(channel)
     return chunk
-
-
-def merged_ended_by(session: Session) -> EndedBy:
-    """How the run ended, from what the sides said; a checkpoint's word does not count:
-    a side known only by its checkpoint died (killed), and one the proxy lost
-    (``netem.json``: peer lost) stalled, so unless a side failed on its own the
-    run lost a peer, whatever the survivor says."""
-    said = {_ended_by(p.report) for p in session.sides if p.final}
-    lost = session.netem is not None and _ended_by(session.netem.report) == EndedBy.PEER_LOST
-    if EndedBy.ERROR not in said and (lost or not all(p.final for p in session.sides)):
-        return EndedBy.PEER_LOST  # the proxy lost a side: the session was not whole
-    for ended in ENDED_BY_ORDER:
-        if ended in said:
-            return ended
-    return EndedBy.FINISHED
-
-
-def summary_fields(session: Session, scenario: Scenario) -> dict[str, Any]:
-    """What a split summary adds: session, mode, merge completeness, real-time honesty."""
-    mode = session.robot.report.get("mode", "virtual")
-    fields: dict[str, Any] = {
-        "session": session.id,
-        "mode": mode,
-        "merge": {
-            "netem_report": session.netem is not None,
-            "checkpoints": [p.role for p in session.sides if not p.final],
-        },
-    }
-    if mode == "realtime":
-        reports = {p.role: p.report for p in session.sides}
-        packets = None if session.netem is None else packets_folder(session.netem.folder)
-        fields["realtime"] = realtime_fields(list(reports.values()), arrivals(reports, packets))
-    return fields
-
-
-RECEIVES = {"robot": "T2", "controller": "T1"}  # the channel a side receives on
-PEER_OF = {"robot": "controller", "controller": "robot"}
-
-
-def arrivals(
-    reports: dict[str, dict[str, Any]], packets: Path | None
-) -> dict[str, dict[str, int]] | None:
-    """Per side: the copies the proxy's links released for its ticks (``due``, from
-    the packet log) and those it received for them (``received``: all it received
-    but those still held for later ticks at its end). None without the packet log."""
-    if packets is None or not packets.is_dir():
-        return None
-    found = {}
-    for role, channel in RECEIVES.items():
-        ticks = int(reports[role].get("ticks") or 0)
-        due, logged = 0, 0  # copies released for its ticks; send ticks the proxy saw
-        for _, columns in packet_journal(packets, channel).chunks():
-            due += int((columns["released"] < ticks).sum())
-            logged = max(logged, int(columns["sent"].max(initial=-1)) + 1)
-        # the samples the sender made that never reached the proxy (a stalled sender
-        # lost by it, a stopped proxy): virtual time would have had each from tick s + 1
-        sender = int(reports[PEER_OF[role]].get("ticks") or 0)
-        due += max(0, min(sender, ticks - 1) - logged)
-        report = reports[role]
-        received = int(report.get("packets_received") or 0)
-        received -= int(report.get("packets_unreleased") or 0)
-        found[role] = {"due": due, "received": received}
-    return found
-
-
-def realtime_fields(
-    reports: list[dict[str, Any]], arrived: dict[str, dict[str, int]] | None = None
-) -> dict[str, Any]:
-    """Late packets, packets that never came, deadline misses, and whether the run
-    equals virtual time.
-
-    A sample that reached its receiver before its release tick is used at
-    exactly the tick virtual time uses it (docs/ARCHITECTURE.md "Time and delay"), so the run equals
-    the virtual-time run bit for bit when no packet was late and every copy the
-    links released for a side's ticks reached it (``arrived``, see
-    :func:`arrivals`; a starved loop or a stalled proxy forwards too late or
-    never, and the side then counts nothing late). Without the proxy's packet
-    log that cannot be told: ``equals_virtual_time`` is None.
-    """
-    late = sum(int(r.get("packets_late") or 0) for r in reports)
-    firsts = [r["first_late_tick"] for r in reports if r.get("first_late_tick") is not None]
-    misses = sum(int(r.get("timing", {}).get("deadline_misses") or 0) for r in reports)
-    fields: dict[str, Any] = {
-        "late_packets": late,
-        "first_late_tick": min(firsts, default=None),
-        "deadline_misses": misses,
-    }
-    if arrived is None:
-        return fields | {"missing_packets": None, "arrivals": None, "equals_virtual_time": None}
-    missing = sum(max(0, a["due"] - a["received"]) for a in arrived.values())
-    return fields | {
-        "missing_packets": missing,
-        "arrivals": arrived,
-        "equals_virtual_time": late == 0 and missing == 0,
-    }
-
-
-def split_network(reports: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    """Per channel: the proxy's link counters and the receiver's late count."""
-    directions = reports.get("netem", {}).get("directions", {})
-    pairs = (("T1", "robot", "controller"), ("T2", "controller", "robot"))
-    return {
-        channel: {
-            **directions.get(f"{sender}->{receiver}", {}),
-            "late": reports[receiver].get("packets_late"),
-            "stale_dropped": reports[receiver].get("stale_dropped"),
-        }
-        for channel, sender, receiver in pairs
-    }
-
-
-def _ended_by(report: dict[str, Any]) -> EndedBy:
-    try:
-        return EndedBy(str(report.get("ended_by")))
-    except ValueError:
-        return EndedBy.ERROR
 
 
 def _without_scenario(report: dict[str, Any]) -> dict[str, Any]:

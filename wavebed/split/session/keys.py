@@ -15,7 +15,7 @@ proxy's random session id is in every frame after START.
 
 from __future__ import annotations
 
-from wavebed.core.run import run_hex
+from wavebed.core.run_id import run_hex
 from wavebed.split.protocol.wire import Channel
 
 ROLES = ("robot", "controller")
