@@ -1,1 +1,2 @@
-"""The netem proxy node: admission, inbox, and the forwarding loops (DESIGN §3, §4)."""
+"""The netem proxy node: admission, inbox, and the forwarding loops
+(docs/ARCHITECTURE.md "Blocks and nodes")."""

@@ -1,5 +1,6 @@
 """One direction of the proxy's link: its samples stamped with their release ticks
-(``ReleaseSchedule``, DESIGN §3), its counters, and its packet log to disk in chunks."""
+(``ReleaseSchedule``, docs/ARCHITECTURE.md "Time and delay"), its counters, and its packet
+log to disk in chunks."""
 
 from __future__ import annotations
 

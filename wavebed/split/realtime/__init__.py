@@ -1,2 +1,2 @@
-"""Real time (DESIGN §7): the tick clock, scheduling, the RT budget, the default margin,
-tick timing, and ``wavebed rtcheck``."""
+"""Real time (docs/ARCHITECTURE.md "The three modes"): the tick clock, scheduling, the RT
+budget, the default margin, tick timing, and ``wavebed rtcheck``."""

@@ -1,5 +1,6 @@
 """What Linux tells a process of itself: its C library, ``prctl``, the fields of
-``/proc/self/status`` and its capabilities (for real-time scheduling, DESIGN §7)."""
+``/proc/self/status`` and its capabilities (for real-time scheduling,
+docs/ARCHITECTURE.md "The three modes")."""
 
 from __future__ import annotations
 

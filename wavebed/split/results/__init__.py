@@ -1,1 +1,2 @@
-"""A split run on disk: checkpoints, the parts of a session, run folders, the merge (DESIGN §4)."""
+"""A split run on disk: checkpoints, the parts of a session, run folders, the merge
+(docs/ARCHITECTURE.md "Ending and results")."""

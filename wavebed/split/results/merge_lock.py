@@ -1,4 +1,4 @@
-"""Exactly one merger of a session (DESIGN §4).
+"""Exactly one merger of a session (docs/ARCHITECTURE.md "Ending and results").
 
 Whoever merges first creates :data:`LOCK` with ``O_EXCL`` (it names the
 session); every other process sees it and leaves the merge alone.

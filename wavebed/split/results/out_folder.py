@@ -1,4 +1,5 @@
-"""One folder, one session: what an ``--out`` holds, and ``--force`` (DESIGN §4).
+"""One folder, one session: what an ``--out`` holds, and ``--force``
+(docs/ARCHITECTURE.md "Ending and results").
 
 A node, ``wavebed run``, ``wavebed sim`` and ``wavebed merge`` refuse an
 ``--out`` that already holds result files (:data:`RESULT_FILES`) of another

@@ -1,5 +1,6 @@
 """What a merged summary says of the split run: its session and mode, how it ended,
-the network as both ends saw it, and real time's honesty (DESIGN §4, §7)."""
+the network as both ends saw it, and real time's honesty
+(docs/ARCHITECTURE.md "Ending and results")."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""The routes of a session: its roles, channels and Zenoh keys (DESIGN §4, §5).
+"""The routes of a session: its roles, channels and Zenoh keys
+(docs/ARCHITECTURE.md "Blocks and nodes").
 
 Topology (DESIGN §4): the robot and the controller each talk to the netem
 proxy only. Each process has one inbox key and one outbox key:

@@ -1,5 +1,5 @@
 """How a session ends under a node: a peer that did not join, refused it, or went silent
-(the real-time liveness rule, DESIGN §5)."""
+(the real-time liveness rule, docs/ARCHITECTURE.md "Sessions and the wire")."""
 
 from __future__ import annotations
 

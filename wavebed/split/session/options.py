@@ -1,4 +1,5 @@
-"""How a node runs (:class:`NodeOptions`), and the transport it opens (DESIGN §4, §5)."""
+"""How a node runs (:class:`NodeOptions`), and the transport it opens
+(docs/ARCHITECTURE.md "Blocks and nodes")."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""A node's sending half: every body sealed for its route, then published (DESIGN §5)."""
+"""A node's sending half: every body sealed for its route, then published
+(docs/ARCHITECTURE.md "Sessions and the wire")."""
 
 from __future__ import annotations
 

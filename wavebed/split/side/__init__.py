@@ -1,2 +1,2 @@
-"""A side node, robot or controller (DESIGN §4): its inbox, join, loops and report
-around the block."""
+"""A side node, robot or controller (docs/ARCHITECTURE.md "Blocks and nodes"): its inbox, join,
+loops and report around the block."""
