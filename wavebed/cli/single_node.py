@@ -117,7 +117,7 @@ def _join_and_run(role: str, node, scenario: Scenario, options: NodeOptions, tra
         say(f"{role}: error: {err}")
         return 1
     mark_phase(role, "joined")
-    _into_session_folder(node, hex_id(start.session))
+    node.into_session_folder(hex_id(start.session))
     node.run(postman, subscription, start)  # a stop ends the run; none raises after it
     mark_phase(role, "ran")
     if min(node.log.rows, node.stop_at) == 0:  # ended (or stopped) before its tick 0 counted
@@ -131,18 +131,6 @@ def _join_and_run(role: str, node, scenario: Scenario, options: NodeOptions, tra
     mark_phase(role, "saved")
     say(f"{role}: {report['ended_by']} after {report['ticks']} ticks (session {session})")
     return None
-
-
-def _into_session_folder(node, session: str) -> None:
-    """No ``--out``: the side's folder is its session's (split/results/run_folders.py)."""
-    from wavebed.split.results.checkpoints import Checkpoints
-    from wavebed.split.results.parts import chunks_folder
-    from wavebed.split.results.run_folders import at_session
-
-    if node.options.out_root is not None:
-        node.checkpoints.close()  # nothing queued yet: before the first tick
-        node.options = at_session(node.options, session)
-        node.checkpoints = Checkpoints(chunks_folder(node.options.out, node.role), node.role)
 
 
 def merge_after_node(role: str, scenario: Scenario, options: NodeOptions, code: int) -> int:

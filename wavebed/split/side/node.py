@@ -35,6 +35,7 @@ from wavebed.split.realtime.clock import no_gc_pauses
 from wavebed.split.realtime.tick_timing import TickTiming
 from wavebed.split.results.checkpoints import Checkpoints
 from wavebed.split.results.parts import USED, chunks_folder
+from wavebed.split.results.run_folders import at_session
 from wavebed.split.session import clock_offset
 from wavebed.split.session.console import say as say_line
 from wavebed.split.session.keys import IN_CHANNEL, OUT_CHANNEL, inbox, outbox
@@ -197,6 +198,14 @@ class SideNode:
             # the transport may already be gone; the results still count
             with contextlib.suppress(Exception):
                 postman.send(self.out_route, wire.encode(self.end_frame()))
+
+    def into_session_folder(self, session: str) -> None:
+        """No ``--out``: the side's folder is its session's (split/results/run_folders.py);
+        before the first tick (nothing queued yet)."""
+        if self.options.out_root is not None:
+            self.checkpoints.close()
+            self.options = at_session(self.options, session)
+            self.checkpoints = Checkpoints(chunks_folder(self.options.out, self.role), self.role)
 
     def save(self, final: bool = True) -> dict[str, Any]:
         """Write ``<role>.npz`` and ``<role>.json`` (wavebed.split.side.report).
