@@ -1,4 +1,5 @@
-"""The frames every wavebed process speaks (DESIGN §5), wire version 3.
+"""The frames every wavebed process speaks (docs/ARCHITECTURE.md "Sessions and the wire"), wire
+version 3.
 
 A frame is a fixed 48-byte header and ``count`` float64 values, all
 little-endian:
@@ -23,10 +24,10 @@ The header is 48 bytes so the payload is 8-byte aligned; a 6-float sample
 session id at offset 16 where version 1 had the run id (a public hash of the
 run name), and seals every message (:mod:`wavebed.split.protocol.seal`: an
 authenticated trailer after the frames). Version 3 added the CLOCK flag and
-its payloads (the clock exchange during a real-time run, DESIGN §9): a
-version 2 peer is refused by the version check, never misreads them.
+its payloads (the clock exchange during a real-time run, docs/ARCHITECTURE.md "Beyond one machine"):
+a version 2 peer is refused by the version check, never misreads them.
 
-Channels (who sends → who receives, DESIGN §4):
+Channels (who sends → who receives, docs/ARCHITECTURE.md "Blocks and nodes"):
 
 - ``ROBOT_OUT``: robot → proxy (v1, q; uplink before delay T1)
 - ``CONTROLLER_IN``: proxy → controller (the same, release-stamped)
@@ -42,8 +43,8 @@ expected), ``length`` (bytes ≠ header + 8·count), ``session`` (not the
 expected session id), ``non_finite`` (NaN/±inf in the payload). A rejected
 frame never becomes a :class:`Frame`.
 
-Batches (several frames in one message, DESIGN §4): the frames concatenated,
-each frame's ``count`` delimiting it. :func:`decode_batch` keeps the good
+Batches (several frames in one message, docs/ARCHITECTURE.md "The three modes"): the frames
+concatenated, each frame's ``count`` delimiting it. :func:`decode_batch` keeps the good
 frames and counts the bad ones: a frame whose header is intact but whose
 session, channel or payload is bad is skipped alone; a broken header (short,
 magic, version, length) loses the frame boundaries, so the rest of the message
@@ -94,7 +95,8 @@ class Flag(enum.IntFlag):
     alive) and ABORTED (the session ends now; with STOP the proxy was stopped,
     with PEER_LOST the other side went silent). CLOCK (real time): alone, from
     a side, a request with payload [t1] (its clock); with HEARTBEAT, the
-    proxy's answer [t1, t2, t3] (split/session/clock_offset.py, DESIGN §9).
+    proxy's answer [t1, t2, t3] (split/session/clock_offset.py, docs/ARCHITECTURE.md
+    "Beyond one machine").
     """
 
     NONE = 0

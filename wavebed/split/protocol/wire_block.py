@@ -1,7 +1,7 @@
 """Blocks of samples: many same-width frames encoded and checked at once.
 
-Virtual-time batches (DESIGN §4) carry hundreds of samples of one width per
-message. A block is exactly those frames back to back in the layout of
+Virtual-time batches (docs/ARCHITECTURE.md "The three modes") carry hundreds of samples of one width
+per message. A block is exactly those frames back to back in the layout of
 :mod:`wavebed.split.protocol.wire` (a numpy record per frame: the 48-byte header, then
 the payload), so any decoder reads it; here it is built and validated with a
 few array operations instead of one Python call per frame.

@@ -29,7 +29,8 @@ class Direction:
     (``watch``: the Rerun recorder) is called after each stamping and reads
     the new entries of that log, saying how far it has read. With ``chunks``
     (the proxy's), every :data:`PACKET_CHUNK` packets every watcher has read
-    go to disk off the loop and leave the log (DESIGN §3): memory stays flat.
+    go to disk off the loop and leave the log (docs/ARCHITECTURE.md "Streamed signals"): memory
+    stays flat.
     """
 
     link: Link

@@ -1,9 +1,10 @@
-"""The netem proxy node: the only path between robot and controller (DESIGN §4, §5).
+"""The netem proxy node: the only path between robot and controller (docs/ARCHITECTURE.md "Blocks
+and nodes").
 
 One job per class: a :class:`~wavebed.split.proxy.direction.Direction` stamps
-one direction's samples with their release ticks (``ReleaseSchedule``, DESIGN
-§3); the admission
-(:mod:`wavebed.split.proxy.join`) decides who is in the session; the inbox
+one direction's samples with their release ticks (``ReleaseSchedule``,
+docs/ARCHITECTURE.md "Time and delay"); the admission (:mod:`wavebed.split.proxy.join`)
+decides who is in the session; the inbox
 (:mod:`wavebed.split.proxy.inbox`) opens and checks what the sides send; the
 forwarding loops (:mod:`wavebed.split.proxy.relay`) relay in virtual or real
 time; :class:`Proxy` holds them together, tells the members when the session
@@ -176,7 +177,8 @@ class Proxy:
         member = self.admission.members.get(role) == opened.instance
         pin = getattr(self.postman.transport if self.postman else None, "pin", None)
         if member and pin is not None and source is not None:
-            pin(inbox(self.options.run, role), source)  # the first pin stays (DESIGN §5)
+            # the first pin stays (docs/ARCHITECTURE.md "Sessions and the wire")
+            pin(inbox(self.options.run, role), source)
         if self.admission.started and member:
             self.send_start(role)  # its START was missed: say it again
 

@@ -6,7 +6,7 @@ wait sleeps until ``spin`` s before the deadline and spins the rest, which
 holds 1 kHz ticks to a few tens of µs on an idle core. The spin is a
 parameter (``--spin``): under SCHED_FIFO a sleeping wake-up is already
 precise, and spinning processes at real-time priority take the cores from
-everything else (wavebed.split.realtime.scheduling, DESIGN §4).
+everything else (wavebed.split.realtime.scheduling, docs/ARCHITECTURE.md "The three modes").
 """
 
 from __future__ import annotations
@@ -17,9 +17,9 @@ import time
 from collections.abc import Iterator
 
 # default: spin (do not sleep) for the last 50 µs before a deadline. Measured on the
-# 2-core VM, 12 s real-time fig9 runs alternated (DESIGN §4): node p99 lateness 0.1 µs
-# for 50 µs as for 100 µs (and 8–10 µs for 100 as for 300 µs before the proxy woke once
-# a tick), 4–5 % of a core less per side: what fits a side in Docker's real-time budget
+# 2-core VM, 12 s real-time fig9 runs alternated (docs/decisions/0004-margin-rule.md): node p99
+# lateness 0.1 µs for 50 µs as for 100 µs (and 8–10 µs for 100 as for 300 µs before the proxy woke
+# once a tick), 4–5 % of a core less per side: what fits a side in Docker's real-time budget
 SPIN_S = 50e-6
 
 

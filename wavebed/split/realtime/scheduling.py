@@ -1,4 +1,5 @@
-"""Real-time scheduling of a node, where the system allows it (DESIGN §4).
+"""Real-time scheduling of a node, where the system allows it (docs/ARCHITECTURE.md "The three
+modes").
 
 A real-time node (robot, controller, netem) and ``wavebed rtcheck`` call
 :func:`apply_scheduling` once at start, before Zenoh starts its threads, so
@@ -27,15 +28,15 @@ before its deadline, would otherwise hold the cores against their own Zenoh
 threads and the proxy at the same SCHED_FIFO priority (no time slicing at
 equal priority), and a loop woken while a peer spins waits for it. One step
 up, a loop preempts them at once; they run while the loops sleep, and the
-playout margin absorbs the delay of a forwarded packet (DESIGN §4).
+playout margin absorbs the delay of a forwarded packet (docs/ARCHITECTURE.md "The three modes").
 
 ``scope`` (``--rt-scope``) says which threads keep SCHED_FIFO once the
 loops run: ``process`` (default) all of them, the loop one step above;
 ``loop`` only the tick loop of a side and the proxy's forwarding loop, every
 other thread (Zenoh's, the checkpoint writer) back to SCHED_OTHER
 (:func:`keep_fifo_for_this_thread_only`). Where the kernel rations FIFO time
-by cgroup (Docker on cgroup v1, DESIGN §7) every FIFO thread of a node draws
-on the one budget it has per CPU, and a loop thrown over it is held back for
+by cgroup (Docker on cgroup v1, docs/decisions/0006-realtime-budgets.md) every FIFO thread of a node
+draws on the one budget it has per CPU, and a loop thrown over it is held back for
 the rest of the period; there only the loops should draw on it. On a host
 without rationing ``process`` is better: a Zenoh callback or the writer
 holding the GIL at normal priority can keep the loop waiting.
@@ -129,7 +130,8 @@ def apply_scheduling(options: RealtimeOptions, who: str, log=print) -> dict[str,
 def what_it_needs(who: str, failures: list[str]) -> str:
     """How to get what ``failures`` lists, for the end of the one "not permitted" line:
     a cgroup without a real-time budget (Docker: cgroup v1, cpu_rt_runtime 0) needs
-    one; else the capabilities or limits (README "Real time", DESIGN §7)."""
+    one; else the capabilities or limits (docs/guide/live-runs.md "Real time",
+    docs/decisions/0006-realtime-budgets.md)."""
     from wavebed.split.realtime.budget import rt_budget_share
 
     fifo = any(f.startswith("SCHED_FIFO") for f in failures)
@@ -144,7 +146,7 @@ def what_it_needs(who: str, failures: list[str]) -> str:
         needs.append("CAP_SYS_NICE or an RLIMIT_RTPRIO (ulimit -r) >= 1")
     if any(f.startswith("mlockall") for f in failures):
         needs.append("CAP_IPC_LOCK or an unlimited RLIMIT_MEMLOCK (ulimit -l)")
-    return "it needs " + " and ".join(needs) if needs else 'see README "Real time"'
+    return "it needs " + " and ".join(needs) if needs else 'see docs/guide/live-runs.md "Real time"'
 
 
 def raise_this_thread(step: int = 1) -> int | None:

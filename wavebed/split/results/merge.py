@@ -1,4 +1,5 @@
-"""One session, one result: the parts of a split run merged (DESIGN §4, §5).
+"""One session, one result: the parts of a split run merged (docs/ARCHITECTURE.md "Ending and
+results").
 
 The robot and the controller each write ``<role>.npz`` (their signals and
 the send tick of the sample used each tick) and ``<role>.json`` (their

@@ -87,8 +87,8 @@ def realtime_fields(
     equals virtual time.
 
     A sample that reached its receiver before its release tick is used at
-    exactly the tick virtual time uses it (DESIGN §3), so the run equals the
-    virtual-time run bit for bit when no packet was late and every copy the
+    exactly the tick virtual time uses it (docs/ARCHITECTURE.md "Time and delay"), so the run equals
+    the virtual-time run bit for bit when no packet was late and every copy the
     links released for a side's ticks reached it (``arrived``, see
     :func:`arrivals`; a starved loop or a stalled proxy forwards too late or
     never, and the side then counts nothing late). Without the proxy's packet

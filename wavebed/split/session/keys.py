@@ -1,8 +1,8 @@
 """The routes of a session: its roles, channels and Zenoh keys
 (docs/ARCHITECTURE.md "Blocks and nodes").
 
-Topology (DESIGN §4): the robot and the controller each talk to the netem
-proxy only. Each process has one inbox key and one outbox key:
+Topology (docs/ARCHITECTURE.md "Blocks and nodes"): the robot and the controller each talk to the
+netem proxy only. Each process has one inbox key and one outbox key:
 
     robot      publishes wavebed/<run>/robot/out,      reads wavebed/<run>/robot/in
     controller publishes wavebed/<run>/controller/out, reads wavebed/<run>/controller/in

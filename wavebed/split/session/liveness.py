@@ -27,9 +27,9 @@ def transport_id(transport) -> str:
 
 
 def peer_lost(silent: float, transport, peer: str) -> bool:
-    """Real-time liveness (DESIGN §5): a peer that sent nothing for ``silent`` s is
-    lost after SILENCE_S when its transport session is gone (a killed process: its
-    socket closes at once), or after STALLED_S when it is still connected or the
+    """Real-time liveness (docs/ARCHITECTURE.md "Sessions and the wire"): a peer that sent nothing
+    for ``silent`` s is lost after SILENCE_S when its transport session is gone (a killed process:
+    its socket closes at once), or after STALLED_S when it is still connected or the
     transport cannot tell (UDP has no connection)."""
     if silent <= SILENCE_S:
         return False

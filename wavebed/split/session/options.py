@@ -19,11 +19,11 @@ class NodeOptions:
 
     mode: ``virtual`` (deterministic, as fast as possible) or ``realtime``.
     run: the run name; keys and the recording id derive from it.
-    transport: ``zenoh`` or ``udp`` (wavebed.transport.udp_nodes, DESIGN §5).
-    listen / connect: endpoints (Zenoh locators; ``udp/HOST:PORT`` over UDP).
+    transport: ``zenoh`` or ``udp`` (wavebed.transport.udp_nodes, docs/ARCHITECTURE.md "Sessions and
+    the wire"). listen / connect: endpoints (Zenoh locators; ``udp/HOST:PORT`` over UDP).
     zenoh_config: a json5 file applied first.
     zenoh_mode: ``peer``, or ``client`` to talk only to a ``wavebed router``
-    at ``connect`` (``--router``, DESIGN §9).
+    at ``connect`` (``--router``, docs/ARCHITECTURE.md "Beyond one machine").
     key_file: the run key (None: the per-user default, wavebed.split.protocol.keyfile).
     peer_timeout: s to wait for the peers to join (and, virtual time, between
     messages). margin: real time, how long before its release tick the proxy

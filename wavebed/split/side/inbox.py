@@ -1,4 +1,5 @@
-"""A side's inbox: sealed messages from the proxy in; checked samples out (DESIGN §5).
+"""A side's inbox: sealed messages from the proxy in; checked samples out (docs/ARCHITECTURE.md
+"Sessions and the wire").
 
 Ports: ``absorb(data, tick, now_tick)`` takes one message off the side's
 inbox key. What passes every check goes to the side's PlayoutBuffer
@@ -18,7 +19,8 @@ Checks, in order:
    (``horizon``), an END's send tick lies in [−1, steps) (``tick``), only
    HEARTBEAT and ABORTED come on the CONTROL channel (``flags``), and a
    HEARTBEAT | CLOCK carries [t1, t2, t3] (``length``) answering a request of
-   this side's, in real time (``tick``; split/session/clock_offset.py, DESIGN §9);
+   this side's, in real time (``tick``; split/session/clock_offset.py,
+   docs/ARCHITECTURE.md "Beyond one machine");
 4. each sample: the side's input channel (``channel``) and width
    (``length``), no flags (``flags``), a send tick in [0, limit] (``tick``)
    and a release tick after it (``release``); one frame at a time for the

@@ -1,4 +1,5 @@
-"""The node shell around a side block (robot or controller), DESIGN §4.
+"""The node shell around a side block (robot or controller), docs/ARCHITECTURE.md "Blocks and
+nodes".
 
 :class:`SideNode` steps the block once per tick (``tick``) and is the one
 object the parts of a side share: its inbox (:mod:`wavebed.split.side.inbox`:
@@ -82,7 +83,8 @@ class SideNode:
         steps = scenario.steps
         widths = {**ports.widths(), USED: 0}
         rows = checkpoint_rows(scenario.dt)  # one segment, one chunk on disk
-        self.log = SignalLog(steps, widths, segment_rows=rows)  # bounded: DESIGN §3
+        # bounded: docs/ARCHITECTURE.md "Streamed signals"
+        self.log = SignalLog(steps, widths, segment_rows=rows)
         self.timing = TickTiming(scenario.dt)  # real time: each tick's lateness
         self.checkpoints = Checkpoints(chunks_folder(options.out, role), role)  # off the loop
         route = inbox(options.run, role)
