@@ -23,7 +23,7 @@ from controller_side import tick as compiled
 from controller_side.controllers import PositionFeedbackController, StateController
 from controller_side.wave_end import ControllerWaveEnd
 from wavebed.core.compiled import announce
-from wavebed.core.loss import Reconstructor
+from wavebed.core.loss import LossPolicy
 from wavebed.core.messages import downlink_width, uplink_width, wave_width
 from wavebed.core.ports import Output, Ports, Sample, signal_widths
 from wavebed.core.resolved import ResolvedScenario
@@ -77,7 +77,7 @@ class ControllerSide:
         self.state = StateController(K1, K2, qd, resolved.xc0)
         self.position = PositionFeedbackController(K1, K2, qd)
         self.wave = ControllerWaveEnd(c.b, K1)
-        self.loss = Reconstructor(c.loss_policy)
+        self.loss = LossPolicy(c.loss_policy)
         self.flags = np.zeros(1, dtype=np.int64)  # received any
         self.ints = np.array([compiled.ARCHITECTURES.index(arch), self.loss.code], dtype=np.int64)
         impedance = self.wave.impedance

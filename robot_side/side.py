@@ -33,7 +33,7 @@ from robot_side.rigid_body import RigidBody
 from robot_side.robots import torque_limits
 from robot_side.wave_end import ExternalTorque, RobotWaveEnd
 from wavebed.core.compiled import announce
-from wavebed.core.loss import Reconstructor
+from wavebed.core.loss import LossPolicy
 from wavebed.core.messages import downlink_width, uplink_width, wave_width
 from wavebed.core.ports import Output, Ports, Sample, signal_widths
 from wavebed.core.resolved import ResolvedScenario
@@ -90,7 +90,7 @@ class RobotSide:
         self.limit = np.ascontiguousarray(torque_limits(cfg, model), dtype=float)  # N·m
         self.limited = bool(np.isfinite(self.limit).any())
         self.wave = RobotWaveEnd(scenario.controller.b)
-        self.loss = Reconstructor(cfg.loss_policy)
+        self.loss = LossPolicy(cfg.loss_policy)
         self.watchdog_ticks = max(1, round(cfg.watchdog / scenario.dt))
         self.counters = np.zeros(3, dtype=np.int64)  # stale ticks, armed, rejected commands
         self.body = RigidBody(model)  # g(q), the kinetic energy and the shipped plant

@@ -24,7 +24,7 @@ SCHED_IDLE = 5  # sched(7)
 # what a node reports of its scheduling, and who it runs as, inside a container
 PROBE = """
 import json, os
-from wavebed.split.realtime import RealtimeOptions, apply_scheduling
+from wavebed.split.realtime.scheduling import RealtimeOptions, apply_scheduling
 status = dict(l.split(':', 1) for l in open('/proc/self/status').read().splitlines())
 print(json.dumps({**apply_scheduling(RealtimeOptions(), 'probe'), 'uid': os.getuid(),
                   'gid': os.getgid(), 'cap_eff': int(status['CapEff'], 16)}))
@@ -150,7 +150,7 @@ def test_run_sh_gives_each_node_the_budget_the_user_names(project):
     for role in NODES:
         scheduling = load_json(project.out / f"{role}.json")["scheduling"]
         assert scheduling["policy"] == "SCHED_FIFO"
-        # the node reads its budget from inside its container (wavebed/split/rt_budget.py)
+        # the node reads its budget from inside its container (wavebed/split/realtime/budget.py)
         assert scheduling["rt_budget_share"] == budgets[role] / 20_000
 
 

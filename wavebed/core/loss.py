@@ -20,7 +20,7 @@ The arithmetic is compiled (``@njit(cache=True)``, no fastmath): :func:`feed` an
 :func:`reconstruct` take the budget as a 1-element array, and the port's
 returned wave for a zero and for the held input (``out(0)``, ``out(h)``), which
 the caller computes with its own wave end; the robot and controller ticks call
-them from compiled code, :class:`Reconstructor` (the per-port state, for
+them from compiled code, :class:`LossPolicy` (the per-port state, for
 Python blocks) from Python.
 """
 
@@ -38,7 +38,7 @@ POLICIES = {"zero": 0, "hold": 1, "passive_hold": 2}  # the compiled code's code
 ZERO, HOLD, PASSIVE_HOLD = 0, 1, 2
 
 
-class Reconstructor:
+class LossPolicy:
     """Ports: ``feed(unused_energy)`` each tick; ``wave(held, out_of)`` on a
     tick without a new sample → the incoming wave to use (``out_of(x)``: the
     wave the port sends back for the incoming x)."""

@@ -21,8 +21,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from wavebed.core.effective_delay import effective_delay
 from wavebed.core.ports import Sample
-from wavebed.core.run import effective_delay
 from wavebed.core.scattering import dot
 
 COUNT, PUSHED, SEND_TICK, STALE = 0, 1, 2, 3  # the slots of Pending.meta

@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from wavebed.core.effective_delay import effective_delay
 from wavebed.core.resolved import ResolvedScenario
-from wavebed.core.run import effective_delay
 from wavebed.recording import columns
 from wavebed.recording.columns import arm_ticks, every_nth
 from wavebed.recording.live import WINDOW, LivePipe, LiveReport
@@ -60,7 +60,7 @@ class SideRecorder:
         counts = {"received": stats.received, "late": stats.late}
         counts["rejected"] = sum(dict(stats.rejected).values())
         sig = node.log.between(first, stop)
-        used = sig.pop("used_send_tick")  # split/side_report.USED
+        used = sig.pop("used_send_tick")  # split/results/parts.py: USED
         message = {"first": first, "sig": sig, "used": used, "counts": counts}
         self.pipe.put(message, stop - first)
 
