@@ -12,6 +12,7 @@ import os
 import shutil
 import signal
 import subprocess
+import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,6 +38,20 @@ atexit.register(shutil.rmtree, os.environ["XDG_CONFIG_HOME"], True)
 signal.signal(signal.SIGINT, signal.default_int_handler)
 SCENARIOS = ROOT / "scenarios"
 OMNI_URDF = ROOT / "robot_side" / "urdf" / "phantom_omni.urdf"
+
+
+def pytest_sessionstart(session):
+    """The blocks' compiled code, compiled once before the workers start (the main
+    process of an xdist run, or the only one), not by each worker and each node it
+    starts at once: a cold cache is a minute of compiling (wavebed/core/compiled.py)."""
+    if hasattr(session.config, "workerinput"):
+        return
+    out = tempfile.mkdtemp(prefix="wavebed-tests-warm-")
+    warm = ["sim", str(SCENARIOS / "paper_fig9.toml"), "--set", "t_end=0.5", "--no-figure"]
+    for engine in ("compiled", "python"):  # the in-process loop; the blocks from Python (nodes)
+        command = [*warm, "--quiet", "--force", "--out", f"{out}/warm", "--engine", engine]
+        subprocess.run([sys.executable, "-m", "wavebed", *command], cwd=ROOT, check=True)
+    shutil.rmtree(out, ignore_errors=True)
 
 
 # Tests that hold a machine-wide resource run on one pytest-xdist worker, one after the

@@ -1,17 +1,25 @@
 """The blocks' compiled code (numba, ``@njit(cache=True)``): compiled once, then loaded.
 
-The first use of a compiled function on a machine compiles it (and what it
-calls) and writes it to numba's cache (``__pycache__`` beside the module, or
-``$NUMBA_CACHE_DIR``); later processes load it. :func:`announce` tells the user
-once a process, on stderr, when a first use is about to compile. Where neither
-is writable (a node run as another user, a read-only install without a home),
-:func:`ensure_cache_dir` points numba at a per-user folder in the temp dir,
-before the first compiled module is imported (``import wavebed`` calls it): numba
-refuses to define a cached function that has nowhere to go.
+The first use of a compiled function compiles it (and what it calls) and writes
+it to numba's cache; later processes load it. :func:`announce` tells the user
+once a process, on stderr, when a first use is about to compile.
+
+The cache folder is keyed by the sources (:func:`ensure_cache_dir`, called by
+``import wavebed`` and by each block package before its first compiled
+function is defined): ``<base>/wavebed-<digest>``, the digest a hash of every
+module that holds compiled code (:data:`COMPILED`). numba keys a function's
+cache by its own file alone, so a caller's machine code would outlive a change
+to a function it calls in another file (the run would not be the code a reader
+sees); a folder per version of the sources makes any edit compile afresh.
+``<base>``: ``$NUMBA_CACHE_DIR`` when set (the Docker image's), else the user's
+cache folder (``$XDG_CACHE_HOME`` or ``~/.cache``, then ``wavebed/numba``), else a
+per-user folder in the temp dir (a node run as another user, a home that is
+read-only): numba refuses to define a cached function that has nowhere to go.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 import sys
 import tempfile
@@ -42,6 +50,34 @@ def announce(dispatcher: Any) -> None:
         print(NOTE, file=sys.stderr, flush=True)
 
 
+# the modules with compiled code, relative to PACKAGES: their sources key the cache
+COMPILED = (
+    "controller_side/controllers.py",
+    "controller_side/tick.py",
+    "robot_side/gravity.py",
+    "robot_side/plant.py",
+    "robot_side/rigid_body.py",
+    "robot_side/rigid_body_algorithms.py",
+    "robot_side/rigid_body_kernels.py",
+    "robot_side/tick.py",
+    "wavebed/core/loss.py",
+    "wavebed/core/playout.py",
+    "wavebed/core/scattering.py",
+    "wavebed/native/segment.py",
+)
+
+
+def sources_digest() -> str:
+    """16 hex digits of a hash of the compiled modules' sources (a missing one counts
+    as empty)."""
+    digest = hashlib.sha256()
+    for name in COMPILED:
+        path = PACKAGES / name
+        digest.update(name.encode() + b"\0")
+        digest.update(path.read_bytes() if path.is_file() else b"")
+    return digest.hexdigest()[:16]
+
+
 def _writable(folder: Path) -> bool:
     """``folder``, or its nearest existing ancestor, is writable by this process."""
     while not folder.exists() and folder != folder.parent:
@@ -49,17 +85,31 @@ def _writable(folder: Path) -> bool:
     return os.access(folder, os.W_OK | os.X_OK)
 
 
+def _base() -> Path:
+    """Where the keyed folders go (module doc)."""
+    chosen = os.environ.get("WAVEBED_NUMBA_BASE") or os.environ.get("NUMBA_CACHE_DIR")
+    if chosen:
+        return Path(chosen)
+    xdg = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "wavebed" / "numba"
+    if _writable(xdg):
+        return xdg
+    return Path(tempfile.gettempdir()) / f"wavebed-numba-{os.getuid()}"
+
+
 def ensure_cache_dir() -> None:
-    """Set ``NUMBA_CACHE_DIR`` to ``<tmp>/wavebed-numba-<uid>`` when numba's own places
-    (``__pycache__`` beside the modules, then the user's cache folder) are not writable."""
-    if os.environ.get("NUMBA_CACHE_DIR"):
+    """Point numba's cache at ``<base>/wavebed-<digest>`` (module doc); once a process."""
+    base = _base()
+    folder = base / f"wavebed-{sources_digest()}"
+    if os.environ.get("NUMBA_CACHE_DIR") == str(folder):
         return
-    xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    if _writable(PACKAGES / "robot_side" / "__pycache__") or _writable(Path(xdg) / "numba"):
-        return
-    folder = Path(tempfile.gettempdir()) / f"wavebed-numba-{os.getuid()}"
-    folder.mkdir(mode=0o700, exist_ok=True)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:  # a base that is not ours to write: the temp dir's
+        base = Path(tempfile.gettempdir()) / f"wavebed-numba-{os.getuid()}"
+        folder = base / folder.name
+        folder.mkdir(parents=True, exist_ok=True)
+    os.environ["WAVEBED_NUMBA_BASE"] = str(base)  # a child process keys its own folder
     os.environ["NUMBA_CACHE_DIR"] = str(folder)
-    numba = sys.modules.get("numba.core.config")
-    if numba is not None:  # imported already: its config read the environment then
-        numba.CACHE_DIR = str(folder)  # type: ignore[attr-defined]
+    config = sys.modules.get("numba.core.config")
+    if config is not None:  # imported already: its config read the environment then
+        config.CACHE_DIR = str(folder)  # type: ignore[attr-defined]
