@@ -1,4 +1,4 @@
-"""The compiled code's cache: keyed by every compiled module's source, so an edit compiles afresh."""
+"""The compiled code's cache: keyed by every compiled module's source (an edit compiles anew)."""
 
 from __future__ import annotations
 
@@ -43,7 +43,8 @@ def test_a_process_caches_under_the_user_cache_in_a_folder_of_its_sources(tmp_pa
         k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "WAVEBED_NUMBA_BASE")
     }
     env["XDG_CACHE_HOME"] = str(tmp_path)
-    code = "import os, wavebed, numba.core.config as c; print(os.environ['NUMBA_CACHE_DIR'], c.CACHE_DIR)"
+    code = "import os, wavebed, numba.core.config as c; print(os.environ['NUMBA_CACHE_DIR'])"
+    code += "; print(c.CACHE_DIR)"
     out = subprocess.run(
         [sys.executable, "-c", code],
         env=env,
