@@ -181,9 +181,16 @@ def test_the_run_time_estimate_follows_a_drifting_clock_and_warns_once(tmp_path)
     truth_ms, spread_ms = 15.8, 3.2
     bound = run["uncertainty_ms"] + spread_ms + STAMP_SLACK_MS
     assert abs(run["offset_last_ms"] - truth_ms) <= bound and run["offset_min_ms"] < 0, run
-    assert "less than half of the playout margin 20.00 ms" in run["warning"]
+    # said once: during the run, or already at join when a stalled join exchange warned
+    # (then the run does not repeat it)
     stderr = codes["controller"][1]
-    assert stderr.count("warning: during the run") == 1, stderr
+    if warned is None:
+        assert "less than half of the playout margin 20.00 ms" in run["warning"]
+        assert stderr.count("warning: during the run") == 1, stderr
+    else:
+        assert run["warning"] is None or "less than half" in run["warning"], run
+        said = stderr.count("warning: during the run") + stderr.count("warning: clock offset")
+        assert said == 1, stderr
     robot = _side_report(tmp_path, "robot")["clock_offset"]["run"]
     assert robot["exchanges"] >= 10 and robot["warning"] is None, robot
     assert abs(robot["offset_last_ms"]) <= robot["uncertainty_ms"] + STAMP_SLACK_MS, robot
