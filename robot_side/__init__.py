@@ -1,3 +1,5 @@
 """The robot side: plant (Pinocchio), gravity compensation, robot wave end."""
 
-import wavebed  # noqa: F401  (keys numba's cache folder before a compiled function is defined)
+from wavebed.core.compiled import ensure_cache_dir
+
+ensure_cache_dir()  # numba's cache folder keyed before a compiled function is defined

@@ -191,7 +191,7 @@ def run_case(
     tree = Tree(list(procs.values())).start()
     sent: dict[str, Any] = {}
     try:
-        sent = _interrupt(case, procs, tree, began, case.fraction * life_s)
+        sent = _interrupt(case, procs, tree, began, case.fraction * life_s, phases)
         hung = not _wait_all(procs, ENDED_WITHIN_S + case.hold_s)
         ended = time.monotonic()
         lingered, left = _left_behind(tree)
@@ -241,11 +241,16 @@ def save_outputs(out: Path, outputs: dict[str, tuple[str, str]]) -> None:
                 (out / f"campaign-{name}.{stream}.txt").write_text(text)
 
 
-def _interrupt(case: Case, procs: dict, tree: Tree, began: float, after_s: float) -> dict:
-    """Wait ``after_s`` from ``began`` (monotonic s), then send the case's signal; what
-    was sent, when (``after_s``: from the case's start; ``wall``: time.time())."""
+def _interrupt(
+    case: Case, procs: dict, tree: Tree, began: float, after_s: float, phases: Path
+) -> dict:
+    """Wait ``after_s`` from ``began`` (monotonic s), and at least until a process of the
+    case marked its first phase in ``phases`` (wavebed's code runs, its stop handlers in
+    place: before that the interpreter is still starting, and its own Ctrl-C is Python's,
+    not wavebed's), then send the case's signal; what was sent, when (``after_s``: from
+    the case's start; ``wall``: time.time())."""
     at = began + after_s
-    while time.monotonic() < at:
+    while time.monotonic() < at or not (phases.exists() and phases.stat().st_size):
         if all(p.poll() is not None for p in procs.values()):
             return {"sent": False, "why": "every process had ended"}
         time.sleep(0.005)

@@ -84,7 +84,9 @@ def test_a_killed_controller_is_noticed_by_the_proxy_and_the_robot_ends_safe(tmp
     report, safe = _robot_part(tmp_path)
     assert report["ended_at"] - killed < 2.0  # the proxy's 0.5 s, then the robot's end
     assert report["ended_by"] == "peer lost" and report["ticks"] > 6000
-    entered = int(np.argmax(safe > 0.5))
+    # the last stretch of safe mode (a stall of a loaded machine may have entered and
+    # left it before: a watchdog doing its job, not the kill)
+    entered = int(np.flatnonzero(safe <= 0.5)[-1]) + 1
     # safe from the watchdog (0.1 s after the last sample) until the end (~0.5 s after it)
     assert safe[-1] == 1.0 and entered > 5000 and report["ticks"] - entered >= 200
     # the killed controller left its last 5 s checkpoint, complete and readable: the

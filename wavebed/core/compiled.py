@@ -100,11 +100,14 @@ def ensure_cache_dir() -> None:
     """Point numba's cache at ``<base>/wavebed-<digest>`` (module doc); once a process."""
     base = _base()
     folder = base / f"wavebed-{sources_digest()}"
-    if os.environ.get("NUMBA_CACHE_DIR") == str(folder):
+    if os.environ.get("NUMBA_CACHE_DIR") == str(folder) and os.access(folder, os.W_OK | os.X_OK):
         return
     try:
         folder.mkdir(parents=True, exist_ok=True)
-    except OSError:  # a base that is not ours to write: the temp dir's
+        usable = os.access(folder, os.W_OK | os.X_OK)
+    except OSError:
+        usable = False
+    if not usable:  # a base that is not ours to write (another user's, inherited): the temp dir's
         base = Path(tempfile.gettempdir()) / f"wavebed-numba-{os.getuid()}"
         folder = base / folder.name
         folder.mkdir(parents=True, exist_ok=True)

@@ -123,7 +123,8 @@ def _run_dask(todo: Sequence[Task], address: str | None, jobs: int, record: Reco
                 n_workers=min(jobs, len(todo)),
                 threads_per_worker=1,
                 processes=True,
-                dashboard_address=None,
+                # its HTTP server on a free port: two sweeps at once never both want 8787
+                dashboard_address="127.0.0.1:0",
                 silence_logs=level,
             )
             client = Client(cluster)
