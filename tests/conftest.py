@@ -72,6 +72,11 @@ def _ctrl_c_still_reaches_children():
     child with Ctrl-C then hangs (seen in CI: seven such tests failed at once)."""
     before = _stop_signal_state()
     yield
+    from wavebed.core.stops import STOPS
+
+    # a stop this test took is its own: the next test's runs start afresh
+    STOPS.handling, STOPS.installed = 0, False
+    STOPS.clear()
     after = _stop_signal_state()
     if after != before:
         for signum, handler in before[0].items():

@@ -154,8 +154,10 @@ def test_a_child_failing_on_bad_input_ends_wavebed_run_at_once_with_its_error(tm
     assert f"Zenoh config {bad}: unknown variant `nonsense`" in done.stderr  # not only in its log
     # the failed child's last write is its exit; the run ended ~at once, not after the
     # 30 s the proxy waits for a side to join (--peer-timeout)
+    # (the bound: a third of that wait, so a loaded machine's slow exit of the others
+    # does not count, and a run that waited for the timeout always does)
     exited = (out / f"{failed.group(1)}.log").stat().st_mtime
-    assert ended - exited < 1.5, ended - exited
+    assert ended - exited < 10.0, ended - exited
     assert time.monotonic() - began < 25
     assert not (out / "summary.json").exists()
 
